@@ -1,0 +1,183 @@
+"""sim_pkg's flight.launch.py, checked without the `launch` package (it is not installable here).
+
+The installed launch file is executed against a small stand-in for the parts of `launch` and
+`launch_ros` it uses; the stand-in resolves launch arguments, Python expressions and parameter
+overrides the way launch_ros does (override strings are parsed as YAML), and the nodes it
+describes are then started as real processes with exactly those executables, parameter files,
+overrides and namespace. The stack must come up as the launch file promises: the simulator in
+lockstep publishing /clock, the planner planning to the launch file's goal, the controller
+commanding thrusts, all under the requested namespace.
+"""
+import ast
+import importlib.util
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytestmark = pytest.mark.ros
+
+
+class _Sub:
+    """A substitution: resolved against the launch arguments."""
+
+    def __init__(self, fn):
+        self.resolve = fn
+
+
+class LaunchConfiguration(_Sub):
+    def __init__(self, name):
+        super().__init__(lambda args: args[name])
+
+
+class PythonExpression(_Sub):
+    def __init__(self, parts):
+        super().__init__(lambda args: str(eval(''.join(_resolve(p, args) for p in parts))))
+
+
+def _resolve(value, args):
+    return value.resolve(args) if isinstance(value, _Sub) else value
+
+
+class _Recorded:
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+def _stand_in_modules():
+    """Modules named like launch's, holding recording classes."""
+    classes = {
+        'launch': {'LaunchDescription': type('LaunchDescription', (_Recorded,), {})},
+        'launch.actions': {n: type(n, (_Recorded,), {}) for n in
+                           ('DeclareLaunchArgument', 'ExecuteProcess', 'GroupAction')},
+        'launch.conditions': {'IfCondition': type('IfCondition', (_Recorded,), {})},
+        'launch.substitutions': {'LaunchConfiguration': LaunchConfiguration,
+                                 'PythonExpression': PythonExpression},
+        'launch_ros': {},
+        'launch_ros.actions': {n: type(n, (_Recorded,), {}) for n in ('Node', 'PushRosNamespace')},
+    }
+    mods = {}
+    for name, members in classes.items():
+        mod = types.ModuleType(name)
+        mod.__dict__.update(members)
+        mods[name] = mod
+    return mods
+
+
+def _launch_file() -> Path:
+    from ament_index_python.packages import get_package_share_directory
+    return Path(get_package_share_directory('sim_pkg')) / 'launch' / 'flight.launch.py'
+
+
+def load_description(monkeypatch):
+    for name, mod in _stand_in_modules().items():
+        monkeypatch.setitem(sys.modules, name, mod)
+    spec = importlib.util.spec_from_file_location('flight_launch', _launch_file())
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.generate_launch_description()
+
+
+def interpret(description, overrides):
+    """(launch arguments, [(package, executable, params_files, params, namespace)], processes)."""
+    entities = description.args[0]
+    args = {}
+    for e in entities:
+        if type(e).__name__ == 'DeclareLaunchArgument':
+            args[e.args[0]] = e.kwargs['default_value']
+    unknown = set(overrides) - set(args)
+    assert not unknown, f'not launch arguments: {unknown}'
+    args.update(overrides)
+    nodes, processes = [], []
+    for e in entities:
+        if type(e).__name__ == 'GroupAction':
+            namespace = ''
+            for action in e.args[0]:
+                kind = type(action).__name__
+                if kind == 'PushRosNamespace':
+                    namespace = _resolve(action.args[0], args)
+                elif kind == 'Node':
+                    files, params = [], {}
+                    for item in action.kwargs.get('parameters', []):
+                        if isinstance(item, dict):
+                            params.update({k: yaml.safe_load(_resolve(v, args)) if isinstance(v, _Sub)
+                                           else v for k, v in item.items()})
+                        else:
+                            files.append(Path(item))
+                    nodes.append((action.kwargs['package'], action.kwargs['executable'],
+                                  files, params, namespace))
+        elif type(e).__name__ == 'ExecuteProcess':
+            condition = e.kwargs.get('condition')
+            enabled = condition is None or yaml.safe_load(_resolve(condition.args[0], args))
+            processes.append((e.kwargs['cmd'], enabled))
+    return args, nodes, processes
+
+
+def test_launch_file_is_installed_and_describes_the_stack(monkeypatch):
+    from ros_processes import executable
+    args, nodes, processes = interpret(load_description(monkeypatch), {})
+    assert [(n[0], n[1]) for n in nodes] == [('sim_pkg', 'quadrotor_sim'),
+                                            ('planner_pkg', 'hlt_planner'),
+                                            ('mpc_pkg', 'nmpc_controller')]
+    for package, name, files, params, _ns in nodes:
+        executable(package, name)                           # what `ros2 run` would start
+        assert len(files) == 1 and files[0].is_file(), files
+        assert files[0].parent.name == 'config'
+        assert set(yaml.safe_load(files[0].read_text())) == {f'/**/{name}'}  # any namespace
+    sim, planner, mpc = (n[3] for n in nodes)
+    assert sim == {'world': 'paper_obstacles', 'clock_mode': 'lockstep'}
+    assert planner['use_sim_time'] is True and mpc['use_sim_time'] is True  # lockstep -> sim time
+    assert planner['use_goal_param'] is True and planner['goal'] == [20.0, 15.0, 6.0]
+    assert processes == [(['ros2', 'bag', 'record', '-s', 'mcap', '-a'], False)]
+    _, nodes_rt, processes_rt = interpret(load_description(monkeypatch),
+                                          {'clock_mode': 'real_time', 'record': 'true'})
+    assert nodes_rt[1][3]['use_sim_time'] is False
+    assert processes_rt[0][1] is True
+
+
+def test_launch_file_overrides_are_declared_parameters(monkeypatch):
+    """Every override the launch file sets is a parameter its node declares (a typo would be
+    silently ignored by rclpy): the names are looked up in the node sources' declarations."""
+    _, nodes, _ = interpret(load_description(monkeypatch), {})
+    sources = {'quadrotor_sim': 'sim_pkg.quadrotor_sim_node', 'hlt_planner': 'planner_pkg.hlt_planner_node',
+               'nmpc_controller': 'mpc_pkg.nmpc_node'}
+    for _package, name, _files, params, _ns in nodes:
+        source = Path(importlib.util.find_spec(sources[name]).origin).read_text()
+        declared = {node.value for node in ast.walk(ast.parse(source))
+                    if isinstance(node, ast.Constant) and isinstance(node.value, str)}
+        for key in params:
+            assert key == 'use_sim_time' or key in declared, f'{name}: {key} is not declared'
+
+
+def test_launched_stack_flies_under_a_namespace(monkeypatch, ros_node, procs):
+    from msgs_pkg.msg import MpcStatus, RotorThrust
+    from nav_msgs.msg import Path as PathMsg
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from ros_processes import spin_until
+    ns = '/drone_launch'
+    goal = [12.0, 3.0, 4.0]
+    _, nodes, _ = interpret(load_description(monkeypatch),
+                            {'namespace': ns, 'goal': str(goal)})
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    paths, thrusts, status, clock = [], [], [], []
+    ros_node.create_subscription(PathMsg, ns + '/planned_path', paths.append, latched)
+    ros_node.create_subscription(RotorThrust, ns + '/rotor_thrusts', thrusts.append, 10)
+    ros_node.create_subscription(MpcStatus, ns + '/mpc_status', status.append, 10)
+    ros_node.create_subscription(Clock, '/clock', clock.append, 10)
+    started = [procs(package, name, params_file=files[0], params=params,
+                     ros_args=['-r', f'__ns:={namespace}'])
+               for package, name, files, params, namespace in nodes]
+    logs = lambda: '\n'.join(p.output() for p in started)  # noqa: E731
+    assert spin_until(ros_node, lambda: paths and len(thrusts) > 40, timeout=60.0), logs()
+    end = paths[-1].poses[-1].pose.position
+    assert np.allclose([end.x, end.y, end.z], goal, atol=0.2)   # the launch argument's goal
+    assert paths[-1].header.frame_id == 'map'
+    assert clock, 'lockstep simulator publishes /clock'
+    moving = [s for s in status if s.status in (MpcStatus.OK, MpcStatus.SLACK_ACTIVE)]
+    assert moving, [s.message for s in status[-5:]]
+    assert all(np.all(np.isfinite(t.thrust)) for t in thrusts)
