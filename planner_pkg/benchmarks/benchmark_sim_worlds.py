@@ -53,8 +53,8 @@ def main(argv=None):
     for name in args.worlds.split(','):
         world = load_world(name)
         t = time.perf_counter()
-        raw = OccupancyGrid.from_occupancy_fn(world.is_occupied, world.bounds_min, world.bounds_max,
-                                              args.resolution, subsamples=2)
+        raw = OccupancyGrid.from_solids(world.obstacles, world.bounds_min, world.bounds_max,
+                                        args.resolution, subsamples=2)
         grid = raw.inflate(args.d_safe)
         prep = time.perf_counter() - t
         plan(grid, *scenarios(grid, 1, args.seed + 99, args.min_distance)[0], 'hlt_star')  # warm caches

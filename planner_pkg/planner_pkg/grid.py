@@ -36,6 +36,30 @@ def _shape_from_bounds(bounds_min, bounds_max, resolution):
     return bmin, tuple(int(max(1, s)) for s in shape), res
 
 
+def _sample_cells(fn, bmin, res, lo, hi, subsamples, chunk_points):
+    """bool array over cells lo <= index < hi: any of the cell's subsamples**3 sample points
+    (evenly spaced, strictly inside the cell) is occupied by ``fn``; x-slabs of at most
+    about ``chunk_points`` points per call."""
+    s = int(subsamples)
+    if s < 1:
+        raise InvalidInputError("subsamples must be >= 1")
+    sub = (np.arange(s) + 0.5) / s  # sample offsets inside a cell, in cells
+    offs = np.stack(np.meshgrid(sub, sub, sub, indexing="ij"), -1).reshape(-1, 3)
+    (x0, y0, z0), (x1, y1, z1) = (tuple(int(v) for v in lo), tuple(int(v) for v in hi))
+    ny, nz = y1 - y0, z1 - z0
+    occ = np.zeros((x1 - x0, ny, nz), dtype=bool)
+    slab = max(1, max(1, chunk_points // len(offs)) // (ny * nz))  # whole x-slabs per call
+    jj, kk = np.meshgrid(np.arange(y0, y1), np.arange(z0, z1), indexing="ij")
+    for i0 in range(x0, x1, slab):
+        ii = np.arange(i0, min(x1, i0 + slab))
+        cells = np.stack(np.broadcast_arrays(ii[:, None, None], jj[None], kk[None]), -1)
+        cells = cells.reshape(-1, 3).astype(np.float64)
+        pts = bmin + (cells[:, None, :] + offs[None]) * res
+        hit = np.asarray(fn(pts.reshape(-1, 3)), dtype=bool).reshape(len(cells), len(offs))
+        occ[i0 - x0:i0 - x0 + len(ii)] = hit.any(axis=1).reshape(len(ii), ny, nz)
+    return occ
+
+
 class OccupancyGrid:
     """Boolean voxel grid with metric placement; see the module docstring for conventions."""
 
@@ -176,23 +200,30 @@ class OccupancyGrid:
         ``subsamples >= 2`` for thin walls/poles, or inflate afterwards.
         """
         bmin, shape, res = _shape_from_bounds(bounds_min, bounds_max, resolution)
-        s = int(subsamples)
-        if s < 1:
-            raise InvalidInputError("subsamples must be >= 1")
-        sub = (np.arange(s) + 0.5) / s  # sample offsets inside a cell, in cells
-        offs = np.stack(np.meshgrid(sub, sub, sub, indexing="ij"), -1).reshape(-1, 3)
-        nx, ny, nz = shape
+        occ = _sample_cells(fn, bmin, res, (0, 0, 0), shape, subsamples, chunk_points)
+        return cls(occ, bmin, res)
+
+    @classmethod
+    def from_solids(cls, solids, bounds_min, bounds_max, resolution, subsamples=1,
+                    chunk_points=1 << 20):
+        """The grid ``from_occupancy_fn`` gives for the union of ``solids``, sampling only the
+        cells that overlap each solid's bounding box (a world's cells are mostly free).
+
+        Each solid has ``contains(points (N, 3) m) -> bool (N,)`` and ``aabb() -> (lo, hi)``
+        (m, map frame), e.g. the obstacles of a ``sim_pkg.worlds.World``.
+        """
+        bmin, shape, res = _shape_from_bounds(bounds_min, bounds_max, resolution)
         occ = np.zeros(shape, dtype=bool)
-        cells_per_chunk = max(1, chunk_points // len(offs))
-        slab = max(1, cells_per_chunk // (ny * nz))  # whole x-slabs per call
-        jj, kk = np.meshgrid(np.arange(ny), np.arange(nz), indexing="ij")
-        for i0 in range(0, nx, slab):
-            ii = np.arange(i0, min(nx, i0 + slab))
-            cells = np.stack(np.broadcast_arrays(ii[:, None, None], jj[None], kk[None]), -1)
-            cells = cells.reshape(-1, 3).astype(np.float64)
-            pts = bmin + (cells[:, None, :] + offs[None]) * res
-            hit = np.asarray(fn(pts.reshape(-1, 3)), dtype=bool).reshape(len(cells), len(offs))
-            occ[i0:i0 + len(ii)] = hit.any(axis=1).reshape(len(ii), ny, nz)
+        top = np.asarray(shape)
+        for solid in solids:
+            lo, hi = (np.asarray(b, dtype=np.float64) for b in solid.aabb())
+            # every cell whose box meets [lo, hi]; samples lie strictly inside cells
+            i0 = np.clip(np.floor((lo - bmin) / res).astype(np.int64), 0, top)
+            i1 = np.clip(np.floor((hi - bmin) / res).astype(np.int64) + 1, 0, top)
+            if np.any(i1 <= i0):
+                continue
+            block = _sample_cells(solid.contains, bmin, res, i0, i1, subsamples, chunk_points)
+            occ[i0[0]:i1[0], i0[1]:i1[1], i0[2]:i1[2]] |= block
         return cls(occ, bmin, res)
 
     # -- derived grids ----------------------------------------------------------------
@@ -234,3 +265,4 @@ class OccupancyGrid:
     def __repr__(self):
         return (f"OccupancyGrid(shape={self.shape}, origin={self.origin.tolist()}, "
                 f"resolution={self.resolution}, blocked={int(self.blocked.sum())})")
+

@@ -118,8 +118,8 @@ class HltPlannerNode(Node):
         except (WorldFormatError, OSError, ValueError) as exc:
             self.get_logger().error(f"cannot load world '{self.p['world']}': {exc}")
             return
-        grid = OccupancyGrid.from_occupancy_fn(world.is_occupied, world.bounds_min,
-                                               world.bounds_max, self.p['resolution'], subsamples=2)
+        grid = OccupancyGrid.from_solids(world.obstacles, world.bounds_min, world.bounds_max,
+                                         self.p['resolution'], subsamples=2)
         self.map = ObstacleMap.from_grid(grid, self.p['d_safe'])
 
     def _cloud(self, msg: PointCloud2, topic: str) -> Optional[np.ndarray]:

@@ -69,6 +69,32 @@ def test_from_occupancy_fn_and_thin_obstacles():
     assert np.array_equal(g.blocked.ravel(), ball(centres))
 
 
+
+@pytest.mark.parametrize("world_name, resolution", [("paper_obstacles", 0.5), ("forest", 1.0)])
+def test_from_solids_equals_sampling_everywhere(world_name, resolution):
+    """Bounding-box culling changes the cost, not the grid: same cells as sampling every cell."""
+    from sim_pkg.worlds import load_world
+    world = load_world(world_name)
+    args = (world.bounds_min, world.bounds_max, resolution)
+    culled = OccupancyGrid.from_solids(world.obstacles, *args, subsamples=2)
+    full = OccupancyGrid.from_occupancy_fn(world.is_occupied, *args, subsamples=2)
+    assert full.blocked.any() and np.array_equal(culled.blocked, full.blocked)
+
+
+def test_from_solids_rotated_and_clipped_solids():
+    from sim_pkg.worlds import Box, Cylinder, Sphere, World
+    solids = (Box((1.0, 1.0, 1.0), (3.0, 0.4, 1.0), yaw=0.7),      # rotated, sticks out of the box
+              Sphere((4.3, 4.1, 0.2), 0.6),                        # cut by the floor and a corner
+              Cylinder((2.5, 3.6, ), 0.3, 0.5, 9.0),               # taller than the grid
+              Box((-5.0, 2.0, 1.0), (1.0, 1.0, 1.0)))              # entirely outside
+    world = World("solids", (0, 0, 0), (5, 5, 3), solids)
+    for res, sub in ((0.1, 1), (0.25, 3)):
+        culled = OccupancyGrid.from_solids(solids, (0, 0, 0), (5, 5, 3), res, subsamples=sub)
+        full = OccupancyGrid.from_occupancy_fn(world.is_occupied, (0, 0, 0), (5, 5, 3), res,
+                                               subsamples=sub, chunk_points=50_000)
+        assert np.array_equal(culled.blocked, full.blocked)
+        assert culled.blocked[:, :, -1].any() and culled.blocked.sum() > 100
+
 def test_bad_construction():
     with pytest.raises(EmptyMapError):
         OccupancyGrid(np.zeros((0, 3, 3), bool))

@@ -68,6 +68,11 @@ class _Solid:
         """(N,) bool: point inside or on the surface."""
         return self.signed_distance(points) <= 0.0
 
+    def aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounding box (lo (3,), hi (3,)) in m, map frame: lets rasterisers
+        sample only the cells a solid can occupy."""
+        raise NotImplementedError
+
 
 @dataclass(frozen=True)
 class Box(_Solid):
@@ -103,6 +108,12 @@ class Box(_Solid):
         """Exact Euclidean distance (m) to the surface for (N, 3) points, negative inside."""
         q = np.abs(self._to_local(points)) - 0.5 * np.asarray(self.size)
         return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
+
+    def aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        hx, hy, hz = 0.5 * np.asarray(self.size)
+        c, s = abs(math.cos(self.yaw)), abs(math.sin(self.yaw))
+        half = np.array([c * hx + s * hy, s * hx + c * hy, hz])
+        return np.asarray(self.center) - half, np.asarray(self.center) + half
 
     def closest_surface_point(self, p: np.ndarray) -> np.ndarray:
         """Point on the surface nearest to ``p`` (3,), from outside or inside."""
@@ -145,6 +156,10 @@ class Sphere(_Solid):
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Exact Euclidean distance (m) to the surface for (N, 3) points, negative inside."""
         return np.linalg.norm(points - np.asarray(self.center), axis=1) - self.radius
+
+    def aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        c = np.asarray(self.center)
+        return c - self.radius, c + self.radius
 
     def closest_surface_point(self, p: np.ndarray) -> np.ndarray:
         """Point on the surface nearest to ``p`` (3,); +x side if ``p`` is the centre."""
@@ -196,6 +211,11 @@ class Cylinder(_Solid):
         a = rho - self.radius
         outside = np.hypot(np.maximum(a, 0.0), np.maximum(beyond, 0.0))
         return outside + np.minimum(np.maximum(a, beyond), 0.0)
+
+    def aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        cx, cy = self.center
+        r = self.radius
+        return np.array([cx - r, cy - r, self.z_min]), np.array([cx + r, cy + r, self.z_max])
 
     def closest_surface_point(self, p: np.ndarray) -> np.ndarray:
         """Point on the surface (side, cap or rim) nearest to ``p`` (3,)."""
@@ -261,6 +281,13 @@ class VoxelSet:
     def extent(self) -> np.ndarray:
         """Grid size in m (3,): the grid spans [0, extent] on each axis."""
         return np.asarray(self.occupancy.shape) * self.resolution
+
+    def aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of the occupied voxels (an empty set gives lo > hi)."""
+        idx = np.argwhere(self.occupancy)
+        if len(idx) == 0:
+            return np.ones(3), np.zeros(3)
+        return idx.min(axis=0) * self.resolution, (idx.max(axis=0) + 1) * self.resolution
 
     @cached_property
     def _blocks(self) -> dict[bool, np.ndarray]:

@@ -531,3 +531,24 @@ def test_city_blocks_streets_and_opposite_corners():
     assert np.all(world.start[:2] < lo) and np.all(world.goal[:2] > hi)
     lowest = min(b.size[2] for b in boxes)
     assert _reachable(world, clearance=1.0, z_range=(1.0, lowest - 1.5))  # through the streets
+
+
+@pytest.mark.parametrize('solid', [
+    Box((1.0, -2.0, 3.0), (2.0, 0.5, 1.5), yaw=0.9),
+    Box((0.0, 0.0, 1.0), (1.0, 3.0, 2.0)),
+    Sphere((2.0, 1.0, -1.0), 0.7),
+    Cylinder((-1.0, 4.0), 0.4, 0.5, 6.0),
+])
+def test_aabb_is_the_tight_bounding_box(solid):
+    """Every surface point lies in the box, and the surface reaches each of its six faces."""
+    lo, hi = solid.aabb()
+    pts = solid.surface_points(0.02)
+    assert np.all(pts >= lo - 1e-9) and np.all(pts <= hi + 1e-9)
+    assert np.allclose(pts.min(axis=0), lo, atol=0.02) and np.allclose(pts.max(axis=0), hi, atol=0.02)
+
+
+def test_voxel_set_aabb_bounds_the_occupied_voxels():
+    occ = np.zeros((6, 5, 4), dtype=bool)
+    occ[1, 2, 3] = occ[4, 0, 1] = True
+    lo, hi = VoxelSet(occ, 0.5).aabb()
+    assert np.allclose(lo, [0.5, 0.0, 0.5]) and np.allclose(hi, [2.5, 1.5, 2.0])
