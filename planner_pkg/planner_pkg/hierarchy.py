@@ -22,8 +22,8 @@ The allowed moves of all nodes are precomputed with numpy (for every direction d
 AND over the fine offsets of the supercover of the segment 0 -> K d of strided views of
 the fine blocked mask) and stored as a 26-bit mask per node in an ``array('I')`` (4 bytes
 per node; fast scalar reads from Python).  Cost ~ 50 N / K**2 element operations and
-N / K**3 * 4 bytes for N fine cells; built once per (grid, cluster_size, levels) and
-cached on the grid.
+N / K**3 * 4 bytes for N fine cells; built once per (grid, cluster_size, level), on first
+use, and cached on the grid.
 """
 import time
 from array import array
@@ -117,24 +117,45 @@ class LatticeLevel:
 
 
 class Hierarchy:
-    """Levels 1..levels of spacing cluster_size**l over a blocked mask (level 0 is the fine grid)."""
+    """Levels 1..levels of spacing cluster_size**l over a blocked mask (level 0 is the fine grid).
+
+    Levels are built on first use (``level(l)``) -- a query on a fresh map pays only for
+    the levels it searches; ``build_all()`` builds them up front (benchmarks, or a node that
+    prefers to pay at map-update time).
+    """
 
     def __init__(self, blocked, cluster_size=2, levels=3):
         if int(cluster_size) < 2 or int(levels) < 1:
             raise ValueError("cluster_size must be >= 2 and levels >= 1")
         self.cluster_size = int(cluster_size)
         self.levels = int(levels)
-        self.lattice = {}  # level -> LatticeLevel (index 0 unused: fine grid)
+        self._blocked = blocked
+        self.lattice = {}  # level -> LatticeLevel, filled on demand
+
+    def level(self, lvl):
+        lv = self.lattice.get(lvl)
+        if lv is None:
+            if not 1 <= lvl <= self.levels:
+                raise ValueError(f"no level {lvl} (levels 1..{self.levels})")
+            lv = self.lattice[lvl] = LatticeLevel(self._blocked, self.cluster_size ** lvl)
+        return lv
+
+    def build_all(self):
         for lvl in range(1, self.levels + 1):
-            self.lattice[lvl] = LatticeLevel(blocked, self.cluster_size ** lvl)
-        self.build_time = sum(lv.build_time for lv in self.lattice.values())
+            self.level(lvl)
+        return self
+
+    @property
+    def build_time(self):
+        """Seconds spent building the levels built so far."""
+        return sum(lv.build_time for lv in self.lattice.values())
 
     def spacing(self, lvl):
         return self.cluster_size ** lvl
 
 
 def get_hierarchy(grid, cluster_size=2, levels=3):
-    """The Hierarchy of ``grid.blocked`` for these parameters, built once and cached on the grid."""
+    """The Hierarchy of ``grid.blocked`` for these parameters, created once and cached on the grid."""
     key = ("hierarchy", int(cluster_size), int(levels))
     h = grid.cache.get(key)
     if h is None:

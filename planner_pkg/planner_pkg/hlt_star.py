@@ -14,22 +14,23 @@ Query (start s, goal g: fine cells)
 -----------------------------------
 1. If s sees g on the fine grid, the straight segment is returned (optimal).
 2. Coarse search: Lazy Theta* on the coarsest usable level (s and g are virtual nodes
-   linked to the lattice points of their lattice cube that they see).  A level is usable
-   if the s-g distance spans at least ``min_cells_per_path`` of its cells and its
-   lattice is well connected (``min_connectivity``; dense clutter makes a lattice lossy).
-   Each level gets an expansion budget proportional to the s-g distance in its cells;
-   if it finds nothing within it (a passage narrower than its lattice, or s/g not
-   linked), the next finer level is searched, ending with flat Lazy Theta* on the fine
-   grid, unbounded -- which keeps HLT* complete.  If the path found is a long detour
-   (cost > ``detour_ratio`` x straight line), the next finer level is searched as well,
-   and so on while each finer level shortens the route by more than ``converge_tol``:
-   a detour that finer levels confirm is real, one they shorten was an abstraction
-   artefact (a missed narrow passage).
+   linked to the lattice points of their lattice cube that they see; an endpoint in a
+   nook that sees none is first joined to the nearest lattice point by a short fine
+   Dijkstra).  A level is usable if the s-g distance spans at least
+   ``min_cells_per_path`` of its cells and its lattice is well connected
+   (``min_connectivity``: dense clutter makes a lattice lossy).  Each level gets an
+   expansion budget proportional to the s-g distance in its cells; if it finds nothing
+   within it (a passage narrower than its lattice), the next finer level is searched,
+   ending with flat (weighted) Lazy Theta* on the fine grid, unbounded -- which keeps
+   HLT* complete.  If the route found is a long detour (cost > ``detour_ratio`` x the
+   straight line), a budgeted flat search checks for a passage every lattice missed
+   (lattices of all spacings can miss the same one-voxel gap) and the shorter route wins.
 3. Optional refinement (``refine_levels``, off by default): Lazy Theta* again on finer
    levels (0 = fine grid), restricted to a corridor -- the coarser cells the current
    path passes through, dilated by ``corridor_radius``.  A refinement that fails or is
    longer is discarded (the current path is valid), so no widening is needed.  Measured
-   on the Warframe maps it shortens paths by 0.1-0.3 % for 40-100 % more time, hence off.
+   on Complex and DA1 (refining level 1): paths 0.2-0.3 % shorter for 70-130 % more
+   time, hence off by default.
 4. Smoothing on the fine grid: ``prune`` (line-of-sight shortcuts over the waypoints,
    removes redundant ones), then ``tauten`` (moves every bend onto the obstacle it wraps:
    bisection towards the chord, then a 26-direction pattern search), accepting only
@@ -39,8 +40,9 @@ Guarantees
 ----------
 - Every returned segment passes exact (supercover, no corner cutting) line of sight on
   the inflated fine grid: each is a lattice move (checked when the level was built), a
-  lazily assumed parent edge (checked before it is used), or a smoothing change (checked
-  before it is applied).
+  lazily assumed parent edge (checked before it is used), a fine 26-neighbour move of an
+  escape or flat search (allowed only without corner cutting, which is the same test),
+  or a smoothing change (checked before it is applied).
 - Complete: if s and g are connected on the 26-neighbour fine grid, a path is returned
   (subject to the caller's time limit); otherwise the result has status 'no_path'.
 - Near-optimal, not optimal: the route is chosen at a coarse level, and bends are placed
@@ -66,13 +68,12 @@ class HLTParams:
     """Tuning of HLT*; defaults chosen on the Warframe benchmark (see benchmarks/)."""
     levels: int = 3               # abstraction levels above the fine grid
     cluster_size: int = 2         # level l spacing = cluster_size**l fine cells
-    top_weight: float = 1.1       # heuristic weight of the coarse searches (1 = plain LT*)
+    top_weight: float = 1.15      # heuristic weight of the coarse searches (1 = plain LT*)
     min_cells_per_path: float = 12.0  # use a level only if dist(s, g) >= this many of its cells
     min_connectivity: float = 0.5  # ... and if >= this fraction of its lattice moves is allowed
     budget_factor: float = 100.0  # expansion budget of a level: factor * dist / spacing ...
     min_budget: int = 300         # ... but at least this; beyond it the next finer level is tried
-    detour_ratio: float = 1.15    # cost > this x straight line: search the next finer level too
-    converge_tol: float = 0.03    # ... and go on while each finer level shortens it by more
+    detour_ratio: float = 1.15    # cost > this x straight line: one budgeted flat search too
     max_flat_budget: int = 20000  # expansion cap of such an extra flat (level-0) search
     flat_weight: float = 1.3      # heuristic weight of the flat (level-0) search
     refine_levels: tuple = ()     # levels for corridor refinement, e.g. (1,) or (1, 0); () = none
@@ -80,7 +81,7 @@ class HLTParams:
     refine_weight: float = 1.3    # heuristic weight of the corridor searches
     smooth: bool = True           # prune + tauten on the fine grid
     tauten_passes: int = 3        # sweeps over the bends (stops early when nothing moves)
-    tauten_steps: tuple = (4, 2, 1)  # pattern-search step sizes, fine cells
+    tauten_steps: tuple = (2, 1)  # pattern-search step sizes, fine cells
     tauten_tries: int = 8         # candidate moves tested per pattern-search step
 
 
@@ -196,14 +197,18 @@ def hlt_star(grid, start, goal, params=None, time_limit=None, **overrides):
     top = 0
     cost = math.inf
     levels = [lvl for lvl in range(p.levels, 0, -1)
-              if h.spacing(lvl) * p.min_cells_per_path <= dist
-              and h.lattice[lvl].connectivity >= p.min_connectivity] + [0]
-    for lvl in levels:
+              if h.spacing(lvl) * p.min_cells_per_path <= dist] + [0]
+    i = 0
+    while i < len(levels):
+        lvl = levels[i]
+        if lvl > 0 and h.level(lvl).connectivity < p.min_connectivity:
+            i += 1
+            continue
         # budget: a coarse level that floods (its lattice misses a passage) gives way to the
         # next finer one; the flat search is unbounded only if nothing was found yet
         budget = max(p.min_budget, int(p.budget_factor * dist / h.spacing(lvl)))
         if lvl > 0:
-            r, new_path = _lattice_route(h.lattice[lvl], fine, start, goal, p.top_weight,
+            r, new_path = _lattice_route(h.level(lvl), fine, start, goal, p.top_weight,
                                          remaining(), budget)
         else:
             extra["flat_search"] = True
@@ -218,17 +223,17 @@ def hlt_star(grid, start, goal, params=None, time_limit=None, **overrides):
                 break
             return SearchResult(status="timeout", expansions=expansions,
                                 los_checks=los_checks + los.checks, extra=extra)
-        first = path is None
-        improved = new_path is not None and r.cost < cost * (1.0 - p.converge_tol)
         if new_path is not None and r.cost < cost:
             path, top, cost = new_path, lvl, r.cost
+        i += 1
         if path is None:
             continue  # nothing yet: next finer level
-        # A long detour relative to the straight line hints at a passage this level's
-        # lattice missed: the next finer level is searched too.  Stop when the route is
-        # short enough, or when a finer level no longer improves it (the detour is real).
-        if cost <= p.detour_ratio * dist or (not first and not improved):
+        if cost <= p.detour_ratio * dist or lvl == 0:
             break
+        # A long detour relative to the straight line hints at a passage the lattice
+        # missed.  Lattices of all spacings can miss the same one-voxel gap, so the check
+        # is one budgeted flat search (the last entry of ``levels``), not the next level.
+        i = len(levels) - 1
     if path is None:
         return SearchResult(status="no_path", expansions=expansions, los_checks=los_checks + los.checks,
                             extra=extra)
@@ -242,12 +247,12 @@ def hlt_star(grid, start, goal, params=None, time_limit=None, **overrides):
     cost = path_length(path)
     cur = top
     for lvl in [lv for lv in sorted(set(p.refine_levels), reverse=True) if lv < top]:
-        if lvl > 0 and h.lattice[lvl].connectivity < p.min_connectivity:
+        if lvl > 0 and h.level(lvl).connectivity < p.min_connectivity:
             continue
         size = h.spacing(cur)
         cset = _corridor(path, size, p.corridor_radius)
         if lvl > 0:
-            r = lattice_lazy_theta_star(h.lattice[lvl], fine, start, goal, corridor=(cset, size),
+            r = lattice_lazy_theta_star(h.level(lvl), fine, start, goal, corridor=(cset, size),
                                         weight=p.refine_weight, time_limit=remaining())
             new_path = r.path
         else:

@@ -18,7 +18,7 @@ import math
 import time
 from itertools import compress
 
-from .line_of_sight import NUMPY_MIN_CROSSINGS, _visible_numpy, _visible_scalar
+from .line_of_sight import make_visible_fn
 from .search_common import SearchResult
 
 START = -1
@@ -69,10 +69,6 @@ def lattice_lazy_theta_star(level, fine, start, goal, corridor=None, weight=1.0,
     moves = level.moves
     lsx = level.sx
     lsy = level.sy
-    blk = fine.blk
-    arr = fine.arr
-    fsx = fine.sx
-    fsy = fine.sy
     sqrt = math.sqrt
     inf = math.inf
     heappush = heapq.heappush
@@ -86,10 +82,7 @@ def lattice_lazy_theta_star(level, fine, start, goal, corridor=None, weight=1.0,
     gx, gy, gz = goal
     los_checks = 0
 
-    def fine_visible(x0, y0, z0, x1, y1, z1):
-        if abs(x1 - x0) + abs(y1 - y0) + abs(z1 - z0) > NUMPY_MIN_CROSSINGS:
-            return _visible_numpy(arr, fsx, fsy, x0 + 1, y0 + 1, z0 + 1, x1 + 1, y1 + 1, z1 + 1)
-        return _visible_scalar(blk, fsx, fsy, x0 + 1, y0 + 1, z0 + 1, x1 + 1, y1 + 1, z1 + 1)
+    fine_visible = make_visible_fn(fine, padded=False)  # unpadded fine cells
 
     def links(p, corridor_only):
         """Lattice nodes seen from fine cell p -> distance; the 4x4x4 shell only if the

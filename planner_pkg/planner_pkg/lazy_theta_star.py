@@ -18,7 +18,7 @@ import math
 import time
 from itertools import compress
 
-from .line_of_sight import NUMPY_MIN_CROSSINGS, _visible_numpy, _visible_scalar
+from .line_of_sight import make_visible_fn
 from .search_common import SearchResult, reconstruct
 from .search_grid import allowed
 
@@ -31,7 +31,7 @@ def lazy_theta_star(grid, start, goal, time_limit=None, heuristic_weight=1.0, ma
     ``max_expansions``: give up (status 'capped') after that many expansions.
     """
     blk = grid.blk
-    arr = grid.arr
+    visible = make_visible_fn(grid)
     offs = grid.offsets
     moves = grid.moves
     sx = grid.sx
@@ -70,10 +70,7 @@ def lazy_theta_star(grid, start, goal, time_limit=None, heuristic_weight=1.0, ma
             px, r = divmod(p, sx)
             py, pz = divmod(r, sy)
             los_checks += 1
-            if abs(px - x) + abs(py - y) + abs(pz - z) > NUMPY_MIN_CROSSINGS:
-                vis = _visible_numpy(arr, sx, sy, px, py, pz, x, y, z)
-            else:
-                vis = _visible_scalar(blk, sx, sy, px, py, pz, x, y, z)
+            vis = visible(x, y, z, px, py, pz)  # walk from s: blockers tend to be near it
             if not vis:
                 best = inf
                 for o, c, _dx, _dy, _dz in compress(moves, ok):

@@ -17,7 +17,8 @@ edge (corner), and the ones the walk skips are checked explicitly.
 Two implementations of the same walk: a scalar integer stepper (fast for short segments,
 no numpy call overhead) and a numpy one (argsort of the crossing keys + cumulative sum
 of flat-index steps; fast for long segments).  Both run on a ``SearchGrid`` (padded flat
-bytes), with flat node indices or padded local coordinates.
+bytes), with flat node indices or padded local coordinates; ``make_visible_fn`` binds the
+dispatch between them to one grid.
 """
 import numpy as np
 
@@ -160,12 +161,19 @@ def _visible_numpy(arr, sx, sy, x0, y0, z0, x1, y1, z1):
     return extra is None or not arr[extra].any()
 
 
-def visible_xyz(grid, x0, y0, z0, x1, y1, z1):
-    """Line of sight between padded local cells (x0,y0,z0) and (x1,y1,z1) of a SearchGrid."""
-    n = abs(x1 - x0) + abs(y1 - y0) + abs(z1 - z0)
-    if n > NUMPY_MIN_CROSSINGS:
-        return _visible_numpy(grid.arr, grid.sx, grid.sy, x0, y0, z0, x1, y1, z1)
-    return _visible_scalar(grid.blk, grid.sx, grid.sy, x0, y0, z0, x1, y1, z1)
+def make_visible_fn(grid, padded=True):
+    """``vis(x0, y0, z0, x1, y1, z1) -> bool`` bound to a SearchGrid.
+
+    Coordinates are padded local ones (``padded=True``) or unpadded cells (adds 1).
+    """
+    blk, arr, sx, sy = grid.blk, grid.arr, grid.sx, grid.sy
+    o = 0 if padded else 1
+
+    def vis(x0, y0, z0, x1, y1, z1):
+        if abs(x1 - x0) + abs(y1 - y0) + abs(z1 - z0) > NUMPY_MIN_CROSSINGS:
+            return _visible_numpy(arr, sx, sy, x0 + o, y0 + o, z0 + o, x1 + o, y1 + o, z1 + o)
+        return _visible_scalar(blk, sx, sy, x0 + o, y0 + o, z0 + o, x1 + o, y1 + o, z1 + o)
+    return vis
 
 
 def visible(grid, n0, n1):

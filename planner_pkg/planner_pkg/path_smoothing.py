@@ -15,7 +15,7 @@ Points are fine cells as int tuples (unpadded), costs in cells.
 """
 import math
 
-from .line_of_sight import NUMPY_MIN_CROSSINGS, _visible_numpy, _visible_scalar
+from .line_of_sight import make_visible_fn
 from .search_grid import MOVES
 
 
@@ -25,20 +25,28 @@ def path_length(points):
 
 
 class FineLOS:
-    """Line of sight and free tests on unpadded fine cells of a SearchGrid, counting checks."""
+    """Line of sight and free tests on unpadded fine cells of a SearchGrid, counting checks.
+
+    Results are memoised per segment for the lifetime of the object (one query): smoothing
+    re-asks over a third of its segments (37 % of the calls on Complex and DA1: later passes,
+    shared endpoints).
+    """
 
     def __init__(self, fine):
         self.fine = fine
         self.checks = 0
+        self._memo = {}
+        self._vis = make_visible_fn(fine, padded=False)
 
     def visible(self, a, b):
+        key = (a, b)
+        v = self._memo.get(key)
+        if v is not None:
+            return v
         self.checks += 1
-        f = self.fine
-        if abs(b[0] - a[0]) + abs(b[1] - a[1]) + abs(b[2] - a[2]) > NUMPY_MIN_CROSSINGS:
-            return _visible_numpy(f.arr, f.sx, f.sy, a[0] + 1, a[1] + 1, a[2] + 1,
-                                  b[0] + 1, b[1] + 1, b[2] + 1)
-        return _visible_scalar(f.blk, f.sx, f.sy, a[0] + 1, a[1] + 1, a[2] + 1,
-                               b[0] + 1, b[1] + 1, b[2] + 1)
+        v = self._vis(a[0], a[1], a[2], b[0], b[1], b[2])
+        self._memo[key] = self._memo[(b, a)] = v
+        return v
 
     def free(self, q):
         f = self.fine

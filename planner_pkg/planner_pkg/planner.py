@@ -33,6 +33,7 @@ import numpy as np
 from .a_star import a_star
 from .errors import (EmptyMapError, GoalOccupiedError, InvalidInputError, NoPathError,
                      OutOfBoundsError, PlanningTimeoutError, StartOccupiedError)
+from .hierarchy import get_hierarchy
 from .hlt_star import HLTParams, get_fine_grid, hlt_star
 from .lazy_theta_star import lazy_theta_star
 from .line_of_sight import visible
@@ -175,7 +176,9 @@ def plan(grid, start_m, goal_m, algorithm="hlt_star", *, d_safe=0.0, snap_radius
             grid.cache[key] = grid.inflate(d_safe)
             pre += time.perf_counter() - tp
         grid = grid.cache[key]
-    if grid.blocked.all():
+    if "all_blocked" not in grid.cache:  # O(cells): once per grid
+        grid.cache["all_blocked"] = bool(grid.blocked.all())
+    if grid.cache["all_blocked"]:
         raise EmptyMapError("every cell of the grid is blocked")
     for name, p in (("start", start), ("goal", goal)):
         if not grid.contains_points(p):
@@ -184,13 +187,15 @@ def plan(grid, start_m, goal_m, algorithm="hlt_star", *, d_safe=0.0, snap_radius
     s, s_snap = _endpoint_cell(grid, start, snap_radius, StartOccupiedError, "start")
     g, g_snap = _endpoint_cell(grid, goal, snap_radius, GoalOccupiedError, "goal")
 
-    # one-time per-map structures (timed separately so the benchmark reports both)
+    # one-time per-map structures (timed separately so the benchmark reports both); HLT*
+    # levels are built on first use, inside the search: their build time is moved too
     tp = time.perf_counter()
     fine = get_fine_grid(grid)
+    hier = None
     if algorithm == "hlt_star":
-        from .hierarchy import get_hierarchy
         hp = {**HLTParams().__dict__, **params}
-        get_hierarchy(grid, hp["cluster_size"], hp["levels"])
+        hier = get_hierarchy(grid, hp["cluster_size"], hp["levels"])
+    built_before = 0.0 if hier is None else hier.build_time
     pre += time.perf_counter() - tp
     t_search = time.perf_counter()
 
@@ -208,7 +213,9 @@ def plan(grid, start_m, goal_m, algorithm="hlt_star", *, d_safe=0.0, snap_radius
     centres = grid.cell_to_world(np.array(cells, dtype=np.float64))
     pts = [c for c in centres]
     start_exact = goal_exact = False
-    if not s_snap:
+    if not s_snap and np.array_equal(start, centres[0]):
+        start_exact = True  # requested exactly at a cell centre: nothing to check
+    elif not s_snap:
         nxt = centres[1] if len(cells) > 1 else goal
         if segment_free(grid, start, nxt):
             pts[0] = start.copy()
@@ -216,7 +223,9 @@ def plan(grid, start_m, goal_m, algorithm="hlt_star", *, d_safe=0.0, snap_radius
         elif segment_free(grid, start, centres[0]):
             pts.insert(0, start.copy())
             start_exact = True
-    if not g_snap:
+    if not g_snap and np.array_equal(goal, centres[-1]):
+        goal_exact = True
+    elif not g_snap:
         prv = pts[-2] if len(pts) > 1 else start
         if segment_free(grid, prv, goal):
             pts[-1] = goal.copy()
@@ -228,7 +237,9 @@ def plan(grid, start_m, goal_m, algorithm="hlt_star", *, d_safe=0.0, snap_radius
     if verify:
         _verify(fine, cells, waypoints, grid)
     t_end = time.perf_counter()
-    stats = {"preprocess_time": pre, "search_time": t_end - t_search,
+    built = 0.0 if hier is None else hier.build_time - built_before
+    pre += built
+    stats = {"preprocess_time": pre, "search_time": t_end - t_search - built,
              "status": "found" if r is None else r.status}
     if r is not None:
         stats.update(r.extra)

@@ -97,18 +97,6 @@ class SearchGrid:
         #: per move: (flat offset, cost, dx, dy, dz), aligned with ``allowed(...)``
         self.moves = [(o, c, d[0], d[1], d[2]) for o, c, d in zip(self.offsets, MOVE_COST, MOVES)]
 
-    def with_free(self, nodes):
-        """Copy of this grid where the given flat nodes are forced free (coarse start/goal)."""
-        out = object.__new__(SearchGrid)
-        for name in self.__slots__:
-            setattr(out, name, getattr(self, name))
-        b = bytearray(self.blk)
-        for n in nodes:
-            b[n] = 0
-        out.blk = bytes(b)
-        out.arr = np.frombuffer(out.blk, dtype=np.uint8)
-        return out
-
     # -- index arithmetic (local padded coordinates) -------------------------------
     def node(self, cell):
         """Flat node of a *global* cell index (at this grid's level)."""
@@ -121,18 +109,6 @@ class SearchGrid:
         x, r = divmod(n, self.sx)
         y, z = divmod(r, self.sy)
         return (x - 1 + self.offset[0], y - 1 + self.offset[1], z - 1 + self.offset[2])
-
-    def xyz(self, n):
-        """Padded local coordinates of a flat node."""
-        x, r = divmod(n, self.sx)
-        y, z = divmod(r, self.sy)
-        return x, y, z
-
-    def contains_cell(self, cell):
-        return all(0 <= int(c) - o < s for c, o, s in zip(cell, self.offset, self.shape))
-
-    def is_blocked_node(self, n):
-        return self.blk[n] != 0
 
     def allowed_moves(self, n):
         """The 26 booleans 'move i (see MOVES) from node n is allowed' (no corner cutting)."""

@@ -129,3 +129,17 @@ def test_reference_integer_and_fraction_versions_agree(rng):
         d = [2 * int(cb - ca) for ca, cb in zip(a, b)]
         for v in itertools.product(range(-1, 7), repeat=3):
             assert _touches_centres(p0, d, v) == (v in exact)
+
+
+def test_make_visible_fn_padded_and_unpadded(rng):
+    occ = random_grid(rng, (9, 8, 7), 0.2)
+    sg = SearchGrid(occ)
+    vp = los.make_visible_fn(sg, padded=True)
+    vu = los.make_visible_fn(sg, padded=False)
+    free = np.argwhere(~occ)
+    for _ in range(300):
+        a = free[rng.integers(len(free))]
+        b = free[rng.integers(len(free))]
+        ref = ref_visible_cells(occ, a, b)
+        assert vu(*[int(v) for v in a], *[int(v) for v in b]) == ref
+        assert vp(*[int(v) + 1 for v in a], *[int(v) + 1 for v in b]) == ref

@@ -140,6 +140,31 @@ def test_hlt_escapes_from_a_nook():
     occ[21, 21, 25:30] = False
     g = OccupancyGrid(occ)
     s, t = (25, 24, 25), (60, 60, 60)
-    r = hlt_star(g, s, t)
+    r = hlt_star(g, s, t, detour_ratio=3.0)  # the tunnel is a detour: no flat look here
     assert r.found and ref_path_valid(occ, r.path)
     assert r.extra["top_level"] >= 1 and not r.extra["flat_search"]
+
+
+def test_hierarchy_levels_are_sound_and_lazy():
+    """Every allowed lattice move is a visible fine segment; levels are built on first use."""
+    from los_reference import ref_visible_cells
+
+    from planner_pkg.hierarchy import Hierarchy
+    from planner_pkg.search_grid import MOVES
+    rng = np.random.default_rng(3)
+    occ = rng.random((20, 17, 15)) < 0.06
+    h = Hierarchy(occ, cluster_size=2, levels=2)
+    assert h.lattice == {} and h.build_time == 0
+    lv = h.level(1)
+    assert set(h.lattice) == {1} and 0.0 < lv.connectivity <= 1.0
+    checked = 0
+    for c in zip(*np.nonzero(lv.free)):
+        m = lv.mask[lv.node(c)]
+        for i, d in enumerate(MOVES):
+            if m >> i & 1:
+                a = tuple(int(v) * 2 for v in c)
+                b = tuple((int(v) + dv) * 2 for v, dv in zip(c, d))
+                assert ref_visible_cells(occ, a, b)
+                checked += 1
+    assert checked > 1000
+    assert set(h.build_all().lattice) == {1, 2}
