@@ -7,6 +7,9 @@
   <maintainer email="maintainers@quadrotor-nmpc.dev">Quadrotor NMPC maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Python headers for the optional compiled line-of-sight kernel (setup.py; pure Python without) -->
+  <build_depend>python3-dev</build_depend>
+
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

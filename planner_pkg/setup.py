@@ -1,20 +1,47 @@
+import sys
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
+from setuptools.command.build_ext import build_ext
 
 package_name = 'planner_pkg'
+
+
+class OptionalBuildExt(build_ext):
+    """Build the line-of-sight kernel if a C compiler and the Python headers are there;
+    otherwise log it and install the package without it (pure-Python line of sight)."""
+
+    def run(self):
+        try:
+            super().run()
+        except Exception as e:  # no compiler at all (setuptools/distutils raise various types)
+            self._skip(e)
+
+    def build_extension(self, ext):
+        try:
+            super().build_extension(ext)
+        except Exception as e:  # compiler or headers missing, compile error
+            self._skip(e)
+
+    @staticmethod
+    def _skip(e):
+        print(f'planner_pkg: compiled line-of-sight kernel not built ({e}); '
+              'the pure-Python line of sight will be used', file=sys.stderr)
+
 
 setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
+    ext_modules=[Extension('planner_pkg._los', ['planner_pkg/_los.c'], extra_compile_args=['-O2'])],
+    cmdclass={'build_ext': OptionalBuildExt},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='Quadrotor NMPC maintainers',
     maintainer_email='maintainers@quadrotor-nmpc.dev',
     license='Apache-2.0',

@@ -29,13 +29,17 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))  # run from a source checkout without installing
+try:  # the built package (with its compiled line-of-sight kernel, if built) ...
+    import planner_pkg  # noqa: F401
+except ImportError:  # ... else the source checkout (pure-Python line of sight)
+    sys.path.insert(0, str(HERE.parent))
 
+import planner_pkg  # noqa: E402
 from planner_pkg.errors import PlanningError, PlanningTimeoutError  # noqa: E402
 from planner_pkg.grid import OccupancyGrid  # noqa: E402
 from planner_pkg.hierarchy import get_hierarchy  # noqa: E402
 from planner_pkg.hlt_star import HLTParams, get_fine_grid  # noqa: E402
-from planner_pkg.line_of_sight import visible  # noqa: E402
+from planner_pkg.line_of_sight import BACKEND, visible  # noqa: E402
 from planner_pkg.planner import plan  # noqa: E402
 from planner_pkg.warframe import load_scenarios, sample_scenarios  # noqa: E402
 
@@ -133,7 +137,9 @@ def main(argv=None):
     args.out.mkdir(parents=True, exist_ok=True)
     stamp = time.strftime("%Y%m%d-%H%M%S")
     all_rows, summary = [], {"args": {k: str(v) for k, v in vars(args).items()}, "hlt_params": hp,
-                             "maps": {}}
+                             "line_of_sight_backend": BACKEND, "maps": {}}
+    print(f"planner_pkg from {Path(planner_pkg.__file__).parent}; line-of-sight backend: {BACKEND} "
+          "(PLANNER_PKG_PURE_PYTHON=1 forces python)")
     for name in [m for m in args.maps.split(",") if m]:
         t = time.perf_counter()
         grid = OccupancyGrid.from_3dmap(args.warframe_dir / f"{name}.3dmap")

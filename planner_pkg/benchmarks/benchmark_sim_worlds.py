@@ -18,10 +18,14 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))  # run from a source checkout without installing
+try:  # the built package (with its compiled line-of-sight kernel, if built) ...
+    import planner_pkg  # noqa: F401
+except ImportError:  # ... else the source checkout (pure-Python line of sight)
+    sys.path.insert(0, str(HERE.parent))
 
 from planner_pkg.errors import PlanningError, PlanningTimeoutError  # noqa: E402
 from planner_pkg.grid import OccupancyGrid  # noqa: E402
+from planner_pkg.line_of_sight import BACKEND  # noqa: E402
 from planner_pkg.planner import ALGORITHMS, plan  # noqa: E402
 from planner_pkg.segment_check import path_free  # noqa: E402
 from sim_pkg.worlds import load_world  # noqa: E402
@@ -50,6 +54,7 @@ def main(argv=None):
     ap.add_argument('--out', type=Path, default=HERE / 'results')
     args = ap.parse_args(argv)
     report = {}
+    print(f'line-of-sight backend: {BACKEND}')
     for name in args.worlds.split(','):
         world = load_world(name)
         t = time.perf_counter()
@@ -103,7 +108,8 @@ def main(argv=None):
         report[name] = summary
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / 'benchmark_sim_worlds.json'
-    path.write_text(json.dumps({'args': {k: str(v) for k, v in vars(args).items()}, 'worlds': report},
+    path.write_text(json.dumps({'args': {k: str(v) for k, v in vars(args).items()},
+                                'line_of_sight_backend': BACKEND, 'worlds': report},
                                indent=1))
     print(f'\nwrote {path}')
 

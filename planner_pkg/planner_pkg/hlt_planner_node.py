@@ -22,6 +22,7 @@ from std_msgs.msg import Header
 from msgs_pkg.msg import PlannerStatus
 from planner_pkg import errors
 from planner_pkg.grid import OccupancyGrid
+from planner_pkg.line_of_sight import BACKEND as LOS_BACKEND
 from planner_pkg.occupancy_map import ObstacleMap
 from planner_pkg.planner import ALGORITHMS, plan
 from sim_pkg.node_main import run_node
@@ -104,7 +105,8 @@ class HltPlannerNode(Node):
             self.goal = np.asarray(self.p['goal'], dtype=float)
         self.get_logger().info(
             f"{self.p['algorithm']} at {self.p['resolution']} m, d_safe {self.p['d_safe']} m; map "
-            f"from {'world ' + self.p['world'] if self.p['world'] else 'map_cloud/obstacles'}")
+            f"from {'world ' + self.p['world'] if self.p['world'] else 'map_cloud/obstacles'}; "
+            f"line of sight: {LOS_BACKEND}")
 
     # --- map ---------------------------------------------------------------------------------
     def _new_map(self, lo, hi) -> ObstacleMap:

@@ -14,13 +14,29 @@ Walking the sorted crossings cell by cell visits every voxel the segment passes 
 at a crossing shared by 2 (3) axes the segment touches all 4 (8) voxels around that
 edge (corner), and the ones the walk skips are checked explicitly.
 
-Two implementations of the same walk: a scalar integer stepper (fast for short segments,
-no numpy call overhead) and a numpy one (argsort of the crossing keys + cumulative sum
-of flat-index steps; fast for long segments).  Both run on a ``SearchGrid`` (padded flat
-bytes), with flat node indices or padded local coordinates; ``make_visible_fn`` binds the
-dispatch between them to one grid.
+Implementations of the same walk: a scalar integer stepper (fast for short segments,
+no numpy call overhead), a numpy one (argsort of the crossing keys + cumulative sum of
+flat-index steps; fast for long segments), and an optional compiled copy of the scalar
+stepper (``_los.c``, built as the extension ``planner_pkg._los``; 6-18x faster per call,
+for segments of up to 4-64 cells per axis on Complex, the gain growing with length).  All run
+on a ``SearchGrid`` (padded flat bytes), with flat node indices or padded coordinates.
+``make_visible_fn`` returns the fastest one available; the pure-Python pair is the
+reference, and setting the environment variable ``PLANNER_PKG_PURE_PYTHON=1`` before the
+import disables the compiled kernel (for comparisons).
 """
+import os
+
 import numpy as np
+
+try:  # optional compiled kernel (see module docstring)
+    from ._los import visible as _visible_c
+except ImportError:  # not built: pure Python
+    _visible_c = None
+if os.environ.get("PLANNER_PKG_PURE_PYTHON"):
+    _visible_c = None
+
+#: which line-of-sight implementation the planners use: 'c' or 'python'
+BACKEND = "python" if _visible_c is None else "c"
 
 #: segments with more plane crossings than this use the numpy walk
 NUMPY_MIN_CROSSINGS = 150  # measured crossover: scalar ~0.3 us/crossing, numpy ~45 us flat
@@ -162,11 +178,19 @@ def _visible_numpy(arr, sx, sy, x0, y0, z0, x1, y1, z1):
 
 
 def make_visible_fn(grid, padded=True):
-    """``vis(x0, y0, z0, x1, y1, z1) -> bool`` bound to a SearchGrid.
+    """Fastest available ``vis(x0, y0, z0, x1, y1, z1) -> bool`` bound to a SearchGrid.
 
     Coordinates are padded local ones (``padded=True``) or unpadded cells (adds 1).
     """
     blk, arr, sx, sy = grid.blk, grid.arr, grid.sx, grid.sy
+    if _visible_c is not None:
+        if padded:
+            def vis(x0, y0, z0, x1, y1, z1):
+                return _visible_c(blk, sx, sy, x0, y0, z0, x1, y1, z1)
+        else:
+            def vis(x0, y0, z0, x1, y1, z1):
+                return _visible_c(blk, sx, sy, x0 + 1, y0 + 1, z0 + 1, x1 + 1, y1 + 1, z1 + 1)
+        return vis
     o = 0 if padded else 1
 
     def vis(x0, y0, z0, x1, y1, z1):
@@ -184,6 +208,8 @@ def visible(grid, n0, n1):
     y0, z0 = divmod(r, sy)
     x1, r = divmod(n1, sx)
     y1, z1 = divmod(r, sy)
+    if _visible_c is not None:
+        return _visible_c(grid.blk, sx, sy, x0, y0, z0, x1, y1, z1)
     n = abs(x1 - x0) + abs(y1 - y0) + abs(z1 - z0)
     if n > NUMPY_MIN_CROSSINGS:
         return _visible_numpy(grid.arr, sx, sy, x0, y0, z0, x1, y1, z1)

@@ -131,6 +131,59 @@ def test_reference_integer_and_fraction_versions_agree(rng):
             assert _touches_centres(p0, d, v) == (v in exact)
 
 
+def test_compiled_kernel_matches_python_reference(rng):
+    """The optional C kernel (planner_pkg._los) equals the pure-Python walk and the reference."""
+    try:
+        from planner_pkg import _los
+    except ImportError:
+        pytest.skip("compiled kernel planner_pkg._los not built (pure-Python line of sight in use)")
+    n = 0
+    for _ in range(60):
+        occ = random_grid(rng)
+        sg = SearchGrid(occ)
+        free = np.argwhere(~occ)
+        if len(free) < 2:
+            continue
+        for _ in range(10):
+            a = free[rng.integers(len(free))]
+            for b in [tuple(free[rng.integers(len(free))])] + _special_targets(rng, a, occ.shape):
+                pa, pb = [int(v) + 1 for v in a], [int(v) + 1 for v in b]
+                c = _los.visible(sg.blk, sg.sx, sg.sy, *pa, *pb)
+                assert c == los._visible_scalar(sg.blk, sg.sx, sg.sy, *pa, *pb) == \
+                    ref_visible_cells(occ, a, b), (occ.shape, a, b)
+                n += 1
+    assert n > 2000
+    # memory safety: any cell of the segment's box outside the buffer is refused
+    for bad in [(0, 0, 0, 10 ** 6, 0, 0), (-1, 1, 1, 1, 1, 1), (1, 1, 1, 1, 1, -1),
+                (1, 1, 1, sg.pshape[0] - 1, sg.pshape[1] - 1, sg.pshape[2])]:
+        with pytest.raises(IndexError):
+            _los.visible(sg.blk, sg.sx, sg.sy, *bad)
+    with pytest.raises(TypeError):
+        _los.visible(bytearray(sg.blk), sg.sx, sg.sy, 1, 1, 1, 1, 1, 1)
+
+
+def test_compiled_kernel_matches_numpy_walk_on_a_warframe_map(load_map, rng):
+    """Long segments on a real map (large integer keys, many edge/corner crossings)."""
+    try:
+        from planner_pkg import _los
+    except ImportError:
+        pytest.skip("compiled kernel planner_pkg._los not built (pure-Python line of sight in use)")
+    grid = load_map("Complex")
+    sg = SearchGrid(grid.blocked)
+    free = np.argwhere(~grid.blocked)
+    seen = set()
+    for _ in range(600):
+        a, b = (free[i] + 1 for i in rng.integers(len(free), size=2))
+        if rng.random() < 0.3:  # an exact diagonal from a: edge/corner crossings all the way
+            d = np.array(MOVES[int(rng.integers(len(MOVES)))])
+            b = np.clip(a + d * int(rng.integers(5, 150)), 1, np.array(sg.shape))
+        pa, pb = [int(v) for v in a], [int(v) for v in b]
+        c = _los.visible(sg.blk, sg.sx, sg.sy, *pa, *pb)
+        assert c == los._visible_numpy(sg.arr, sg.sx, sg.sy, *pa, *pb), (pa, pb)
+        seen.add(c)
+    assert seen == {True, False}
+
+
 def test_make_visible_fn_padded_and_unpadded(rng):
     occ = random_grid(rng, (9, 8, 7), 0.2)
     sg = SearchGrid(occ)
