@@ -29,8 +29,8 @@ Query (start s, goal g: fine cells)
    levels (0 = fine grid), restricted to a corridor -- the coarser cells the current
    path passes through, dilated by ``corridor_radius``.  A refinement that fails or is
    longer is discarded (the current path is valid), so no widening is needed.  Measured
-   on Complex and DA1 (refining level 1): paths 0.2-0.3 % shorter for 70-130 % more
-   time, hence off by default.
+   on Complex and DA1 (refining level 1, 200 scenarios): mean length / Lazy Theta* 0.14 %
+   and 0.31 % lower for 75-140 % more median time, hence off by default.
 4. Smoothing on the fine grid: ``prune`` (line-of-sight shortcuts over the waypoints,
    removes redundant ones), then ``tauten`` (moves every bend onto the obstacle it wraps:
    bisection towards the chord, then a 26-direction pattern search), accepting only
