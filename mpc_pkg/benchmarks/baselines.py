@@ -4,8 +4,8 @@
     to convergence by IPOPT with its exact Hessian, cold-started (hover at x0) every step.
 (b) DoMpcBaseline: do-mpc 5.1.2 (benchmark-only dependency). Configured explicitly because
     do-mpc 5.1.2 drops its default solver options (its `{...}.update(...)` returns None) and does
-    not shift its warm start: both are done here. Its soft constraints have a linear penalty on
-    one slack per constraint (the NMPC: linear + quadratic on one slack per group and stage).
+    not shift its warm start: both are done here. It solves the NMPC's OCP exactly (its own soft
+    constraints would not: see the class).
 
 Both return mpc_pkg.nmpc.NmpcResult, so the closed-loop runner treats every set-up alike.
 """
@@ -18,7 +18,7 @@ import numpy as np
 
 from mpc_pkg.nmpc import NmpcResult, aligned_yaw, nearest_points
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
-from mpc_pkg.ocp import DIST_EPS, NX, Ocp
+from mpc_pkg.ocp import DIST_EPS, NS, NX, SLACK_MAX, Ocp
 from sim_pkg.quadrotor_model import QuadrotorParams, casadi_backend, rk4_step
 
 IPOPT_QUIET = {'ipopt.print_level': 0, 'ipopt.sb': 'yes', 'print_time': False}
@@ -68,20 +68,33 @@ class IpoptBaseline:
 
 
 class DoMpcBaseline:
-    """do-mpc 5.1.2 MPC on a discrete model (the same RK4 prediction), IPOPT exact Hessian."""
+    """do-mpc 5.1.2 MPC on a discrete model (the same RK4 prediction), IPOPT exact Hessian, on
+    exactly the OCP of mpc_pkg.ocp.
+
+    do-mpc's own soft constraints would change the problem: they are imposed on x_0..x_N-1 (not
+    x_1..x_N) and penalise one slack per constraint row linearly (the NMPC: one slack per group
+    and stage, linear + quadratic). So the NMPC's slacks s_k are do-mpc inputs next to du_k, and
+    the soft bounds are hard do-mpc constraints on the predicted next state F(x_k, du_k) = x_k+1
+    relaxed by s_k, as in mpc_pkg.ocp; the state and input bounds are mpc_pkg.ocp's boxes."""
 
     def __init__(self, config: NmpcConfig, params: QuadrotorParams = QuadrotorParams()) -> None:
         import do_mpc
         self.config, self.params, self.u_eq = config, params, params.hover_thrust
         c, n, k = config, config.horizon, config.n_obstacles
+        ocp = Ocp(config, params)
         model = do_mpc.model.Model('discrete', 'SX')
-        x = model.set_variable('_x', 'x', (NX, 1))
-        du = model.set_variable('_u', 'du', (4, 1))
-        x_ref = model.set_variable('_tvp', 'x_ref', (NX, 1))
-        obs = model.set_variable('_tvp', 'obs', (3 * k, 1))
-        model.set_rhs('x', rk4_step(x, self.u_eq + du, c.dt, params, c.rk4_steps,
-                                    casadi_backend()))
+        model.set_variable('_x', 'x', (NX, 1))
+        model.set_variable('_u', 'du', (4, 1))
+        model.set_variable('_u', 's', (NS, 1))                    # relaxes stage k + 1
+        model.set_variable('_tvp', 'x_ref', (NX, 1))              # reference of stage k
+        model.set_variable('_tvp', 'x_ref_next', (NX, 1))         # ... of stage k + 1
+        model.set_variable('_tvp', 'obs', (3 * k, 1))
+        model.set_rhs('x', self._predict(model.x['x'], model.u['du']))
         model.setup()
+        # setup() makes new symbols: every later expression is written in those
+        x, du, s = model.x['x'], model.u['du'], model.u['s']
+        x_ref, x_ref_next, obs = model.tvp['x_ref'], model.tvp['x_ref_next'], model.tvp['obs']
+        x_next = self._predict(x, du)
         mpc = do_mpc.controller.MPC(model)
         mpc.settings.n_horizon = n
         mpc.settings.t_step = c.dt
@@ -92,27 +105,33 @@ class DoMpcBaseline:
                                                         'expand': True})
         q, r = ca.DM(c.q_diag), ca.DM(c.r_diag)
         tracking = ca.dot(q, (x - x_ref) ** 2)
+        slack = c.slack_weight_linear * ca.sum1(s) + c.slack_weight_quadratic * ca.sumsqr(s)
         # lterm at stages 0..N-1 (the x_0 term is a constant: x_0 is fixed), mterm at N
-        mpc.set_objective(lterm=tracking + ca.dot(r, du ** 2), mterm=tracking)
-        lo, hi = -np.full((NX, 1), np.inf), np.full((NX, 1), np.inf)
-        lo[6:8], hi[6:8] = -c.euler_max, c.euler_max
-        mpc.bounds['lower', '_x', 'x'] = lo
-        mpc.bounds['upper', '_x', 'x'] = hi
+        mpc.set_objective(lterm=tracking + ca.dot(r, du ** 2) + slack, mterm=tracking)
+        x_lo, x_hi = ocp.lbw[ocp.layout.x_index[1]], ocp.ubw[ocp.layout.x_index[1]]
+        mpc.bounds['lower', '_x', 'x'] = x_lo.reshape(-1, 1)
+        mpc.bounds['upper', '_x', 'x'] = x_hi.reshape(-1, 1)
         mpc.bounds['lower', '_u', 'du'] = -c.du_max * np.ones((4, 1))
         mpc.bounds['upper', '_u', 'du'] = c.du_max * np.ones((4, 1))
-        err = x[0:3] - x_ref[0:3]
-        soft = dict(soft_constraint=True, penalty_term_cons=c.slack_weight_linear)
-        for name, expr, bound in (('err', err, c.tracking_error_max), ('v', x[3:6], c.v_max),
-                                  ('w', x[9:12], c.omega_max)):
-            mpc.set_nl_cons(f'{name}_hi', expr, ub=bound, **soft)
-            mpc.set_nl_cons(f'{name}_lo', -expr, ub=bound, **soft)
-        dist = ca.vertcat(*[ca.sqrt(ca.sumsqr(x[0:3] - obs[3 * j:3 * j + 3]) + DIST_EPS)
+        mpc.bounds['lower', '_u', 's'] = np.zeros((NS, 1))
+        mpc.bounds['upper', '_u', 's'] = SLACK_MAX * np.ones((NS, 1))
+        err = x_next[0:3] - x_ref_next[0:3]
+        for i, (name, value, bound) in enumerate((('err', err, c.tracking_error_max),
+                                                  ('v', x_next[3:6], c.v_max),
+                                                  ('w', x_next[9:12], c.omega_max))):
+            mpc.set_nl_cons(f'{name}_hi', value - s[i], ub=bound)
+            mpc.set_nl_cons(f'{name}_lo', -value - s[i], ub=bound)
+        dist = ca.vertcat(*[ca.sqrt(ca.sumsqr(x_next[0:3] - obs[3 * j:3 * j + 3]) + DIST_EPS)
                             for j in range(k)])
-        mpc.set_nl_cons('obstacles', c.d_safe - dist, ub=0.0, **soft)
+        mpc.set_nl_cons('obstacles', c.d_safe - dist - s[3], ub=0.0)
         self._tvp = mpc.get_tvp_template()
         mpc.set_tvp_fun(lambda t_now: self._tvp)
         mpc.setup()
         self.mpc, self._started = mpc, False
+
+    def _predict(self, x, du):
+        c = self.config
+        return rk4_step(x, self.u_eq + du, c.dt, self.params, c.rk4_steps, casadi_backend())
 
     def reset(self) -> None:
         self._started = False
@@ -121,6 +140,7 @@ class DoMpcBaseline:
         n = self.config.horizon
         for stage in range(n + 1):          # stage 0 is x_0 (fixed): reuse stage 1's reference
             self._tvp['_tvp', stage, 'x_ref'] = x_ref[max(stage - 1, 0)]
+            self._tvp['_tvp', stage, 'x_ref_next'] = x_ref[min(stage, n - 1)]
             self._tvp['_tvp', stage, 'obs'] = obstacles.reshape(-1)
 
     def _shift_warm_start(self) -> None:
@@ -137,18 +157,16 @@ class DoMpcBaseline:
         self._fill_tvp(x_ref, nearest_points(x0[:3], obstacles, self.config.n_obstacles))
         if not self._started:
             self.mpc.x0 = x0
-            self.mpc.u0 = np.zeros(4)
+            self.mpc.u0 = np.zeros(4 + NS)
             self.mpc.set_initial_guess()
             self._started = True
         else:
             self._shift_warm_start()
-        du = np.asarray(self.mpc.make_step(x0.reshape(-1, 1))).reshape(-1)
-        stats = self.mpc.solver_stats
-        eps = [float(v) for stage in self.mpc.opt_x_num['_eps'] for scen in stage
-               for v in np.asarray(scen).reshape(-1)]
-        max_slack = max(eps, default=0.0)
-        states = np.array([np.asarray(self.mpc.opt_x_num['_x', i, 0, -1]).reshape(-1)
-                           for i in range(self.config.horizon + 1)])
+        self.mpc.make_step(x0.reshape(-1, 1))
+        stats, ox, n = self.mpc.solver_stats, self.mpc.opt_x_num, self.config.horizon
+        du = np.asarray(ox['_u', 0, 0, 'du']).reshape(-1)
+        max_slack = max(float(np.max(ox['_u', i, 0, 's'])) for i in range(n))
+        states = np.array([np.asarray(ox['_x', i, 0, -1]).reshape(-1) for i in range(n + 1)])
         # cost: not read back from do-mpc (its objective also holds the slack penalty)
         return _result(self.config, self.u_eq, du, stats['success'], start, stats['iter_count'],
                        0.0, max_slack, states)
