@@ -2,8 +2,8 @@
 
 Compiling the SQP step takes about a minute, so it is done once per problem: the shared object
 is stored as <cache_dir>/<name>_<hash>.so, where the hash covers the problem settings, the model
-parameters, the source of the modules that build the problem, the CasADi version and the compiler
-flags. A warm start only loads the file (well under a second).
+parameters, the source of the modules that build the problem, the CasADi version, the compiler
+flags and the host CPU. A warm start only loads the file (well under a second).
 """
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import hashlib
 import json
 import logging
 import os
+import platform
 import re
 import shutil
 import subprocess
@@ -26,14 +27,27 @@ _HPIPM_MODES = {'speed_abs': 0, 'speed': 1, 'balance': 2, 'robust': 3}   # enum 
 
 
 def cache_key(settings: dict, source_files: list[str]) -> str:
-    """Hex digest of the settings (JSON-able), the given source files and the toolchain."""
+    """Hex digest of the settings (JSON-able), the given source files, the toolchain and the
+    host CPU (code built with -march=native must not be loaded on another CPU from a shared
+    cache directory)."""
     h = hashlib.sha256()
     h.update(json.dumps(settings, sort_keys=True, default=str).encode())
     for path in sorted(source_files):
         h.update(Path(path).read_bytes())
     h.update(ca.__version__.encode())
     h.update(_casadi_dir().encode())
+    h.update(_host_cpu().encode())
     return h.hexdigest()[:20]
+
+
+def _host_cpu() -> str:
+    """The CPU model and its instruction-set flags (Linux /proc/cpuinfo; else the platform)."""
+    try:
+        lines = Path('/proc/cpuinfo').read_text().splitlines()
+    except OSError:
+        return platform.machine() + platform.processor()
+    keep = [ln for ln in lines if ln.split(':')[0].strip() in ('model name', 'flags')]
+    return '\n'.join(sorted(set(keep)))
 
 
 def load_or_build(name: str, key: str, cache_dir: Path, build: Callable[[], ca.Function],
