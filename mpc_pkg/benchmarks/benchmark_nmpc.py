@@ -111,7 +111,8 @@ def breakdown(cache: str, scenario, steps) -> dict:
     key = codegen.cache_key(dict(CONFIG.problem_dict(), part='linearization'),
                             [ocp_module.__file__, quadrotor_model.__file__])
     lin, _ = codegen.load_or_build('nmpc_linearization', key, ctl.config.cache_path,
-                                   lambda: ocp.linearization, CONFIG.hpipm_mode)
+                                   lambda: ocp.linearization, CONFIG.hpipm_mode,
+                                   CONFIG.compiler_flags)
     lin_ms = []
     for w, _x0, p in calls:
         t0 = time.thread_time()

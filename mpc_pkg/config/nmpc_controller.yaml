@@ -13,7 +13,7 @@
     tracking_error_max: 2.5       # [m] per axis
     euler_max: 1.2                # [rad] roll and pitch
     d_safe: 1.0                   # [m]
-    n_obstacles: 8                # k nearest obstacle points
+    n_obstacles: 6                # k nearest obstacle points
     sqp_iterations: 1             # 1 = real-time iteration
     compiled: true                # compiled solver, cached under cache_dir
     cache_dir: ''                 # '' = ~/.cache/quadrotor_nmpc

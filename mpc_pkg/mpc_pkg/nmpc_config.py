@@ -32,7 +32,8 @@ def default_cache_dir() -> Path:
 @dataclass(frozen=True)
 class NmpcConfig:
     """OCP and solver settings. Defaults: the paper's Table 1 plus the solver set-up measured in
-    mpc_pkg/benchmarks (real-time iteration, compiled, hpipm speed_abs)."""
+    mpc_pkg/benchmarks (real-time iteration, compiled with -O3 -march=native, hpipm speed_abs,
+    QP tolerance 1e-4, k = 6 obstacle points)."""
 
     horizon: int = 25                      # N_p = N_c, shooting intervals [-]
     dt: float = 0.05                       # interval length [s]
@@ -46,7 +47,7 @@ class NmpcConfig:
     euler_max: float = 1.2                 # |phi|, |theta| <= this, hard (W singular at
                                            # theta = pi/2) [rad]
     d_safe: float = 1.0                    # ||p - o_j|| >= d_safe, soft [m]
-    n_obstacles: int = 8                   # k nearest obstacle points used per solve [-]
+    n_obstacles: int = 6                   # k nearest obstacle points used per solve [-]
     slack_weight_linear: float = 1.0e3     # exact (L1) part of the slack penalty [-]
     slack_weight_quadratic: float = 1.0e3  # quadratic part of the slack penalty [-]
     slack_tolerance: float = 1.0e-3        # max slack above this reports SLACK_ACTIVE
@@ -55,11 +56,13 @@ class NmpcConfig:
     hpipm_mode: str = 'speed_abs'          # hpipm 'speed_abs' | 'speed' | 'balance' | 'robust'
     hpipm_iter_max: int = 50               # interior-point iterations per QP [-]
     hpipm_mu0: float = 1.0e2               # initial barrier parameter [-]
-    hpipm_tolerance: float = 1.0e-5        # QP residual tolerances (stationarity, equality,
-                                           # inequality, complementarity) [-]
+    hpipm_tolerance: float = 1.0e-4        # QP residual tolerances (stationarity, equality,
+                                           # inequality, complementarity; speed_abs exits on
+                                           # the complementarity one alone) [-]
     compiled: bool = True                  # C code of the linearisation, cached on disk (gcc)
     cache_dir: str = ''                    # '' = default_cache_dir()
-    compiler_flags: tuple = ('-O2',)       # gcc flags for the compiled mode
+    compiler_flags: tuple = ('-O3', '-march=native')   # gcc flags for the compiled mode (the
+                                           # cache key includes the host CPU)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, 'q_diag', tuple(float(q) for q in self.q_diag))

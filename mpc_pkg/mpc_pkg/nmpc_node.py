@@ -44,7 +44,7 @@ _DEFAULTS = {
     'tracking_error_max': (2.5, '|p - p_ref| bound per axis [m]'),
     'euler_max': (1.2, '|roll|, |pitch| bound [rad]'),
     'd_safe': (1.0, 'safe distance to obstacle points [m]'),
-    'n_obstacles': (8, 'k nearest obstacle points in the OCP [-]'),
+    'n_obstacles': (6, 'k nearest obstacle points in the OCP [-]'),
     'sqp_iterations': (1, 'SQP iterations per step; 1 = real-time iteration'),
     'compiled': (True, 'use the compiled, disk-cached solver (gcc on first use)'),
     'cache_dir': ('', 'compiled solver cache; empty = ~/.cache/quadrotor_nmpc'),
