@@ -40,6 +40,9 @@ SETUPS = {
     # the chosen one: one Gauss-Newton SQP iteration per step (RTI), compiled, hpipm speed_abs
     'rti_compiled': lambda cache: NmpcController(NmpcConfig(cache_dir=cache)),
     'rti_uncompiled': lambda cache: NmpcController(NmpcConfig(compiled=False)),
+    # the same with a second iteration on the steps whose first step max |dw| >= 0.05
+    'rti2_compiled': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, sqp_iterations=2,
+                                                             sqp_step_tolerance=0.05)),
     # the same SQP run to convergence (|step| < 1e-4, at most 10 iterations), compiled
     'sqp_compiled': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, sqp_iterations=10)),
     'ipopt_exact': lambda cache: IpoptBaseline(NmpcConfig(compiled=False)),
