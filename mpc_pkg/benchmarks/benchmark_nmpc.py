@@ -40,6 +40,9 @@ SETUPS = {
     # the chosen one: one Gauss-Newton SQP iteration per step (RTI), compiled, hpipm speed_abs
     'rti_compiled': lambda cache: NmpcController(NmpcConfig(cache_dir=cache)),
     'rti_uncompiled': lambda cache: NmpcController(NmpcConfig(compiled=False)),
+    # the same with a second iteration on the steps whose first step max |dw| >= 0.05
+    'rti2_compiled': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, sqp_iterations=2,
+                                                             sqp_step_tolerance=0.05)),
     # the same SQP run to convergence (|step| < 1e-4, at most 10 iterations), compiled
     'sqp_compiled': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, sqp_iterations=10)),
     'ipopt_exact': lambda cache: IpoptBaseline(NmpcConfig(compiled=False)),
@@ -111,7 +114,8 @@ def breakdown(cache: str, scenario, steps) -> dict:
     key = codegen.cache_key(dict(CONFIG.problem_dict(), part='linearization'),
                             [ocp_module.__file__, quadrotor_model.__file__])
     lin, _ = codegen.load_or_build('nmpc_linearization', key, ctl.config.cache_path,
-                                   lambda: ocp.linearization, CONFIG.hpipm_mode)
+                                   lambda: ocp.linearization, CONFIG.hpipm_mode,
+                                   CONFIG.compiler_flags)
     lin_ms = []
     for w, _x0, p in calls:
         t0 = time.thread_time()
