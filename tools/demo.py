@@ -222,8 +222,10 @@ def summarise(flight: Flight, goal, bag: Path, wall: float, codes: dict) -> bool
               f'{np.linalg.norm(pos[-1] - goal):.2f} m)')
     print(f'  flight time           {t_end:.2f} s simulated, {wall:.1f} s wall '
           f'(wall / sim = {wall / max(t_end, 1e-9):.2f})')
-    print(f'  path length           planned {planned:.2f} m, flown {flown:.2f} m')
-    print(f'  min true clearance    {clearance:.3f} m; collisions {collisions}')
+    planned_text = f'{planned:.2f} m' if np.isfinite(planned) else '- (no planned path)'
+    print(f'  path length           planned {planned_text}, flown {flown:.2f} m')
+    clearance_text = f'{clearance:.3f} m' if np.isfinite(clearance) else '- (no obstacles)'
+    print(f'  min true clearance    {clearance_text}; collisions {collisions}')
     print(f'  max tracking error    x {np.abs(err[:, 0]).max():.3f}  y {np.abs(err[:, 1]).max():.3f}  '
           f'z {np.abs(err[:, 2]).max():.3f} m (bound 2.5)')
     print(f'  bounds                max |du| {du.max():.3f} N, |v| {v.max():.3f} m/s, |omega| '
