@@ -13,7 +13,7 @@ import time
 from typing import Optional
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped, Vector3
+from geometry_msgs.msg import Vector3
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
@@ -31,6 +31,7 @@ from planner_pkg.occupancy_map import ObstacleMap
 from planner_pkg.segment_check import segment_free
 from sim_pkg import frames
 from sim_pkg.node_main import run_node
+from sim_pkg.path_msg import path_from_points
 from sim_pkg.point_cloud import read_cloud
 from sim_pkg.quadrotor_model import QuadrotorParams
 
@@ -71,16 +72,6 @@ _DEFAULTS = {
 
 def _stamp_ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
-def _poses(points_enu: np.ndarray, header: Header) -> Path:
-    msg = Path(header=header)
-    for p in points_enu:
-        pose = PoseStamped(header=header)
-        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in p)
-        pose.pose.orientation.w = 1.0
-        msg.poses.append(pose)
-    return msg
 
 
 def _thin(points: np.ndarray, spacing: float) -> np.ndarray:
@@ -198,7 +189,7 @@ class NmpcNode(Node):
         self.goal = waypoints[-1]
         self.hold_position = None
         self.nmpc.reset()
-        self.reference_pub.publish(_poses(path.points[::4].tolist() + [path.points[-1].tolist()],
+        self.reference_pub.publish(path_from_points(path.points[::4].tolist() + [path.points[-1].tolist()],
                                           Header(stamp=self.last_stamp, frame_id=self.frame_id)))
         self.get_logger().info(
             f'new path: {len(waypoints)} waypoints, smoothed {path.length:.2f} m, '
@@ -306,7 +297,7 @@ class NmpcNode(Node):
             sqp_iterations=int(result.sqp_iterations), cost=float(result.cost),
             max_slack=float(result.max_slack), nearest_obstacle_distance=nearest,
             tracking_error=Vector3(x=float(err[0]), y=float(err[1]), z=float(err[2]))))
-        self.predicted_pub.publish(_poses(self.predicted, Header(stamp=header.stamp,
+        self.predicted_pub.publish(path_from_points(self.predicted, Header(stamp=header.stamp,
                                                                  frame_id=self.frame_id)))
 
     def _publish_command(self, thrust: np.ndarray, stamp) -> None:

@@ -26,6 +26,7 @@ from planner_pkg.line_of_sight import BACKEND as LOS_BACKEND
 from planner_pkg.occupancy_map import ObstacleMap
 from planner_pkg.planner import ALGORITHMS, plan
 from sim_pkg.node_main import run_node
+from sim_pkg.path_msg import path_from_points
 from sim_pkg.point_cloud import read_cloud
 from sim_pkg.worlds import WorldFormatError, load_world
 
@@ -239,13 +240,7 @@ class HltPlannerNode(Node):
         self.path = waypoints
         stamp = self.get_clock().now().to_msg()
         header = Header(stamp=stamp, frame_id=self.frame_id)
-        msg = Path(header=header)
-        for w in waypoints:
-            pose = PoseStamped(header=header)
-            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in w)
-            pose.pose.orientation.w = 1.0
-            msg.poses.append(pose)
-        self.path_pub.publish(msg)
+        self.path_pub.publish(path_from_points(waypoints, header))
         snapped = result.start_snapped or result.goal_snapped
         text = (f'{len(waypoints)} waypoints, {result.length:.2f} m, '
                 f'{1e3 * result.planning_time:.1f} ms, {result.expansions} expansions, '

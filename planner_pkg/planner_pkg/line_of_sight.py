@@ -201,19 +201,15 @@ def make_visible_fn(grid, padded=True):
 
 
 def visible(grid, n0, n1):
-    """Line of sight between two flat nodes of a SearchGrid."""
+    """Line of sight between two flat nodes of a SearchGrid (for one-off checks; searches
+    bind ``make_visible_fn`` once)."""
     sx = grid.sx
     sy = grid.sy
     x0, r = divmod(n0, sx)
     y0, z0 = divmod(r, sy)
     x1, r = divmod(n1, sx)
     y1, z1 = divmod(r, sy)
-    if _visible_c is not None:
-        return _visible_c(grid.blk, sx, sy, x0, y0, z0, x1, y1, z1)
-    n = abs(x1 - x0) + abs(y1 - y0) + abs(z1 - z0)
-    if n > NUMPY_MIN_CROSSINGS:
-        return _visible_numpy(grid.arr, sx, sy, x0, y0, z0, x1, y1, z1)
-    return _visible_scalar(grid.blk, sx, sy, x0, y0, z0, x1, y1, z1)
+    return make_visible_fn(grid)(x0, y0, z0, x1, y1, z1)
 
 
 def supercover(c0, c1):
