@@ -53,7 +53,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from sim_pkg.bag_format import adapt_offer_to_recorded_offers
 from sim_pkg.bag_reader import BagError, BagReader
-from sim_pkg.bag_ros import import_message_type, install_stop_handlers, qos_to_rclpy
+from sim_pkg.bag_ros import StopFlag, import_message_type, install_stop_handlers, qos_to_rclpy
 
 DEFAULT_CLOCK_HZ = 40.0
 
@@ -105,7 +105,7 @@ class BagPlayer(Node):
                                              ParameterDescriptor(description=doc)).value
                 for name, (value, doc) in defaults.items()}
 
-    def play(self, stop: threading.Event) -> int:
+    def play(self, stop: StopFlag) -> int:
         log = self.get_logger()
         reader = BagReader(self.bag)
         try:
@@ -113,7 +113,7 @@ class BagPlayer(Node):
         finally:
             reader.close()
 
-    def _play(self, reader: BagReader, stop: threading.Event, log) -> int:
+    def _play(self, reader: BagReader, stop: StopFlag, log) -> int:
         for warning in reader.warnings:
             log.warning(warning)
         infos = {t.name: t for t in reader.topics()}
@@ -168,7 +168,7 @@ class BagPlayer(Node):
     def _bag_time(self, now: float, t0: float, start: int) -> int:
         return start + int((now - t0) * self.rate * 1e9)
 
-    def _wait_until(self, due: float, t0: float, start: int, stop: threading.Event) -> bool:
+    def _wait_until(self, due: float, t0: float, start: int, stop: StopFlag) -> bool:
         while True:
             now = time.monotonic()
             if self._clock_pub is not None and now >= self._next_clock:
