@@ -176,11 +176,12 @@ def test_launched_stack_flies_under_a_namespace(monkeypatch, ros_node, procs):
                      ros_args=['-r', f'__ns:={namespace}'])
                for package, name, files, params, namespace in nodes]
     logs = lambda: '\n'.join(p.output() for p in started)  # noqa: E731
-    assert spin_until(ros_node, lambda: paths and len(thrusts) > 40, timeout=60.0), logs()
+    # GOAL_REACHED needs the follower at the end of the path and the vehicle at the goal: the
+    # launched stack has flown there (about 9 s of simulated time)
+    reached = lambda: any(s.status == MpcStatus.GOAL_REACHED for s in status)  # noqa: E731
+    assert spin_until(ros_node, lambda: paths and thrusts and reached(), timeout=90.0), logs()
     end = paths[-1].poses[-1].pose.position
     assert np.allclose([end.x, end.y, end.z], goal, atol=0.2)   # the launch argument's goal
     assert paths[-1].header.frame_id == 'map'
     assert clock, 'lockstep simulator publishes /clock'
-    moving = [s for s in status if s.status in (MpcStatus.OK, MpcStatus.SLACK_ACTIVE)]
-    assert moving, [s.message for s in status[-5:]]
     assert all(np.all(np.isfinite(t.thrust)) for t in thrusts)
