@@ -141,6 +141,8 @@ def test_sim_process_clouds_status_and_bad_commands(ros_node, procs):
             assert np.min(np.abs(ob.signed_distance(pts))) < 1e-4, f'{ob} missing from the cloud'
 
     pub = ros_node.create_publisher(RotorThrust, 'rotor_thrusts', 10)
+    # a message published before discovery matched the simulator's subscription is lost
+    assert spin_until(ros_node, lambda: pub.get_subscription_count() > 0, timeout=10.0)
     for _ in range(3):
         pub.publish(RotorThrust(thrust=[float('nan'), 1.0, 1.0, 1.0]))
         spin_until(ros_node, lambda: False, timeout=0.1)
