@@ -18,7 +18,7 @@ import numpy as np
 
 from mpc_pkg.nmpc import NmpcResult, aligned_yaw, nearest_points
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
-from mpc_pkg.ocp import DIST_EPS, NS, NX, SLACK_MAX, Ocp
+from mpc_pkg.ocp import DIST_EPS, N_SOFT_BOX, NX, SLACK_MAX, Ocp
 from sim_pkg.quadrotor_model import QuadrotorParams, casadi_backend, rk4_step
 
 IPOPT_QUIET = {'ipopt.print_level': 0, 'ipopt.sb': 'yes', 'print_time': False}
@@ -72,20 +72,21 @@ class DoMpcBaseline:
     exactly the OCP of mpc_pkg.ocp.
 
     do-mpc's own soft constraints would change the problem: they are imposed on x_0..x_N-1 (not
-    x_1..x_N) and penalise one slack per constraint row linearly (the NMPC: one slack per group
-    and stage, linear + quadratic). So the NMPC's slacks s_k are do-mpc inputs next to du_k, and
-    the soft bounds are hard do-mpc constraints on the predicted next state F(x_k, du_k) = x_k+1
-    relaxed by s_k, as in mpc_pkg.ocp; the state and input bounds are mpc_pkg.ocp's boxes."""
+    x_1..x_N) and penalise their slacks linearly only (the NMPC: linear + quadratic). So the
+    NMPC's slacks s_k (one per soft row) are do-mpc inputs next to du_k, and the soft bounds
+    are hard do-mpc constraints on the predicted next state F(x_k, du_k) = x_k+1 relaxed by s_k,
+    as in mpc_pkg.ocp; the state and input bounds are mpc_pkg.ocp's boxes."""
 
     def __init__(self, config: NmpcConfig, params: QuadrotorParams = QuadrotorParams()) -> None:
         import do_mpc
         self.config, self.params, self.u_eq = config, params, params.hover_thrust
         c, n, k = config, config.horizon, config.n_obstacles
         ocp = Ocp(config, params)
+        ns = ocp.layout.stage_slacks
         model = do_mpc.model.Model('discrete', 'SX')
         model.set_variable('_x', 'x', (NX, 1))
         model.set_variable('_u', 'du', (4, 1))
-        model.set_variable('_u', 's', (NS, 1))                    # relaxes stage k + 1
+        model.set_variable('_u', 's', (ns, 1))                    # relaxes stage k + 1
         model.set_variable('_tvp', 'x_ref', (NX, 1))              # reference of stage k
         model.set_variable('_tvp', 'x_ref_next', (NX, 1))         # ... of stage k + 1
         model.set_variable('_tvp', 'obs', (3 * k, 1))
@@ -113,17 +114,17 @@ class DoMpcBaseline:
         mpc.bounds['upper', '_x', 'x'] = x_hi.reshape(-1, 1)
         mpc.bounds['lower', '_u', 'du'] = -c.du_max * np.ones((4, 1))
         mpc.bounds['upper', '_u', 'du'] = c.du_max * np.ones((4, 1))
-        mpc.bounds['lower', '_u', 's'] = np.zeros((NS, 1))
-        mpc.bounds['upper', '_u', 's'] = SLACK_MAX * np.ones((NS, 1))
+        mpc.bounds['lower', '_u', 's'] = np.zeros((ns, 1))
+        mpc.bounds['upper', '_u', 's'] = SLACK_MAX * np.ones((ns, 1))
         err = x_next[0:3] - x_ref_next[0:3]
         for i, (name, value, bound) in enumerate((('err', err, c.tracking_error_max),
                                                   ('v', x_next[3:6], c.v_max),
                                                   ('w', x_next[9:12], c.omega_max))):
-            mpc.set_nl_cons(f'{name}_hi', value - s[i], ub=bound)
-            mpc.set_nl_cons(f'{name}_lo', -value - s[i], ub=bound)
+            mpc.set_nl_cons(f'{name}_hi', value - s[3 * i:3 * i + 3], ub=bound)
+            mpc.set_nl_cons(f'{name}_lo', -value - s[3 * i:3 * i + 3], ub=bound)
         dist = ca.vertcat(*[ca.sqrt(ca.sumsqr(x_next[0:3] - obs[3 * j:3 * j + 3]) + DIST_EPS)
                             for j in range(k)])
-        mpc.set_nl_cons('obstacles', c.d_safe - dist - s[3], ub=0.0)
+        mpc.set_nl_cons('obstacles', c.d_safe - dist - s[N_SOFT_BOX:], ub=0.0)
         self._tvp = mpc.get_tvp_template()
         mpc.set_tvp_fun(lambda t_now: self._tvp)
         mpc.setup()
@@ -157,7 +158,7 @@ class DoMpcBaseline:
         self._fill_tvp(x_ref, nearest_points(x0[:3], obstacles, self.config.n_obstacles))
         if not self._started:
             self.mpc.x0 = x0
-            self.mpc.u0 = np.zeros(4 + NS)
+            self.mpc.u0 = np.zeros(self.mpc.model.n_u)
             self.mpc.set_initial_guess()
             self._started = True
         else:

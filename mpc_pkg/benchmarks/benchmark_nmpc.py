@@ -5,11 +5,13 @@ Each set-up flies the spiral (no obstacles) and the obstacle course of mpc_pkg.n
 with the model in the loop (RK4, 10 substeps); the table reports solve time per step (wall and
 thread CPU time: the machine is shared, CPU time is the steadier number), iterations, tracking,
 constraint violations on the simulated state and the closest approach to the obstacle cloud.
-A breakdown shows where the time of the chosen set-up (rti_compiled) goes.
+Every set-up but the two baselines runs --repeats times, interleaved, and the table gives the
+median of the runs' statistics with the spread of the run medians (this machine is noisy).
+A breakdown shows where the time of the default set-up (nmpc) goes.
 
     source tools/bootstrap.sh
     pip install do-mpc==5.1.2            # baseline only
-    python mpc_pkg/benchmarks/benchmark_nmpc.py [--quick] [--steps N] [--out DIR]
+    python mpc_pkg/benchmarks/benchmark_nmpc.py [--quick] [--repeats R] [--steps N] [--out DIR]
 """
 from __future__ import annotations
 
@@ -29,25 +31,27 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from baselines import DoMpcBaseline, IpoptBaseline  # noqa: E402
 
-from mpc_pkg import codegen, nmpc_scenarios as sc, ocp as ocp_module  # noqa: E402
+from mpc_pkg import nmpc_scenarios as sc  # noqa: E402
 from mpc_pkg.nmpc import NmpcController  # noqa: E402
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus  # noqa: E402
-from mpc_pkg.ocp import Ocp  # noqa: E402
-from sim_pkg import quadrotor_model  # noqa: E402
-from mpc_pkg.sqp_step import hpipm_options  # noqa: E402
 
 SETUPS = {
-    # the chosen one: one Gauss-Newton SQP iteration per step (RTI), compiled, hpipm speed_abs
-    'rti_compiled': lambda cache: NmpcController(NmpcConfig(cache_dir=cache)),
-    'rti_uncompiled': lambda cache: NmpcController(NmpcConfig(compiled=False)),
-    # the same with a second iteration on the steps whose first step max |dw| >= 0.05
-    'rti2_compiled': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, sqp_iterations=2,
-                                                             sqp_step_tolerance=0.05)),
-    # the same SQP run to convergence (|step| < 1e-4, at most 10 iterations), compiled
-    'sqp_compiled': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, sqp_iterations=10)),
+    # the default (NmpcConfig()): compiled, HPIPM driver with warm-started multipliers, up to
+    # two Gauss-Newton SQP iterations per step (the second when the first step max |dw| >= 0.05)
+    'nmpc': lambda cache: NmpcController(NmpcConfig(cache_dir=cache)),
+    # ablations of the default: one iteration (pure real-time iteration); cold-started QPs;
+    # the uncompiled path (CasADi's virtual machine and its hpipm interface, no compiler)
+    'rti': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, sqp_iterations=1)),
+    'nmpc_cold_qp': lambda cache: NmpcController(NmpcConfig(cache_dir=cache,
+                                                            hpipm_warm_start=False)),
+    'nmpc_uncompiled': lambda cache: NmpcController(NmpcConfig(compiled=False)),
+    # the same SQP iterated to convergence (|step| < 1e-4, at most 10 iterations)
+    'sqp_converged': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, sqp_iterations=10,
+                                                             sqp_step_tolerance=1e-4)),
     'ipopt_exact': lambda cache: IpoptBaseline(NmpcConfig(compiled=False)),
     'do_mpc': lambda cache: DoMpcBaseline(NmpcConfig(compiled=False)),
 }
+BASELINES = ('ipopt_exact', 'do_mpc')
 CONFIG = NmpcConfig()
 TOL = 1e-6
 
@@ -80,6 +84,7 @@ def run_setup(name, controller, scenario, steps):
         'median_ms': np.median(ms), 'p95_ms': np.percentile(ms, 95),
         'p99_ms': np.percentile(ms, 99), 'max_ms': ms.max(), 'cpu_median_ms': np.median(cpu),
         'cpu_p99_ms': np.percentile(cpu, 99), 'iterations': log.iterations.mean(),
+        'rmse_3d': np.sqrt(np.mean(np.sum(e ** 2, axis=1))),
         'rmse_x': np.sqrt(np.mean(e[:, 0] ** 2)), 'rmse_y': np.sqrt(np.mean(e[:, 1] ** 2)),
         'rmse_z': np.sqrt(np.mean(e[:, 2] ** 2)), 'max_ex': np.abs(e[:, 0]).max(),
         'max_ey': np.abs(e[:, 1]).max(), 'max_ez': np.abs(e[:, 2]).max(),
@@ -90,63 +95,63 @@ def run_setup(name, controller, scenario, steps):
 
 
 def breakdown(cache: str, scenario, steps) -> dict:
-    """Where the time of rti_compiled goes on `scenario`: Python around the compiled step, the
-    compiled linearisation alone, the rest of the step (hpipm QP incl. CasADi's interface),
-    and hpipm's interior-point iterations (replayed through the uncompiled plugin)."""
+    """Where the time of the default set-up goes on `scenario` (wall time, median per step):
+    the stage Jacobians (generated C), the HPIPM driver (QP set-up and interior-point
+    iterations), and Python around them (warm start, obstacle selection, packing, result)."""
     ctl = NmpcController(NmpcConfig(cache_dir=cache))
-    step, calls, step_ms, total_ms = ctl._step, [], [], []
+    step, inner = ctl._step, ctl._step.__call__
+    per_solve = {'jac': [], 'qp': [], 'its': [], 'sqp': []}
+    current = {'jac': 0.0, 'qp': 0.0, 'its': 0}
 
-    def timed_step(w, x0, p):
-        calls.append((w.copy(), x0.copy(), p.copy()))
-        t0 = time.thread_time()
-        out = step(w, x0, p)
-        step_ms.append(1e3 * (time.thread_time() - t0))
-        return out
-    ctl._step = timed_step
+    class Timed:
+        def reset(self):
+            step.reset()
+
+        def __call__(self, *args):
+            out = inner(*args)
+            current['jac'] += step.jacobian_ms
+            current['qp'] += step.qp_ms
+            current['its'] += step.qp_iterations
+            return out
+    ctl._step = Timed()
+    total_ms = []
 
     def solve(*args):
-        t0 = time.thread_time()
+        current.update(jac=0.0, qp=0.0, its=0)
+        t0 = time.perf_counter()
         result = ctl.solve(*args)
-        total_ms.append(1e3 * (time.thread_time() - t0))
+        total_ms.append(1e3 * (time.perf_counter() - t0))
+        for key in ('jac', 'qp', 'its'):
+            per_solve[key].append(current[key])
+        per_solve['sqp'].append(result.sqp_iterations)
         return result
     sc.run_closed_loop(solve, scenario, steps=steps)
-    ocp = Ocp(CONFIG, ctl.params)
-    key = codegen.cache_key(dict(CONFIG.problem_dict(), part='linearization'),
-                            [ocp_module.__file__, quadrotor_model.__file__])
-    lin, _ = codegen.load_or_build('nmpc_linearization', key, ctl.config.cache_path,
-                                   lambda: ocp.linearization, CONFIG.hpipm_mode,
-                                   CONFIG.compiler_flags)
-    lin_ms = []
-    for w, _x0, p in calls:
-        t0 = time.thread_time()
-        lin(w, p)
-        lin_ms.append(1e3 * (time.thread_time() - t0))
-    opts = hpipm_options(CONFIG, ocp)
-    qp = ca.conic('qp', 'hpipm', {'h': ocp.hessian.sparsity(), 'a': ocp.jacobian_sparsity}, opts)
-    iters, per_iter = [], []
-    for w, x0, p in calls:
-        grad, g, jac = ocp.linearization(w, p)
-        g = g.full().reshape(-1)
-        lbw, ubw = ocp.lbw.copy(), ocp.ubw.copy()
-        lbw[:12] = ubw[:12] = x0
-        qp(h=ocp.hessian, g=grad, a=jac, lba=ocp.lbg - g, uba=ocp.ubg - g,
-           lbx=lbw - w, ubx=ubw - w)
-        st = qp.stats()
-        iters.append(st['iter_count'])
-        per_iter.append(1e3 * st['t_proc_solver'] / max(st['iter_count'], 1))
-    out = {'scenario': scenario.name, 'solve_cpu_ms': np.median(total_ms),
-           'step_cpu_ms': np.median(step_ms), 'linearization_cpu_ms': np.median(lin_ms),
-           'python_overhead_ms': np.median(np.array(total_ms) - np.array(step_ms)),
-           'hpipm_iterations_mean': float(np.mean(iters)),
-           'hpipm_iterations_max': int(np.max(iters)),
-           'hpipm_ms_per_iteration': np.median(per_iter)}
-    out['qp_cpu_ms'] = out['step_cpu_ms'] - out['linearization_cpu_ms']
-    return out
+    total, jac, qp = (np.array(v) for v in (total_ms, per_solve['jac'], per_solve['qp']))
+    its = np.array(per_solve['its'])
+    return {'scenario': scenario.name, 'solve_ms': np.median(total),
+            'jacobians_ms': np.median(jac), 'qp_ms': np.median(qp),
+            'python_ms': np.median(total - jac - qp),
+            'ipm_iterations_mean': float(its.mean()), 'ipm_iterations_max': int(its.max()),
+            'ms_per_ipm_iteration': float(qp.sum() / max(its.sum(), 1)),
+            'sqp_iterations_mean': float(np.mean(per_solve['sqp']))}
 
 
-COLUMNS = [('setup', '%s'), ('scenario', '%s'), ('steps', '%d'), ('median_ms', '%.2f'),
+def summarise(runs: list) -> dict:
+    """One row from repeated runs of a set-up on a scenario: the median of the runs' timing
+    statistics, their spread, and the tracking metrics of the first run (every run of a
+    deterministic set-up flies the same trajectory)."""
+    row = dict(runs[0])
+    for key in ('median_ms', 'p95_ms', 'p99_ms', 'max_ms', 'cpu_median_ms', 'cpu_p99_ms'):
+        row[key] = float(np.median([r[key] for r in runs]))
+    medians = [r['median_ms'] for r in runs]
+    row.update(runs=len(runs), median_min_ms=min(medians), median_max_ms=max(medians))
+    return row
+
+
+COLUMNS = [('setup', '%s'), ('scenario', '%s'), ('steps', '%d'), ('runs', '%d'),
+           ('median_ms', '%.2f'), ('median_min_ms', '%.2f'), ('median_max_ms', '%.2f'),
            ('p95_ms', '%.2f'), ('p99_ms', '%.2f'), ('max_ms', '%.1f'), ('cpu_median_ms', '%.2f'),
-           ('cpu_p99_ms', '%.2f'), ('iterations', '%.1f'), ('rmse_x', '%.3f'), ('rmse_y', '%.3f'),
+           ('cpu_p99_ms', '%.2f'), ('iterations', '%.1f'), ('rmse_3d', '%.4f'), ('rmse_x', '%.3f'), ('rmse_y', '%.3f'),
            ('rmse_z', '%.3f'), ('max_ex', '%.2f'), ('max_ey', '%.2f'), ('max_ez', '%.2f'),
            ('violations', '%d'), ('min_obstacle_m', '%.3f'), ('slack_steps', '%d'),
            ('fallback_steps', '%d')]
@@ -167,6 +172,8 @@ def main(argv=None) -> int:
     ap.add_argument('--quick', action='store_true',
                     help='100 steps, baselines on 40 steps, no breakdown')
     ap.add_argument('--setups', default=','.join(SETUPS), help='comma-separated subset')
+    ap.add_argument('--repeats', type=int, default=3,
+                    help='interleaved runs of each non-baseline set-up (baselines run once)')
     ap.add_argument('--out', default=str(here / 'results'), help='directory for CSV and JSON')
     ap.add_argument('--cache-dir', default='', help='compiled-solver cache (default: XDG cache)')
     args = ap.parse_args(argv)
@@ -174,26 +181,34 @@ def main(argv=None) -> int:
     warnings.filterwarnings('ignore', message='\ncasadi: a numpy function')  # raised for do-mpc
     steps = args.steps or (100 if args.quick else None)
     scenarios = [sc.spiral_scenario(), sc.obstacle_scenario()]
-    rows, build = [], {}
-    for name in args.setups.split(','):
+    names = args.setups.split(',')
+    controllers, build = {}, {}
+    for name in names:
         t0 = time.perf_counter()
-        controller = SETUPS[name](args.cache_dir)
+        controllers[name] = SETUPS[name](args.cache_dir)
         build[name] = time.perf_counter() - t0
         print(f'[{name}] constructed in {build[name]:.1f} s', flush=True)
-        baseline = name in ('ipopt_exact', 'do_mpc')
-        n = min(steps or 10 ** 6, 40) if args.quick and baseline else steps
-        for scenario in scenarios:
-            rows.append(run_setup(name, controller, scenario, n))
-            print(f'  {scenario.name}: median {rows[-1]["median_ms"]:.2f} ms', flush=True)
+    runs = {(name, s.name): [] for name in names for s in scenarios}
+    for repeat in range(args.repeats):          # interleaved: load changes hit every set-up
+        for name in names:
+            baseline = name in BASELINES
+            if baseline and repeat > 0:
+                continue                        # slow and ~30x off: one run is enough
+            n = min(steps or 10 ** 6, 40) if args.quick and baseline else steps
+            for scenario in scenarios:
+                runs[name, scenario.name].append(run_setup(name, controllers[name], scenario, n))
+                print(f'  run {repeat + 1} {name} {scenario.name}: median '
+                      f'{runs[name, scenario.name][-1]["median_ms"]:.2f} ms', flush=True)
+    rows = [summarise(r) for r in runs.values()]
     parts = [] if args.quick else [breakdown(args.cache_dir, s, steps) for s in scenarios]
     print()
     print_table(rows)
     for b in parts:
-        print(f"\nbreakdown rti_compiled, {b['scenario']} (thread CPU, median per step): "
-              f"solve {b['solve_cpu_ms']:.2f} ms = Python {b['python_overhead_ms']:.2f} + "
-              f"linearisation {b['linearization_cpu_ms']:.2f} + QP {b['qp_cpu_ms']:.2f}; "
-              f"hpipm {b['hpipm_iterations_mean']:.1f} iterations (max "
-              f"{b['hpipm_iterations_max']}), {b['hpipm_ms_per_iteration']:.2f} ms each")
+        print(f"\nbreakdown nmpc, {b['scenario']} (wall, median per step): solve "
+              f"{b['solve_ms']:.2f} ms = stage Jacobians {b['jacobians_ms']:.2f} + HPIPM "
+              f"{b['qp_ms']:.2f} + Python {b['python_ms']:.2f}; {b['sqp_iterations_mean']:.2f} "
+              f"SQP iterations, {b['ipm_iterations_mean']:.1f} IPM iterations per step (max "
+              f"{b['ipm_iterations_max']}), {b['ms_per_ipm_iteration']:.3f} ms each")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / 'benchmark_nmpc.csv', 'w', newline='') as f:

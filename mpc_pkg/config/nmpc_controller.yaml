@@ -14,7 +14,8 @@
     euler_max: 1.2                # [rad] roll and pitch
     d_safe: 1.0                   # [m]
     n_obstacles: 6                # k nearest obstacle points
-    sqp_iterations: 1             # 1 = real-time iteration
+    sqp_iterations: 2             # at most; 1 = real-time iteration
+    sqp_step_tolerance: 0.05      # no 2nd iteration once max |step| is below this
     compiled: true                # compiled solver, cached under cache_dir
     cache_dir: ''                 # '' = ~/.cache/quadrotor_nmpc
     v_cruise: 2.0                 # [m/s]

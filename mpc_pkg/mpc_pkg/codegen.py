@@ -1,6 +1,7 @@
-"""C code generation + gcc for CasADi functions, cached on disk by a hash of what defines them.
+"""C code generation + gcc for CasADi functions and our own C, cached on disk by a hash of what
+defines them.
 
-Compiling the SQP step takes about a minute, so it is done once per problem: the shared object
+Compiling generated code can take a minute, so it is done once per problem: the shared object
 is stored as <cache_dir>/<name>_<hash>.so, where the hash covers the problem settings, the model
 parameters, the source of the modules that build the problem, the CasADi version, the compiler
 flags and the host CPU. A warm start only loads the file (well under a second).
@@ -12,7 +13,6 @@ import json
 import logging
 import os
 import platform
-import re
 import shutil
 import subprocess
 import tempfile
@@ -23,7 +23,6 @@ from typing import Callable
 import casadi as ca
 
 _log = logging.getLogger(__name__)
-_HPIPM_MODES = {'speed_abs': 0, 'speed': 1, 'balance': 2, 'robust': 3}   # enum hpipm_mode
 
 
 def cache_key(settings: dict, source_files: list[str]) -> str:
@@ -51,50 +50,59 @@ def _host_cpu() -> str:
 
 
 def load_or_build(name: str, key: str, cache_dir: Path, build: Callable[[], ca.Function],
-                  hpipm_mode: str, flags: tuple = ('-O2',)) -> tuple[ca.Function, bool]:
-    """The compiled function `name` for `key`: loaded from the cache, or built with `build()`,
-    generated, compiled and stored. Returns (function, built_now)."""
+                  flags: tuple = ('-O2',)) -> tuple[ca.Function, bool]:
+    """The compiled CasADi function `name` for `key`: loaded from the cache, or built with
+    `build()`, generated, compiled and stored. Returns (function, built_now)."""
     so_path = Path(cache_dir) / f'{name}_{key}.so'
     if so_path.is_file():
         try:
             return ca.external(name, str(so_path)), False
         except RuntimeError as exc:   # e.g. truncated file: rebuild it
             _log.warning('cached %s unusable (%s); rebuilding', so_path, exc)
+
+    def generate(tmp: str) -> Path:
+        c_file = Path(tmp) / f'{name}.c'
+        gen = ca.CodeGenerator(c_file.name, {'with_header': False})
+        gen.add(build())
+        gen.generate(tmp + os.sep)
+        return c_file
+
+    _compile(so_path, generate, flags, ())
+    return ca.external(name, str(so_path)), True
+
+
+def load_or_build_library(name: str, key: str, cache_dir: Path, source: Path,
+                          flags: tuple = ('-O2',)) -> tuple[Path, bool]:
+    """A hand-written C file linked against CasADi's hpipm/blasfeo, compiled once into the cache
+    (<cache_dir>/<name>_<key>.so; the key should cover the source). Returns (path, built_now)."""
+    so_path = Path(cache_dir) / f'{name}_{key}.so'
+    if not so_path.is_file():
+        _compile(so_path, lambda tmp: Path(source), flags, ('-lhpipm', '-lblasfeo', '-lm'))
+        return so_path, True
+    return so_path, False
+
+
+def _compile(so_path: Path, write_source: Callable[[str], Path], flags: tuple,
+             libraries: tuple) -> None:
+    """gcc the C file that write_source(tmp_dir) returns into so_path, atomically, with CasADi's
+    include and library directories (hpipm, blasfeo)."""
     if shutil.which('gcc') is None:
         raise RuntimeError('compiled NMPC needs gcc on PATH (or use NmpcConfig(compiled=False))')
     so_path.parent.mkdir(parents=True, exist_ok=True)
-    _log.warning('building compiled NMPC %s in %s (once per problem set-up; takes a minute '
-                 'or two)', so_path.name, so_path.parent)
+    _log.warning('building compiled NMPC part %s in %s (once per problem set-up)',
+                 so_path.name, so_path.parent)
     start = time.monotonic()
-    function = build()
     with tempfile.TemporaryDirectory(dir=so_path.parent, prefix='build_') as tmp:
-        c_file = Path(tmp) / f'{name}.c'
-        gen = ca.CodeGenerator(c_file.name, {'with_header': False})
-        gen.add(function)
-        gen.generate(tmp + os.sep)
-        c_file.write_text(_patch_hpipm_options(c_file.read_text(), hpipm_mode))
-        tmp_so = Path(tmp) / f'{name}.so'
+        c_file = write_source(tmp)
+        tmp_so = Path(tmp) / so_path.name
         cdir = _casadi_dir()
         cmd = ['gcc', *flags, '-fPIC', '-shared', str(c_file), '-o', str(tmp_so),
-               f'-I{cdir}/include', f'-L{cdir}', '-lhpipm', '-lblasfeo', f'-Wl,-rpath,{cdir}']
+               f'-I{cdir}/include', f'-L{cdir}', *libraries, f'-Wl,-rpath,{cdir}']
         run = subprocess.run(cmd, capture_output=True, text=True)
         if run.returncode != 0:
             raise RuntimeError(f'gcc failed ({" ".join(cmd)}):\n{run.stderr[-4000:]}')
         os.replace(tmp_so, so_path)     # atomic: a concurrent build never sees a partial file
-    _log.warning('built %s in %.0f s', so_path.name, time.monotonic() - start)
-    return ca.external(name, str(so_path)), True
-
-
-def _patch_hpipm_options(source: str, mode: str) -> str:
-    """CasADi 3.8.2 generates the hpipm settings field by field and leaves some (dual_gap_max,
-    lam0_min, t0_min, t0_init, ...) uninitialised, which makes the IPM run to iter_max; fill the
-    whole struct with hpipm's defaults for `mode` first, as the uncompiled plugin does."""
-    pattern = re.compile(r'^(\s*)(\w+)\.hpipm_options\.mu0 = ', re.MULTILINE)
-    if not pattern.search(source):
-        return source
-    return pattern.sub(lambda m: f'{m.group(1)}d_ocp_qp_ipm_arg_set_default('
-                       f'{_HPIPM_MODES[mode]}, &{m.group(2)}.hpipm_options);\n{m.group(0)}',
-                       source)
+    _log.warning('built %s in %.1f s', so_path.name, time.monotonic() - start)
 
 
 def _casadi_dir() -> str:

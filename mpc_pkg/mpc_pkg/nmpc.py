@@ -1,5 +1,6 @@
-"""Nonlinear MPC of the paper's quadrotor (Eq. (9)-(11), Algorithm 1): real-time Gauss-Newton SQP
-with hpipm, warm-started from the shifted previous plan, soft bounds with an exact penalty.
+"""Nonlinear MPC of the paper's quadrotor (Eq. (9)-(11), Algorithm 1): Gauss-Newton SQP with
+HPIPM, one or two iterations per step, warm-started from the shifted previous plan, soft bounds
+with an exact penalty.
 
 Frames and units: everything is in the model frames of ``sim_pkg.quadrotor_model`` -- positions
 in NED [m], velocities in body FRD [m/s], ZYX Euler angles (phi, theta, psi) [rad], body rates
@@ -7,14 +8,17 @@ FRD [rad/s], rotor thrusts F1..F4 [N] numbered as in Eq. (3). The ROS node conve
 with ``sim_pkg.frames``. No ROS import here.
 
 Algorithm 1 in one solve: the soft bounds (tracking error, v, omega, obstacle distance) carry
-always-present slack variables with an exact (linear + quadratic) penalty, so the slack is zero
+always-present slack variables, one per row, with an exact (linear + quadratic) penalty, so the slack is zero
 whenever the hard-constrained problem is feasible (for a linear weight above the constraints'
 multipliers: 1e3 by default); a slack above slack_tolerance is reported as SLACK_ACTIVE. The
 thrust offsets |du| <= du_max and the Euler bounds |phi|, |theta| <= euler_max stay hard: a state
 beyond the Euler bound makes the QP infeasible, which is a solver failure.
 
-One solve = config.sqp_iterations Gauss-Newton SQP iterations (default 1: the real-time
-iteration), each one linearisation + one hpipm QP, with an early exit when the step is small.
+One solve = at most config.sqp_iterations Gauss-Newton SQP iterations, each one linearisation
++ one HPIPM QP, with an early exit when the step is small (default: a second iteration only when
+the first step has max |dw| >= 0.05, i.e. the real-time iteration unless the plan moved a lot).
+Compiled mode runs the QP through our driver (hpipm_qp.c, persistent workspace, warm-started
+multipliers); uncompiled mode through CasADi's hpipm interface. Both solve the same QP.
 
 Input policy: wrongly shaped inputs raise ValueError (a programming error); non-finite x0 or
 x_ref (a bad estimate or reference at run time) give SOLVER_FAILED_FALLBACK, like a solver
@@ -30,7 +34,8 @@ from typing import Optional
 
 import numpy as np
 
-from mpc_pkg import codegen, ocp as ocp_module, sqp_step as sqp_step_module
+from mpc_pkg import codegen, hpipm_qp, ocp as ocp_module, sqp_step as sqp_step_module
+from mpc_pkg.buffered_call import BufferedCall
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 from mpc_pkg.ocp import NX, Ocp, OcpLayout
 from sim_pkg import quadrotor_model
@@ -63,31 +68,21 @@ def nearest_points(position: np.ndarray, points: np.ndarray, k: int) -> np.ndarr
     return out
 
 
-class _BufferedCall:
-    """Evaluates a CasADi Function on preallocated numpy arrays (CasADi's FunctionBuffer):
-    about 20 us per call instead of ~0.4 ms converting 500-element vectors to and from DM.
-    Returns its own output arrays: copy what must survive the next call. Raises RuntimeError
-    when the function fails, like a plain call (the buffer only raises for the uncompiled
-    virtual machine; a compiled function reports its failure as a non-zero return code)."""
+class _ConicSqpStep:
+    """The uncompiled SQP iteration (sqp_step.py, CasADi's hpipm interface) with the call
+    signature of hpipm_qp.HpipmSqpStep: (w, x0, p) -> (w_next, step_inf, cost, max_slack,
+    x_extend), numpy arrays and floats the caller may keep."""
 
     def __init__(self, function) -> None:
-        self._name = function.name()
-        self._buffer, self._eval = function.buffer()
-        self._args = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
-        self._res = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
-        for i, a in enumerate(self._args):
-            self._buffer.set_arg(i, memoryview(a))
-        for i, r in enumerate(self._res):
-            self._buffer.set_res(i, memoryview(r))
+        self._call = BufferedCall(function)
 
-    def __call__(self, *args) -> list:
-        for dst, src in zip(self._args, args):
-            dst[:] = src
-        self._eval()
-        code = self._buffer.ret()
-        if code != 0:
-            raise RuntimeError(f'{self._name} returned {code} (hpipm failed)')
-        return self._res
+    def reset(self) -> None:
+        """Nothing to forget: CasADi's hpipm interface starts every QP cold."""
+
+    def __call__(self, w: np.ndarray, x0: np.ndarray, p: np.ndarray, first: bool = True):
+        w_next, step_inf, cost, max_slack, x_ext, _ = self._call(w, x0, p)
+        return (w_next.copy(), float(step_inf[0]), float(cost[0]), float(max_slack[0]),
+                x_ext.copy())
 
 
 @dataclass
@@ -109,9 +104,10 @@ class NmpcController:
     """Solve the OCP once per control interval (every config.dt seconds) from the measured state.
 
     Construction builds the solver: uncompiled (CasADi virtual machine, ~1 s, no compiler) or
-    compiled (C code + gcc, built once per problem set-up and cached in config.cache_path; a warm
-    cache loads in well under a second, a cold build takes about a minute and is logged).
-    In the uncompiled mode CasADi prints the QP's data to stdout when hpipm fails.
+    compiled (generated stage Jacobians + our HPIPM driver, built with gcc once per model set-up
+    and cached in config.cache_path: a cold build takes about 3 s and is logged, a warm cache
+    loads in well under a second). In the uncompiled mode CasADi prints the QP's data to stdout
+    when hpipm fails.
     """
 
     def __init__(self, config: NmpcConfig = NmpcConfig(),
@@ -127,31 +123,25 @@ class NmpcController:
         self._shift_src = np.concatenate([self._x_idx[1:].ravel(), self._du_idx[1:].ravel(),
                                           self._s_idx[1:].ravel()])
         self.u_eq = params.hover_thrust
-        self.compiled_now = False     # True when this construction compiled the C code
+        self.compiled_now = False     # True when this construction compiled C code
+        ocp = Ocp(config, params)
         if config.compiled:
-            key = codegen.cache_key(self._settings(), [ocp_module.__file__,
-                                                       sqp_step_module.__file__,
-                                                       codegen.__file__, quadrotor_model.__file__])
-            step, self.compiled_now = codegen.load_or_build(
-                'nmpc_sqp_step', key, config.cache_path, self._build_step, config.hpipm_mode,
-                config.compiler_flags)
+            settings = dict(config.codegen_dict(), params=asdict(params))
+            key = codegen.cache_key(settings, [ocp_module.__file__, hpipm_qp.__file__,
+                                               codegen.__file__, quadrotor_model.__file__])
+            self._step = hpipm_qp.HpipmSqpStep(config, ocp, key)
+            self.compiled_now = self._step.built_now
         else:
-            step = self._build_step()
-        self._step = _BufferedCall(step)
+            self._step = _ConicSqpStep(sqp_step_module.build_sqp_step(config, ocp))
         self._plan: Optional[np.ndarray] = None   # w of the last successful solve (or shifted)
         self._x_extend = np.zeros(NX)             # F(x_N, du_N-1) of that plan
         self._failures = 0                        # consecutive fallbacks
-
-    def _settings(self) -> dict:
-        return dict(self.config.problem_dict(), params=asdict(self.params))
-
-    def _build_step(self):
-        return sqp_step_module.build_sqp_step(self.config, Ocp(self.config, self.params))
 
     def reset(self) -> None:
         """Forget the warm start (e.g. after a reference jump or a long pause)."""
         self._plan = None
         self._failures = 0
+        self._step.reset()
 
     def solve(self, x0, x_ref, obstacles=None) -> NmpcResult:
         """Plan from the measured state.
@@ -180,22 +170,21 @@ class NmpcController:
         x_ref[:, 8] = aligned_yaw(x_ref[:, 8], x0[8])
         near = nearest_points(x0[:3], pts, self.config.n_obstacles)
         p = self.layout.pack_parameters(x_ref, near)
-        w = guess if guess is not None else self._hover_guess(x0)
+        w = guess.copy() if guess is not None else self._hover_guess(x0)
+        w[self._x_idx[0]] = x0      # linearise stage 0 at the measured state (exact)
         iterations, cost, max_slack = 0, 0.0, 0.0
         try:
             for iterations in range(1, self.config.sqp_iterations + 1):
-                w_next, step_inf, cost, max_slack, x_ext, _ = self._step(w, x0, p)
-                w = np.array(w_next, dtype=float).reshape(-1)
-                cost, max_slack = float(cost[0]), float(max_slack[0])
-                if float(step_inf[0]) < self.config.sqp_step_tolerance:
+                w, step_inf, cost, max_slack, x_ext = self._step(w, x0, p, iterations == 1)
+                if not (np.all(np.isfinite(w)) and math.isfinite(cost)
+                        and math.isfinite(max_slack)):
+                    return self._fallback(guess, x0, start, 'non-finite solution')
+                if step_inf < self.config.sqp_step_tolerance:
                     break
         except RuntimeError as exc:     # hpipm failure (infeasible QP, iteration limit, NaN)
             return self._fallback(guess, x0, start,
                                   f'QP solver failed: {str(exc).splitlines()[-1]}')
-        if not (np.all(np.isfinite(w)) and math.isfinite(cost) and math.isfinite(max_slack)):
-            return self._fallback(guess, x0, start, 'non-finite solution')
         self._plan, self._failures = w, 0
-        x_ext = np.array(x_ext, dtype=float).reshape(-1)
         self._x_extend = x_ext if np.all(np.isfinite(x_ext)) else w[self._x_idx[-1]]
         du = np.clip(w[self._du_idx[0]], -self.config.du_max, self.config.du_max)
         slack_on = max_slack > self.config.slack_tolerance

@@ -32,8 +32,10 @@ def default_cache_dir() -> Path:
 @dataclass(frozen=True)
 class NmpcConfig:
     """OCP and solver settings. Defaults: the paper's Table 1 plus the solver set-up measured in
-    mpc_pkg/benchmarks (real-time iteration, compiled with -O3 -march=native, hpipm speed_abs,
-    QP tolerance 1e-4, k = 6 obstacle points)."""
+    mpc_pkg/benchmarks: compiled (our HPIPM driver, stage Jacobians built with -O3
+    -march=native), HPIPM speed_abs with tolerance 1e-3 and warm-started multipliers, k = 6
+    obstacle points, and a second Gauss-Newton SQP iteration only on steps whose first step
+    is large (max |dw| >= 0.05)."""
 
     horizon: int = 25                      # N_p = N_c, shooting intervals [-]
     dt: float = 0.05                       # interval length [s]
@@ -51,15 +53,19 @@ class NmpcConfig:
     slack_weight_linear: float = 1.0e3     # exact (L1) part of the slack penalty [-]
     slack_weight_quadratic: float = 1.0e3  # quadratic part of the slack penalty [-]
     slack_tolerance: float = 1.0e-3        # max slack above this reports SLACK_ACTIVE
-    sqp_iterations: int = 1                # SQP iterations per solve; 1 = real-time iteration
-    sqp_step_tolerance: float = 1.0e-4     # early exit when max |step| falls below this
+    sqp_iterations: int = 2                # SQP iterations per solve at most; 1 = real-time
+                                           # iteration
+    sqp_step_tolerance: float = 0.05       # no further iteration once max |step| is below this
     hpipm_mode: str = 'speed_abs'          # hpipm 'speed_abs' | 'speed' | 'balance' | 'robust'
     hpipm_iter_max: int = 50               # interior-point iterations per QP [-]
     hpipm_mu0: float = 1.0e2               # initial barrier parameter [-]
-    hpipm_tolerance: float = 1.0e-4        # QP residual tolerances (stationarity, equality,
+    hpipm_tolerance: float = 1.0e-3        # QP residual tolerances (stationarity, equality,
                                            # inequality, complementarity; speed_abs exits on
                                            # the complementarity one alone) [-]
-    compiled: bool = True                  # C code of the linearisation, cached on disk (gcc)
+    hpipm_warm_start: bool = True         # compiled mode: start each QP from the last QP's
+                                           # multipliers (a failure is retried cold)
+    compiled: bool = True                  # generated C + our HPIPM driver, cached on disk
+                                           # (gcc); False: CasADi's VM and hpipm interface
     cache_dir: str = ''                    # '' = default_cache_dir()
     compiler_flags: tuple = ('-O3', '-march=native')   # gcc flags for the compiled mode (the
                                            # cache key includes the host CPU)
@@ -93,10 +99,8 @@ class NmpcConfig:
     def cache_path(self) -> Path:
         return Path(self.cache_dir) if self.cache_dir else default_cache_dir()
 
-    def problem_dict(self) -> dict:
-        """The settings that change the generated code (for the compile cache key)."""
-        keep = ('horizon', 'dt', 'rk4_steps', 'q_diag', 'r_diag', 'du_max', 'v_max', 'omega_max',
-                'tracking_error_max', 'euler_max', 'd_safe', 'n_obstacles',
-                'slack_weight_linear', 'slack_weight_quadratic', 'hpipm_mode', 'hpipm_iter_max',
-                'hpipm_mu0', 'hpipm_tolerance', 'compiler_flags')
+    def codegen_dict(self) -> dict:
+        """The settings that change the generated code, the stage Jacobians of the prediction
+        model (for the compile cache key; the bounds and weights are data of the driver)."""
+        keep = ('horizon', 'dt', 'rk4_steps', 'compiler_flags')
         return {k: v for k, v in asdict(self).items() if k in keep}

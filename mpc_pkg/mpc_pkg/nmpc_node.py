@@ -35,19 +35,24 @@ from sim_pkg.path_msg import path_from_points
 from sim_pkg.point_cloud import read_cloud
 from sim_pkg.quadrotor_model import QuadrotorParams
 
+_CFG = NmpcConfig()     # the NMPC defaults live in NmpcConfig; the node only exposes them
 _DEFAULTS = {
     'mode': ('path', 'path: track planned_path; spiral: fly the helix reference, no planner'),
-    'horizon': (25, 'N_p = N_c [-]'), 'dt': (0.05, 'sample time [s]'),
-    'q_diag': ([1.0] * 12, 'Q diagonal (p, v, euler, omega) [-]'),
-    'r_diag': ([1.0] * 4, 'R diagonal on du [1/N^2]'),
-    'du_max': (1.96, '|du| bound per rotor [N]'), 'v_max': (5.0, '|v| bound [m/s]'),
-    'omega_max': (2.0, '|omega| bound [rad/s]'),
-    'tracking_error_max': (2.5, '|p - p_ref| bound per axis [m]'),
-    'euler_max': (1.2, '|roll|, |pitch| bound [rad]'),
-    'd_safe': (1.0, 'safe distance to obstacle points [m]'),
-    'n_obstacles': (6, 'k nearest obstacle points in the OCP [-]'),
-    'sqp_iterations': (1, 'SQP iterations per step; 1 = real-time iteration'),
-    'compiled': (True, 'use the compiled, disk-cached solver (gcc on first use)'),
+    'horizon': (_CFG.horizon, 'N_p = N_c [-]'), 'dt': (_CFG.dt, 'sample time [s]'),
+    'q_diag': (list(_CFG.q_diag), 'Q diagonal (p, v, euler, omega) [-]'),
+    'r_diag': (list(_CFG.r_diag), 'R diagonal on du [1/N^2]'),
+    'du_max': (_CFG.du_max, '|du| bound per rotor [N]'),
+    'v_max': (_CFG.v_max, '|v| bound [m/s]'),
+    'omega_max': (_CFG.omega_max, '|omega| bound [rad/s]'),
+    'tracking_error_max': (_CFG.tracking_error_max, '|p - p_ref| bound per axis [m]'),
+    'euler_max': (_CFG.euler_max, '|roll|, |pitch| bound [rad]'),
+    'd_safe': (_CFG.d_safe, 'safe distance to obstacle points [m]'),
+    'n_obstacles': (_CFG.n_obstacles, 'k nearest obstacle points in the OCP [-]'),
+    'sqp_iterations': (_CFG.sqp_iterations, 'SQP iterations per step at most; 1 = real-time '
+                       'iteration'),
+    'sqp_step_tolerance': (_CFG.sqp_step_tolerance, 'no further SQP iteration once the step '
+                           'max |dw| is below this'),
+    'compiled': (_CFG.compiled, 'use the compiled, disk-cached solver (gcc on first use)'),
     'cache_dir': ('', 'compiled solver cache; empty = ~/.cache/quadrotor_nmpc'),
     'v_cruise': (2.0, 'reference cruise speed [m/s]'),
     'a_max': (1.0, 'reference tangential acceleration [m/s^2]'),
@@ -98,7 +103,8 @@ class NmpcNode(Node):
             du_max=p['du_max'], v_max=p['v_max'], omega_max=p['omega_max'],
             tracking_error_max=p['tracking_error_max'], euler_max=p['euler_max'],
             d_safe=p['d_safe'], n_obstacles=p['n_obstacles'], sqp_iterations=p['sqp_iterations'],
-            compiled=p['compiled'], cache_dir=p['cache_dir'])
+            sqp_step_tolerance=p['sqp_step_tolerance'], compiled=p['compiled'],
+            cache_dir=p['cache_dir'])
         self.limits = SpeedLimits(v_cruise=p['v_cruise'], v_max=p['v_max'], a_max=p['a_max'],
                                   a_lat_max=p['a_lat_max'])
         t0 = time.monotonic()

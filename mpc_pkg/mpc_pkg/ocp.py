@@ -5,10 +5,11 @@ on the symbolic backend, so Eq. (5) is written once, in sim_pkg.
 
 Decision vector w, in the stage order hpipm needs (x_k, u_k, x_k+1, ...):
     x_0, du_0, x_1, du_1, s_1, ..., x_N-1, du_N-1, s_N-1, x_N, s_N
-with du_k the rotor thrust offsets [N] (u = u_eq + du, u_eq = m g / 4) and s_k >= 0 four slacks
-relaxing the soft bounds of stage k: tracking error [m], body velocity [m/s], body rates [rad/s],
-obstacle distance [m] (one L-infinity slack per group). The terminal slack s_N sits in an extra,
-empty hpipm stage (hpipm through CasADi allows no control in its last stage).
+with du_k the rotor thrust offsets [N] (u = u_eq + du, u_eq = m g / 4) and s_k >= 0 the slacks
+of stage k, one per soft row (as HPIPM's native soft constraints, hpipm_qp.c): tracking error
+x, y, z [m], body velocity [m/s], body rates [rad/s] (each |y| <= b + s), then one per obstacle
+point [m]. The terminal slack s_N sits in an extra, empty hpipm stage (hpipm through CasADi allows
+no control in its last stage).
 
 Constraint rows g, stage order: gap_0, gap_1, c_1, gap_2, c_2, ..., gap_N-1, c_N-1, c_N with
 gap_k = F(x_k, du_k) - x_k+1 (the sign hpipm expects) and c_k the soft bounds of stage k.
@@ -26,7 +27,8 @@ from mpc_pkg.nmpc_config import NmpcConfig
 from sim_pkg.quadrotor_model import (INPUT_SIZE, STATE_SIZE, QuadrotorParams, casadi_backend,
                                      rk4_step)
 
-NX, NU, NS = STATE_SIZE, INPUT_SIZE, 4
+NX, NU = STATE_SIZE, INPUT_SIZE
+N_SOFT_BOX = 9     # soft rows on the state per stage: tracking error, velocity, body rates
 # One-sided rows and free variables get this finite bound: hpipm boxes every variable and an
 # infinite bound would become its 'inf' (1e8), which hurts the interior-point scaling.
 BIG = 1.0e4
@@ -45,12 +47,17 @@ class OcpLayout:
     @property
     def stage_rows(self) -> int:
         """Soft-bound rows per stage 1..N: 6 tracking, 6 velocity, 6 rate, one per obstacle."""
-        return 18 + self.n_obstacles
+        return 2 * N_SOFT_BOX + self.n_obstacles
+
+    @property
+    def stage_slacks(self) -> int:
+        """Slacks per stage 1..N: one per soft row pair, one per obstacle point."""
+        return N_SOFT_BOX + self.n_obstacles
 
     def _stage_sizes(self) -> list[tuple[int, int, int]]:
         """(nx, ndu, ns) for each stage 0..N."""
-        n = self.horizon
-        return [(NX, NU, 0)] + [(NX, NU, NS)] * (n - 1) + [(NX, 0, NS)]
+        n, ns = self.horizon, self.stage_slacks
+        return [(NX, NU, 0)] + [(NX, NU, ns)] * (n - 1) + [(NX, 0, ns)]
 
     @property
     def x_index(self) -> np.ndarray:
@@ -64,7 +71,7 @@ class OcpLayout:
 
     @property
     def s_index(self) -> np.ndarray:
-        """(N, 4) positions of s_1..s_N in w."""
+        """(N, stage_slacks) positions of s_1..s_N in w."""
         return self._indices[2]
 
     @property
@@ -162,18 +169,19 @@ class Ocp:
         self.cost = ca.Function('nmpc_cost', [w, p], [cost], ['w', 'p'], ['cost'])
 
     def _stage_rows(self, x, s, x_ref, obs, rows, lbg, ubg) -> None:
-        """Soft bounds of one stage: |p - p_ref| <= e_max + s_p, |v| <= v_max + s_v,
-        |omega| <= omega_max + s_w, ||p - o_j|| >= d_safe - s_o."""
+        """Soft bounds of one stage, one slack per row: |p_i - p_ref,i| <= e_max + s_i,
+        |v_i| <= v_max + s_3+i, |omega_i| <= omega_max + s_6+i, ||p - o_j|| >= d_safe - s_9+j."""
         c = self.config
         pos, vel, rate = x[0:3], x[3:6], x[9:12]
         err = pos - x_ref[0:3]
-        for value, sl, bound in ((err, s[0], c.tracking_error_max), (vel, s[1], c.v_max),
-                                 (rate, s[2], c.omega_max)):
+        for group, (value, bound) in enumerate(((err, c.tracking_error_max), (vel, c.v_max),
+                                                (rate, c.omega_max))):
+            sl = s[3 * group:3 * group + 3]
             rows += [value - sl, value + sl]
             lbg += [-BIG] * 3 + [-bound] * 3
             ubg += [bound] * 3 + [BIG] * 3
-        for o in obs:
-            rows.append(ca.sqrt(ca.sumsqr(pos - o) + DIST_EPS) + s[3])
+        for j, o in enumerate(obs):
+            rows.append(ca.sqrt(ca.sumsqr(pos - o) + DIST_EPS) + s[N_SOFT_BOX + j])
             lbg.append(c.d_safe)
             ubg.append(BIG)
 

@@ -1,7 +1,9 @@
-"""One Gauss-Newton SQP iteration of the OCP as a single CasADi function (hpipm QP inside).
+"""One Gauss-Newton SQP iteration of the OCP as a single CasADi function with CasADi's hpipm
+interface inside: the uncompiled path (no compiler needed; compiled mode uses hpipm_qp.py, which
+solves the same QP, as the tests check).
 
-A whole iteration in one function means one call from Python per iteration, and the same graph
-can be generated as C (codegen.py). The QP is in the step dw, around the current iterate w:
+A whole iteration in one function means one call from Python per iteration. The QP is in the
+step dw, around the current iterate w:
     min 1/2 dw' H dw + grad' dw
     s.t. lbg - g(w) <= J(w) dw <= ubg - g(w),  lbw - w <= dw <= ubw - w
 with H the constant Hessian of the objective (Gauss-Newton: no constraint curvature).

@@ -1,4 +1,5 @@
-"""NMPC in closed loop with the model (RK4, 10 substeps), no ROS: bounds at every step."""
+"""NMPC in closed loop with the model (RK4, 10 substeps), no ROS: bounds at every step, on both
+solver paths (conftest.nmpc_config)."""
 import numpy as np
 import pytest
 
@@ -6,12 +7,12 @@ from mpc_pkg import nmpc_scenarios as sc
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 
-CONFIG = NmpcConfig(compiled=False)
+CONFIG = NmpcConfig()      # the bounds (Table 1, Eq. (10)) every step is checked against
 
 
 @pytest.fixture(scope='module')
-def controller():
-    return NmpcController(CONFIG)
+def controller(nmpc_config):
+    return NmpcController(nmpc_config)
 
 
 def assert_bounds_every_step(log, tol=1e-6):

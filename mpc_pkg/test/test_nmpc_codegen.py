@@ -1,4 +1,5 @@
-"""Compiled mode on a small problem (builds in seconds): same answers as uncompiled, disk cache."""
+"""Compiled mode (generated stage Jacobians + our HPIPM driver) against the uncompiled path
+(CasADi's VM and its own hpipm interface): the same QP steps, and the disk cache."""
 import shutil
 
 import numpy as np
@@ -10,40 +11,84 @@ from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 
 pytestmark = pytest.mark.skipif(shutil.which('gcc') is None, reason='compiled mode needs gcc')
 
-SMALL = dict(horizon=4, n_obstacles=2, compiler_flags=('-O0',))   # -O0: quick to build
+# Both QPs solved far tighter than in flight (and in a mode that checks every residual, not only
+# complementarity as speed_abs does), so the two interior-point paths must agree.
+TIGHT = dict(hpipm_tolerance=1e-10, hpipm_iter_max=200, hpipm_mode='balance')
 
 
-def test_compiled_matches_uncompiled_and_is_cached(tmp_path):
-    config = NmpcConfig(compiled=True, cache_dir=str(tmp_path), **SMALL)
-    compiled = NmpcController(config)
-    assert compiled.compiled_now
-    assert len(list(tmp_path.glob('nmpc_sqp_step_*.so'))) == 1
-    plain = NmpcController(NmpcConfig(compiled=False, **SMALL))
+def problem(n):
     x0 = np.zeros(12)
     x0[2] = -2.0
-    ref = np.tile(x0, (4, 1))
-    ref[:, 0] += np.linspace(0.5, 2.0, 4)
-    obstacles = np.array([[1.2, 0.3, -2.0], [0.0, 1.5, -2.5], [9.0, 9.0, 9.0]])
-    for _ in range(3):                       # includes warm-started solves
+    x0[3] = 1.0                               # moving forward at 1 m/s
+    ref = np.tile(x0, (n, 1))
+    ref[:, 0] += np.linspace(0.5, 4.0, n)
+    ref[:, 1] += 0.5
+    # one point on the reference line (its row binds: a non-zero multiplier), one far away
+    obstacles = np.array([[1.6, 0.6, -2.0], [0.0, 1.5, -2.5], [9.0, 9.0, 9.0]])
+    return x0, ref, obstacles
+
+
+@pytest.mark.parametrize('size', [dict(horizon=4, n_obstacles=2), dict()])
+def test_compiled_driver_takes_the_same_steps_as_casadis_hpipm(tmp_path, size):
+    compiled = NmpcController(NmpcConfig(cache_dir=str(tmp_path), **TIGHT, **size))
+    plain = NmpcController(NmpcConfig(compiled=False, **TIGHT, **size))
+    x0, ref, obstacles = problem(compiled.config.horizon)
+    for _ in range(4):                       # includes warm-started solves
         a, b = compiled.solve(x0, ref, obstacles), plain.solve(x0, ref, obstacles)
         assert a.status == b.status
-        np.testing.assert_allclose(a.du, b.du, atol=1e-8)
-        np.testing.assert_allclose(a.predicted_states, b.predicted_states, atol=1e-8)
-        assert a.cost == pytest.approx(b.cost, rel=1e-8, abs=1e-10)
+        np.testing.assert_allclose(a.du, b.du, atol=1e-6)
+        np.testing.assert_allclose(a.predicted_states, b.predicted_states, atol=1e-6)
+        np.testing.assert_allclose(compiled._plan, plain._plan, atol=1e-6)    # slacks too
+        assert a.cost == pytest.approx(b.cost, rel=1e-6)
+        assert a.max_slack == pytest.approx(b.max_slack, abs=1e-6)
         x0 = a.predicted_states[1]
+        ref = np.vstack([ref[1:], ref[-1]])
+
+
+def test_slack_rows_match_when_the_start_is_inside_d_safe(tmp_path):
+    """Each soft row has its own slack: the violated obstacle rows and nothing else."""
+    compiled = NmpcController(NmpcConfig(cache_dir=str(tmp_path), **TIGHT))
+    plain = NmpcController(NmpcConfig(compiled=False, **TIGHT))
+    x0 = np.zeros(12)
+    x0[2] = -3.0
+    near = x0[0:3] + np.array([[0.4, 0.0, 0.0], [0.0, 0.6, 0.0]])
+    ref = np.tile(x0, (25, 1))
+    a, b = compiled.solve(x0, ref, near), plain.solve(x0, ref, near)
+    assert a.status == b.status == NmpcStatus.SLACK_ACTIVE
+    np.testing.assert_allclose(compiled._plan, plain._plan, atol=1e-6)
+    slacks = compiled._plan[compiled.layout.s_index]          # (N, 9 + k)
+    assert np.all(slacks[:, :9] < 1e-6)                       # p, v, omega rows: none needed
+    assert slacks[0, 9] > 0.4 and slacks[0, 10] > 0.2         # both points are too close
+
+
+def test_infeasible_qp_fails_cleanly_and_the_next_solve_recovers(tmp_path):
+    ctl = NmpcController(NmpcConfig(cache_dir=str(tmp_path)))
+    x0, ref, obstacles = problem(25)
+    assert ctl.solve(x0, ref, obstacles).status == NmpcStatus.OK
     tilted = x0.copy()
     tilted[7] = 1.45                         # beyond the hard Euler bound: infeasible QP
-    for controller in (compiled, plain):     # a compiled failure is a return code, not a raise
-        failed = controller.solve(tilted, ref, obstacles)
-        assert failed.status == NmpcStatus.SOLVER_FAILED_FALLBACK
-        assert 'QP solver failed' in failed.message
-        assert np.all(np.isfinite(failed.thrust))
-    again = NmpcController(config)           # warm cache: loaded, not rebuilt
-    assert not again.compiled_now
-    changed = NmpcController(NmpcConfig(compiled=True, cache_dir=str(tmp_path), d_safe=0.8,
-                                        **SMALL))
-    assert changed.compiled_now              # another problem, another cache entry
-    assert len(list(tmp_path.glob('nmpc_sqp_step_*.so'))) == 2
+    failed = ctl.solve(tilted, ref, obstacles)
+    assert failed.status == NmpcStatus.SOLVER_FAILED_FALLBACK
+    assert 'QP solver failed: hpipm' in failed.message
+    assert np.all(np.isfinite(failed.thrust))
+    # the failed QP's multipliers are not used as a warm start: the next QP solves
+    assert ctl.solve(x0, ref, obstacles).status == NmpcStatus.OK
+
+
+def test_cache_is_reused_and_keyed_by_what_defines_the_code(tmp_path):
+    first = NmpcController(NmpcConfig(cache_dir=str(tmp_path), horizon=4))
+    assert first.compiled_now
+    assert len(list(tmp_path.glob('nmpc_stage_jacobians_*.so'))) == 1
+    assert len(list(tmp_path.glob('nmpc_hpipm_qp_*.so'))) == 1
+    again = NmpcController(NmpcConfig(cache_dir=str(tmp_path), horizon=4))
+    assert not again.compiled_now                    # warm cache: loaded, not rebuilt
+    # d_safe and the weights are data of the driver: no new code
+    assert not NmpcController(NmpcConfig(cache_dir=str(tmp_path), horizon=4, d_safe=0.8,
+                                         q_diag=(2.0,) * 12)).compiled_now
+    # another interval length is another model discretisation: new Jacobians, same driver
+    assert NmpcController(NmpcConfig(cache_dir=str(tmp_path), horizon=4, dt=0.04)).compiled_now
+    assert len(list(tmp_path.glob('nmpc_stage_jacobians_*.so'))) == 2
+    assert len(list(tmp_path.glob('nmpc_hpipm_qp_*.so'))) == 1
 
 
 def test_cache_key_covers_settings_and_sources(tmp_path):
@@ -54,11 +99,3 @@ def test_cache_key_covers_settings_and_sources(tmp_path):
     assert key != codegen.cache_key({'horizon': 24}, [str(src)])
     src.write_text('a = 2\n')
     assert key != codegen.cache_key({'horizon': 25}, [str(src)])
-
-
-def test_hpipm_settings_patch_fills_defaults_first():
-    source = 'int f() {\n  p.hpipm_options.mu0 = 100.;\n  p.hpipm_options.iter_max = 5;\n}\n'
-    patched = codegen._patch_hpipm_options(source, 'speed_abs')
-    lines = patched.splitlines()
-    assert lines[1].strip() == 'd_ocp_qp_ipm_arg_set_default(0, &p.hpipm_options);'
-    assert lines[2].strip() == 'p.hpipm_options.mu0 = 100.;'

@@ -1,4 +1,4 @@
-"""NMPC core, one solve at a time (uncompiled mode: no compiler needed)."""
+"""NMPC core, one solve at a time, on both solver paths (conftest.nmpc_config)."""
 import math
 
 import numpy as np
@@ -14,8 +14,8 @@ N = 25
 
 
 @pytest.fixture(scope='module')
-def controller():
-    return NmpcController(NmpcConfig(compiled=False), PARAMS)
+def controller(nmpc_config):
+    return NmpcController(nmpc_config, PARAMS)
 
 
 @pytest.fixture
@@ -191,8 +191,8 @@ def test_nan_solution_falls_back_then_hovers_when_plan_used_up(ctl, monkeypatch)
     ctl.solve(x0, ref)
     good_step = ctl._step
 
-    def nan_step(w, x, p):
-        out = list(good_step(w, x, p))
+    def nan_step(*args):
+        out = list(good_step(*args))
         out[0] = out[0] * np.nan
         return out
     monkeypatch.setattr(ctl, '_step', nan_step)

@@ -1,0 +1,153 @@
+"""The compiled SQP iteration: CasADi-generated C for the linearised dynamics of every stage plus
+our HPIPM driver (hpipm_qp.c) for the QP, both compiled once into the cache.
+
+Against CasADi's hpipm interface (sqp_step.py, the uncompiled path) this keeps HPIPM's workspace
+from solve to solve and uses HPIPM's native soft constraints, so the QP's stages have 4 controls
+and only the obstacle rows as general constraints instead of 4 + slack controls and every soft
+row. Same OCP (ocp.py), same step: the tests compare both paths.
+"""
+from __future__ import annotations
+
+import ctypes
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from mpc_pkg import codegen
+from mpc_pkg.buffered_call import BufferedCall
+from mpc_pkg.nmpc_config import NmpcConfig
+from mpc_pkg.ocp import NU, NX, Ocp, OcpLayout
+
+SOURCE = Path(__file__).with_name('hpipm_qp.c')
+_MODES = {'speed_abs': 0, 'speed': 1, 'balance': 2, 'robust': 3}   # enum hpipm_mode
+_STATUS = {1: 'maximum number of iterations', 2: 'minimum step length', 3: 'NaN in solution',
+           4: 'inconsistent equality constraints'}
+
+
+def build_stage_jacobians(ocp: Ocp) -> ca.Function:
+    """nmpc_stage_jacobians(X, DU) -> (F, A, B) over the N intervals: X (12, N) the states
+    x_0..x_N-1, DU (4, N) the thrust offsets, F = F(x_k, du_k), A = dF/dx, B = dF/ddu (blocks
+    side by side, stage k in columns 12k.. of A and 4k.. of B)."""
+    x, du = ca.SX.sym('x', NX), ca.SX.sym('du', NU)
+    f = ocp.dynamics(x, du)
+    # dense: the driver reads full column-major blocks (CasADi would drop structural zeros)
+    one = ca.Function('stage', [x, du], [f, ca.densify(ca.jacobian(f, x)),
+                                         ca.densify(ca.jacobian(f, du))])
+    n = ocp.config.horizon
+    xs, dus = ca.MX.sym('X', NX, n), ca.MX.sym('DU', NU, n)
+    out = one.map(n)(xs, dus)
+    return ca.Function('nmpc_stage_jacobians', [xs, dus], list(out), ['X', 'DU'],
+                       ['F', 'A', 'B'])
+
+
+def _pointer(array: np.ndarray) -> ctypes.c_void_p:
+    assert array.flags['C_CONTIGUOUS'] and array.dtype == np.float64
+    return ctypes.c_void_p(array.ctypes.data)
+
+
+class HpipmSqpStep:
+    """One Gauss-Newton SQP iteration, (w, x0, p) -> (w_next, step_inf, cost, max_slack,
+    x_extend) as in sqp_step.py; raises RuntimeError when HPIPM does not solve the QP."""
+
+    def __init__(self, config: NmpcConfig, ocp: Ocp, key: str) -> None:
+        """Loads (or compiles, once) both libraries from config.cache_path; `key` identifies the
+        problem set-up (the stage Jacobians depend on the model, dt and N)."""
+        self.config, self.layout = config, ocp.layout
+        self.built_now = False
+        lay: OcpLayout = ocp.layout
+        n, k = config.horizon, config.n_obstacles
+        jac, built = codegen.load_or_build('nmpc_stage_jacobians', key, config.cache_path,
+                                           lambda: build_stage_jacobians(ocp),
+                                           config.compiler_flags)
+        self.built_now |= built
+        lib_key = codegen.cache_key({'flags': config.compiler_flags}, [str(SOURCE)])
+        lib_path, built = codegen.load_or_build_library('nmpc_hpipm_qp', lib_key,
+                                                        config.cache_path, SOURCE,
+                                                        config.compiler_flags)
+        self.built_now |= built
+        self._jac = BufferedCall(jac)
+        self._extend = BufferedCall(ocp.dynamics)
+        self._lib = ctypes.CDLL(str(lib_path))
+        self._lib.nmpc_qp_create.restype = ctypes.c_void_p
+        self._lib.nmpc_qp_create.argtypes = [
+            ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+            ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_double,
+            ctypes.c_double, ctypes.c_int]
+        self._lib.nmpc_qp_solve.restype = ctypes.c_int
+        self._lib.nmpc_qp_solve.argtypes = [ctypes.c_void_p] * 12
+        self._lib.nmpc_qp_free.argtypes = [ctypes.c_void_p]
+        self._lib.nmpc_qp_free.restype = None
+        for name in ('nmpc_qp_forget', 'nmpc_qp_shift'):
+            getattr(self._lib, name).argtypes = [ctypes.c_void_p]
+            getattr(self._lib, name).restype = None
+        q, r = np.array(config.q_diag), np.array(config.r_diag)
+        bounds = np.array([config.du_max, config.tracking_error_max, config.v_max,
+                           config.omega_max, config.euler_max, config.d_safe])
+        self._handle = self._lib.nmpc_qp_create(
+            n, k, _pointer(q), _pointer(r), _pointer(bounds), config.slack_weight_linear,
+            config.slack_weight_quadratic, _MODES[config.hpipm_mode], config.hpipm_iter_max,
+            config.hpipm_mu0, config.hpipm_tolerance, int(config.hpipm_warm_start))
+        if not self._handle:
+            raise RuntimeError('nmpc_qp_create failed (sizes or memory)')
+        self._x = np.zeros((n + 1, NX))
+        self._du = np.zeros((n, NU))
+        self._xref = np.zeros((n, NX))
+        self._obs = np.zeros((max(k, 1), 3))
+        self._dx = np.zeros((n + 1, NX))
+        self._ddu = np.zeros((n, NU))
+        self._slack = np.zeros((n, lay.stage_slacks))
+        self._info = np.zeros(5)
+        f, a, b = self._jac(np.zeros(n * NX), np.zeros(n * NU))    # its output arrays
+        if (f.size, a.size, b.size) != (n * NX, n * NX * NX, n * NX * NU):
+            raise RuntimeError('nmpc_stage_jacobians must have dense outputs')
+        self._args = [ctypes.c_void_p(self._handle)] + [
+            _pointer(v) for v in (self._x, self._du, self._xref, self._obs, f, a, b, self._dx,
+                                  self._ddu, self._slack, self._info)]
+        self._q, self._r = q, r
+        self._x_idx, self._du_idx, self._s_idx = lay.x_index, lay.du_index, lay.s_index
+        self._n_ref = n * NX
+        # of the last call, for diagnostics (benchmark breakdown): IPM iterations, wall times
+        self.qp_iterations, self.jacobian_ms, self.qp_ms = 0, 0.0, 0.0
+
+    def reset(self) -> None:
+        """Drop the QP warm start (the multipliers of the last solve)."""
+        self._lib.nmpc_qp_forget(ctypes.c_void_p(self._handle))
+
+    def __call__(self, w: np.ndarray, x0: np.ndarray, p: np.ndarray, first: bool = True):
+        """first: the first iteration of a control step (the QP warm start is shifted by a
+        stage, as the plan was); later iterations start from the previous QP as it is."""
+        if first:
+            self._lib.nmpc_qp_shift(ctypes.c_void_p(self._handle))
+        self._x[:] = w[self._x_idx]
+        self._x[0] = x0
+        self._du[:] = w[self._du_idx]
+        self._xref.reshape(-1)[:] = p[:self._n_ref]
+        self._obs.reshape(-1)[:p.size - self._n_ref] = p[self._n_ref:]
+        t0 = time.perf_counter()
+        self._jac(self._x[:-1].reshape(-1), self._du.reshape(-1))
+        t1 = time.perf_counter()
+        status = self._lib.nmpc_qp_solve(*self._args)
+        t2 = time.perf_counter()
+        self.qp_iterations = int(self._info[0])
+        self.jacobian_ms, self.qp_ms = 1e3 * (t1 - t0), 1e3 * (t2 - t1)
+        if status != 0:
+            raise RuntimeError(f'hpipm: {_STATUS.get(status, status)} after '
+                               f'{self.qp_iterations} iterations')
+        w_next = np.empty_like(w)
+        x_next, du_next = self._x + self._dx, self._du + self._ddu
+        w_next[self._x_idx] = x_next
+        w_next[self._du_idx] = du_next
+        w_next[self._s_idx] = self._slack
+        step_inf = float(np.max(np.abs(w_next - w)))
+        err = x_next[1:] - self._xref
+        cost = float(np.sum(self._q * err * err) + np.sum(self._r * du_next * du_next))
+        x_extend = self._extend(x_next[-1], du_next[-1])[0].copy()
+        return w_next, step_inf, cost, float(self._slack.max()), x_extend
+
+    def __del__(self) -> None:
+        handle = getattr(self, '_handle', None)
+        if handle:
+            self._lib.nmpc_qp_free(ctypes.c_void_p(handle))
+            self._handle = None
