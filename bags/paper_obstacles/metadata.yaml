@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 18800000000
+    nanoseconds: 19200000000
   starting_time:
-    nanoseconds_since_epoch: 750000000
-  message_count: 2395
+    nanoseconds_since_epoch: 550000000
+  message_count: 2450
   topics_with_message_count:
     - topic_metadata:
         name: /clock
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-      message_count: 386
+      message_count: 392
     - topic_metadata:
         name: /map_cloud
         type: sensor_msgs/msg/PointCloud2
@@ -72,7 +72,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_0219601a26666bddb5ff3f662d8cb664e283795e4834cdf8a784e49262a1f58b
-      message_count: 383
+      message_count: 388
     - topic_metadata:
         name: /obstacles
         type: sensor_msgs/msg/PointCloud2
@@ -94,7 +94,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-      message_count: 95
+      message_count: 97
     - topic_metadata:
         name: /odom
         type: nav_msgs/msg/Odometry
@@ -116,7 +116,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-      message_count: 380
+      message_count: 387
     - topic_metadata:
         name: /parameter_events
         type: rcl_interfaces/msg/ParameterEvent
@@ -220,7 +220,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-      message_count: 1
+      message_count: 2
     - topic_metadata:
         name: /planner_status
         type: msgs_pkg/msg/PlannerStatus
@@ -242,7 +242,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_be143b39fbc304fc98adfb0f37455f66fe70bfb2686028c9c0ce3aa6953777a7
-      message_count: 1
+      message_count: 3
     - topic_metadata:
         name: /predicted_path
         type: nav_msgs/msg/Path
@@ -264,7 +264,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-      message_count: 378
+      message_count: 386
     - topic_metadata:
         name: /reference_path
         type: nav_msgs/msg/Path
@@ -286,7 +286,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-      message_count: 1
+      message_count: 2
     - topic_metadata:
         name: /rosout
         type: rcl_interfaces/msg/Log
@@ -368,7 +368,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac
-      message_count: 13
+      message_count: 21
     - topic_metadata:
         name: /rotor_thrusts
         type: msgs_pkg/msg/RotorThrust
@@ -390,7 +390,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_1365e5c8b575ea118faaf640b48914bc15e177ef1950856b22786e03678def3d
-      message_count: 378
+      message_count: 385
     - topic_metadata:
         name: /sim_status
         type: msgs_pkg/msg/SimStatus
@@ -412,7 +412,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_6eca95327cc67237320dbe746ad3979634a4c751792d499921d0c576db2e12eb
-      message_count: 377
+      message_count: 385
     - topic_metadata:
         name: /goal_pose
         type: geometry_msgs/msg/PoseStamped
@@ -442,9 +442,9 @@ rosbag2_bagfile_information:
   files:
     - path: paper_obstacles_0.mcap
       starting_time:
-        nanoseconds_since_epoch: 750000000
+        nanoseconds_since_epoch: 550000000
       duration:
-        nanoseconds: 18800000000
-      message_count: 2395
+        nanoseconds: 19200000000
+      message_count: 2450
   custom_data: ~
   ros_distro: jazzy

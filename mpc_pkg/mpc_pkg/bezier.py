@@ -109,6 +109,29 @@ def _corner_free(control: np.ndarray, segment_free: SegmentFree, check_step: flo
     return all(segment_free(samples[i], samples[i + 1]) for i in range(len(samples) - 1))
 
 
+def join_from(position: np.ndarray, waypoints: np.ndarray,
+              segment_free: Optional[SegmentFree] = None) -> np.ndarray:
+    """The polyline to smooth when a path arrives while the vehicle is at `position`: from the
+    position to the waypoint that ends the path segment nearest to it, then the rest.
+
+    The planner plans from where the vehicle was; by the time the path arrives the vehicle may
+    be past the first waypoints, and joining at waypoints[1] would fly it back. The shortcut is
+    taken only if segment_free(position, that waypoint) holds (when a test is given); otherwise
+    the path is joined at waypoints[1], its first segment, as planned.
+    """
+    p = np.asarray(position, dtype=float).reshape(3)
+    w = np.asarray(waypoints, dtype=float).reshape(-1, 3)
+    if len(w) < 2:
+        return np.vstack([p, w])
+    a, seg = w[:-1], np.diff(w, axis=0)
+    t = np.clip(np.einsum('ij,ij->i', p - a, seg) / np.maximum(np.einsum('ij,ij->i', seg, seg),
+                                                               1e-12), 0.0, 1.0)
+    nearest = int(np.argmin(np.linalg.norm(a + t[:, None] * seg - p, axis=1)))
+    if nearest > 0 and (segment_free is None or segment_free(p, w[nearest + 1])):
+        return np.vstack([p, w[nearest + 1:]])
+    return np.vstack([p, w[1:]])
+
+
 def smooth_waypoints(waypoints: np.ndarray, corner_distance: float = 1.5,
                      segment_free: Optional[SegmentFree] = None, check_step: float = 0.1,
                      min_corner_distance: float = 0.05, ds: float = 0.05) -> SmoothPath:

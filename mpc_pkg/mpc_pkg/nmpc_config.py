@@ -11,6 +11,9 @@ from enum import IntEnum
 from pathlib import Path
 
 
+MAX_OBSTACLES = 64      # obstacle rows per stage the HPIPM driver is built for (hpipm_qp.c)
+
+
 class NmpcStatus(IntEnum):
     """The codes of msgs_pkg/msg/MpcStatus.msg that the core itself can produce (0-2); the node
     adds NO_REFERENCE, STALE_INPUT and GOAL_REACHED."""
@@ -92,6 +95,8 @@ class NmpcConfig:
         for name in ('horizon', 'rk4_steps', 'n_obstacles', 'sqp_iterations', 'hpipm_iter_max'):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f'{name} must be >= 1')
+        if self.n_obstacles > MAX_OBSTACLES:
+            raise ValueError(f'n_obstacles must be <= {MAX_OBSTACLES} (hpipm_qp.c MAX_OBS)')
         if self.hpipm_mode not in ('speed_abs', 'speed', 'balance', 'robust'):
             raise ValueError(f'unknown hpipm_mode {self.hpipm_mode!r}')
 

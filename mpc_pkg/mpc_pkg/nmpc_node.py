@@ -22,7 +22,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
-from mpc_pkg.bezier import smooth_waypoints
+from mpc_pkg.bezier import join_from, smooth_waypoints
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 from mpc_pkg.reference import PathFollower, SpeedLimits, TimedPath, helix, model_reference
@@ -182,12 +182,12 @@ class NmpcNode(Node):
         self._start_path(pts)
 
     def _start_path(self, waypoints: np.ndarray) -> None:
-        """Re-smooth from where the vehicle is now, at its current speed: no jump."""
+        """Re-smooth from where the vehicle is now, at its current speed, joining the path ahead
+        of the vehicle (not at waypoints it has already passed): no jump, no turning back."""
         position, velocity = self.position_enu, self.velocity_enu
-        if np.linalg.norm(waypoints[0] - position) > 1e-6:
-            waypoints = np.vstack([position, waypoints[1:] if len(waypoints) > 1 else waypoints])
         t0 = time.monotonic()
-        free = self._segment_test(waypoints)
+        free = self._segment_test(np.vstack([position, waypoints]))
+        waypoints = join_from(position, waypoints, free)
         path = smooth_waypoints(waypoints, corner_distance=self.p['corner_distance'], segment_free=free)
         direction = path.tangent(0.0)[0] if path.length > 0 else np.zeros(3)
         timed = TimedPath(path, self.limits, v_start=max(0.0, float(np.dot(velocity, direction))))

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from mpc_pkg.bezier import bezier_derivative, bezier_points, smooth_waypoints
+from mpc_pkg.bezier import bezier_derivative, bezier_points, join_from, smooth_waypoints
 
 rng = np.random.default_rng(0)
 
@@ -108,3 +108,23 @@ def test_degenerate_inputs():
     assert line.length == pytest.approx(2.0)
     with pytest.raises(ValueError):
         smooth_waypoints(np.array([[0, 0, 0], [np.nan, 0, 0]]))
+
+
+def test_new_path_joins_ahead_of_the_vehicle_not_behind():
+    # the planner planned from (0, 0, 0); the vehicle is now 0.1 m beside the second segment
+    waypoints = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [5.0, 0.0, 0.0], [5.0, 4.0, 0.0]])
+    here = np.array([3.0, 0.1, 0.0])
+    np.testing.assert_allclose(join_from(here, waypoints), [here, [5, 0, 0], [5, 4, 0]])
+    # on the first segment: joined at waypoints[1], as planned
+    early = np.array([0.5, 0.1, 0.0])
+    np.testing.assert_allclose(join_from(early, waypoints), [early, *waypoints[1:]])
+    # past the end: straight to the goal
+    np.testing.assert_allclose(join_from([5.2, 4.5, 0.0], waypoints), [[5.2, 4.5, 0], [5, 4, 0]])
+    # a blocked shortcut keeps the planned first segment
+    blocked = join_from(here, waypoints, segment_free=lambda a, b: False)
+    np.testing.assert_allclose(blocked, [here, *waypoints[1:]])
+    checked = []
+    join_from(here, waypoints, segment_free=lambda a, b: checked.append((a, b)) or True)
+    np.testing.assert_allclose(checked[0][1], [5, 0, 0])      # the shortcut was tested
+    # degenerate: a single waypoint
+    np.testing.assert_allclose(join_from(here, waypoints[:1]), [here, [0, 0, 0]])

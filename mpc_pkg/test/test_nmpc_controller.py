@@ -228,7 +228,8 @@ def test_without_previous_plan_the_fallback_is_hover(ctl):
 
 @pytest.mark.parametrize('bad', [dict(horizon=0), dict(dt=-0.1), dict(q_diag=(1.0,) * 11),
                                  dict(r_diag=(0.0,) * 4), dict(euler_max=1.6),
-                                 dict(hpipm_mode='fast'), dict(d_safe=math.nan)])
+                                 dict(hpipm_mode='fast'), dict(d_safe=math.nan),
+                                 dict(n_obstacles=65)])
 def test_invalid_config_is_rejected(bad):
     with pytest.raises(ValueError):
         NmpcConfig(**bad)
