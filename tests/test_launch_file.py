@@ -169,10 +169,7 @@ def test_launched_stack_flies_under_a_namespace(monkeypatch, ros_node, procs):
     ros_node.create_subscription(RotorThrust, ns + '/rotor_thrusts', thrusts.append, 10)
     ros_node.create_subscription(MpcStatus, ns + '/mpc_status', status.append, 10)
     ros_node.create_subscription(Clock, '/clock', clock.append, 10)
-    # the one deviation from the launch file: CasADi's virtual machine instead of the compiled
-    # NMPC, whose first build (a minute or two on a cold cache) would not fit the timeout
-    uncompiled = {'nmpc_controller': {'compiled': False}}
-    started = [procs(package, name, params_file=files[0], params={**params, **uncompiled.get(name, {})},
+    started = [procs(package, name, params_file=files[0], params=params,
                      ros_args=['-r', f'__ns:={namespace}'])
                for package, name, files, params, namespace in nodes]
     logs = lambda: '\n'.join(p.output() for p in started)  # noqa: E731

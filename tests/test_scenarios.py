@@ -18,7 +18,7 @@ HOVER = 0.8 * 9.81 / 4
 
 def fly(tmp_path, *args, timeout=600):
     bag = tmp_path / 'bag'
-    cmd = [sys.executable, str(REPO / 'tools' / 'demo.py'), '--uncompiled', '--no-figures',
+    cmd = [sys.executable, str(REPO / 'tools' / 'demo.py'), '--no-figures',     # compiled NMPC
            '--out', str(bag), *args]
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=os.environ.copy())
     return run, bag
@@ -102,7 +102,7 @@ def test_replay_into_a_fresh_controller_reproduces_the_thrusts(paper_flight, ros
     ros_node.create_subscription(RotorThrust, 'rotor_thrusts',
                                  lambda m: got.setdefault(key(m), np.array(m.thrust)), 10)
     map_pub.publish(data['map_cloud'][-1])
-    nmpc = procs('mpc_pkg', 'nmpc_controller', params={'compiled': False})
+    nmpc = procs('mpc_pkg', 'nmpc_controller')      # the flight's solver: compiled
     assert spin_until(ros_node, lambda: odom_pub.get_subscription_count() > 0 and
                       'NMPC ready' in nmpc.output(), 30.0), nmpc.output()
     spin_until(ros_node, lambda: False, 1.0)

@@ -180,7 +180,7 @@ def main(argv=None) -> int:
     warnings.filterwarnings('ignore', module='do_mpc')              # its optional features
     warnings.filterwarnings('ignore', message='\ncasadi: a numpy function')  # raised for do-mpc
     steps = args.steps or (100 if args.quick else None)
-    scenarios = [sc.spiral_scenario(), sc.obstacle_scenario()]
+    scenarios = [sc.spiral_scenario(), sc.obstacle_scenario(), sc.paper_obstacles_scenario()]
     names = args.setups.split(',')
     controllers, build = {}, {}
     for name in names:

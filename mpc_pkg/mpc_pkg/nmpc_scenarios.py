@@ -12,6 +12,9 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from mpc_pkg.bezier import smooth_waypoints
+from mpc_pkg.reference import SpeedLimits, TimedPath, model_reference
+from sim_pkg import frames
 from sim_pkg.quadrotor_model import QuadrotorParams, rk4_step, rotation_world_to_body
 from sim_pkg.simulator import wrap_angle
 
@@ -110,6 +113,58 @@ def obstacle_scenario(duration: float = 20.0) -> Scenario:
     x0 = ref(np.array([0.0]))[0]
     x0[3:6] = 0.0
     return Scenario('obstacles', ref, x0, cloud, duration)
+
+
+@dataclass(frozen=True)
+class PaperFlight:
+    """The ingredients of the paper_obstacles scenario, in the map frame (ENU) [m]."""
+
+    world: object                   # sim_pkg.worlds.World
+    waypoints: np.ndarray           # HLT* waypoints (n, 3)
+    timed: TimedPath                # the smoothed, time-parametrised path
+    grid: object                    # the planner's inflated map the smoothing was checked on
+
+
+def paper_flight(d_safe: float = 1.0, resolution: float = 0.25) -> PaperFlight:
+    """Section 4.2 without ROS, as the stack plans it: the world's surface points (the
+    simulator's map_cloud, 0.25 m apart) on a map built like hlt_planner's (bounds: points,
+    start and goal grown by 5 m, not below z = 0; inflated by d_safe), HLT* with the node's
+    defaults from the world's start to its goal, then the NMPC node's smoothing (corners checked
+    on the same inflated map) and speed profile (default SpeedLimits: 2 m/s cruise)."""
+    from planner_pkg.occupancy_map import ObstacleMap
+    from planner_pkg.planner import plan
+    from planner_pkg.segment_check import segment_free
+    from sim_pkg.worlds import load_world
+    world = load_world('paper_obstacles')
+    points = world.surface_points(0.25)
+    known = np.vstack([points, world.start, world.goal])
+    lo, hi = known.min(axis=0) - 5.0, known.max(axis=0) + 5.0
+    lo[2] = max(lo[2], 0.0)
+    obstacle_map = ObstacleMap(lo, hi, resolution, d_safe)
+    obstacle_map.add_points(points)
+    grid = obstacle_map.inflated()
+    result = plan(grid, world.start, world.goal, algorithm='hlt_star', snap_radius=1.5,
+                  levels=3, cluster_size=2)
+    path = smooth_waypoints(result.waypoints,
+                            segment_free=lambda a, b: segment_free(grid, a, b,
+                                                                   outside_blocked=False))
+    return PaperFlight(world, np.asarray(result.waypoints), TimedPath(path, SpeedLimits()), grid)
+
+
+def paper_obstacles_scenario(duration: Optional[float] = None) -> Scenario:
+    """The paper's Section 4.2 flight in sim_pkg's paper_obstacles world (paper_flight()),
+    converted to the model frame; the obstacle cloud is the world's surface at 0.25 m, as the
+    simulator's sensor reports it. Default duration: the reference's, plus 2 s of hover."""
+    flight = paper_flight()
+    timed = flight.timed
+
+    def reference(t: np.ndarray) -> np.ndarray:
+        pos, vel = timed.sample(t)
+        return model_reference(pos, vel, 0.0)
+    x0 = reference(np.array([0.0]))[0]
+    cloud = frames.enu_to_ned(flight.world.surface_points(0.25))
+    return Scenario('paper_obstacles', reference, x0, cloud,
+                    duration if duration is not None else timed.duration + 2.0)
 
 
 @dataclass
