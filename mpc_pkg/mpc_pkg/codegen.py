@@ -8,6 +8,7 @@ flags and the host CPU. A warm start only loads the file (well under a second).
 """
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import json
 import logging
@@ -72,14 +73,18 @@ def load_or_build(name: str, key: str, cache_dir: Path, build: Callable[[], ca.F
 
 
 def load_or_build_library(name: str, key: str, cache_dir: Path, source: Path,
-                          flags: tuple = ('-O2',)) -> tuple[Path, bool]:
+                          flags: tuple = ('-O2',)) -> tuple[ctypes.CDLL, bool]:
     """A hand-written C file linked against CasADi's hpipm/blasfeo, compiled once into the cache
-    (<cache_dir>/<name>_<key>.so; the key should cover the source). Returns (path, built_now)."""
+    (<cache_dir>/<name>_<key>.so; the key should cover the source) and loaded. A cached file
+    that does not load (e.g. truncated) is rebuilt. Returns (library, built_now)."""
     so_path = Path(cache_dir) / f'{name}_{key}.so'
-    if not so_path.is_file():
-        _compile(so_path, lambda tmp: Path(source), flags, ('-lhpipm', '-lblasfeo', '-lm'))
-        return so_path, True
-    return so_path, False
+    if so_path.is_file():
+        try:
+            return ctypes.CDLL(str(so_path)), False
+        except OSError as exc:
+            _log.warning('cached %s unusable (%s); rebuilding', so_path, exc)
+    _compile(so_path, lambda tmp: Path(source), flags, ('-lhpipm', '-lblasfeo', '-lm'))
+    return ctypes.CDLL(str(so_path)), True
 
 
 def _compile(so_path: Path, write_source: Callable[[str], Path], flags: tuple,

@@ -43,7 +43,9 @@ def build_stage_jacobians(ocp: Ocp) -> ca.Function:
 
 
 def _pointer(array: np.ndarray) -> ctypes.c_void_p:
-    assert array.flags['C_CONTIGUOUS'] and array.dtype == np.float64
+    """The address of a contiguous float64 array (the driver reads and writes it in place)."""
+    if not (array.flags['C_CONTIGUOUS'] and array.dtype == np.float64):
+        raise TypeError('the HPIPM driver needs contiguous float64 arrays')
     return ctypes.c_void_p(array.ctypes.data)
 
 
@@ -63,13 +65,12 @@ class HpipmSqpStep:
                                            config.compiler_flags)
         self.built_now |= built
         lib_key = codegen.cache_key({'flags': config.compiler_flags}, [str(SOURCE)])
-        lib_path, built = codegen.load_or_build_library('nmpc_hpipm_qp', lib_key,
-                                                        config.cache_path, SOURCE,
-                                                        config.compiler_flags)
+        self._lib, built = codegen.load_or_build_library('nmpc_hpipm_qp', lib_key,
+                                                         config.cache_path, SOURCE,
+                                                         config.compiler_flags)
         self.built_now |= built
         self._jac = BufferedCall(jac)
         self._extend = BufferedCall(ocp.dynamics)
-        self._lib = ctypes.CDLL(str(lib_path))
         self._lib.nmpc_qp_create.restype = ctypes.c_void_p
         self._lib.nmpc_qp_create.argtypes = [
             ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,

@@ -1,6 +1,8 @@
 """Compiled mode (generated stage Jacobians + our HPIPM driver) against the uncompiled path
 (CasADi's VM and its own hpipm interface): the same QP steps, and the disk cache."""
 import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -89,6 +91,25 @@ def test_cache_is_reused_and_keyed_by_what_defines_the_code(tmp_path):
     assert NmpcController(NmpcConfig(cache_dir=str(tmp_path), horizon=4, dt=0.04)).compiled_now
     assert len(list(tmp_path.glob('nmpc_stage_jacobians_*.so'))) == 2
     assert len(list(tmp_path.glob('nmpc_hpipm_qp_*.so'))) == 1
+
+
+def test_a_corrupt_cached_library_is_rebuilt(tmp_path):
+    # built in another process: a library this process has loaded stays mapped, and truncating
+    # it here would crash the process, not test the cache
+    build = ('from mpc_pkg.nmpc import NmpcController; from mpc_pkg.nmpc_config import NmpcConfig; '
+             f'NmpcController(NmpcConfig(cache_dir={str(tmp_path)!r}, horizon=4))')
+    subprocess.run([sys.executable, '-c', build], check=True, capture_output=True)
+    libraries = sorted(tmp_path.glob('nmpc_*.so'))
+    assert len(libraries) == 2
+    for so in libraries:
+        so.write_bytes(so.read_bytes()[:100])             # truncated, e.g. by a full disk
+    again = NmpcController(NmpcConfig(cache_dir=str(tmp_path), horizon=4))
+    assert again.compiled_now
+    x0, ref, obstacles = problem(4)
+    fresh = NmpcController(NmpcConfig(cache_dir=str(tmp_path / 'fresh'), horizon=4))
+    a, b = again.solve(x0, ref, obstacles), fresh.solve(x0, ref, obstacles)
+    assert a.status == b.status != NmpcStatus.SOLVER_FAILED_FALLBACK
+    np.testing.assert_array_equal(a.du, b.du)
 
 
 def test_cache_key_covers_settings_and_sources(tmp_path):
