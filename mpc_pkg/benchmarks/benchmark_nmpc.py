@@ -151,7 +151,8 @@ def summarise(runs: list) -> dict:
 COLUMNS = [('setup', '%s'), ('scenario', '%s'), ('steps', '%d'), ('runs', '%d'),
            ('median_ms', '%.2f'), ('median_min_ms', '%.2f'), ('median_max_ms', '%.2f'),
            ('p95_ms', '%.2f'), ('p99_ms', '%.2f'), ('max_ms', '%.1f'), ('cpu_median_ms', '%.2f'),
-           ('cpu_p99_ms', '%.2f'), ('iterations', '%.1f'), ('rmse_3d', '%.4f'), ('rmse_x', '%.3f'), ('rmse_y', '%.3f'),
+           ('cpu_p99_ms', '%.2f'), ('iterations', '%.1f'), ('rmse_3d', '%.4f'), ('rmse_x', '%.3f'),
+           ('rmse_y', '%.3f'),
            ('rmse_z', '%.3f'), ('max_ex', '%.2f'), ('max_ey', '%.2f'), ('max_ez', '%.2f'),
            ('violations', '%d'), ('min_obstacle_m', '%.3f'), ('slack_steps', '%d'),
            ('fallback_steps', '%d')]

@@ -19,6 +19,8 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from planner_pkg.segment_check import nearest_segment
+
 SegmentFree = Callable[[np.ndarray, np.ndarray], bool]
 
 
@@ -123,10 +125,7 @@ def join_from(position: np.ndarray, waypoints: np.ndarray,
     w = np.asarray(waypoints, dtype=float).reshape(-1, 3)
     if len(w) < 2:
         return np.vstack([p, w])
-    a, seg = w[:-1], np.diff(w, axis=0)
-    t = np.clip(np.einsum('ij,ij->i', p - a, seg) / np.maximum(np.einsum('ij,ij->i', seg, seg),
-                                                               1e-12), 0.0, 1.0)
-    nearest = int(np.argmin(np.linalg.norm(a + t[:, None] * seg - p, axis=1)))
+    nearest, _ = nearest_segment(p, w)
     if nearest > 0 and (segment_free is None or segment_free(p, w[nearest + 1])):
         return np.vstack([p, w[nearest + 1:]])
     return np.vstack([p, w[1:]])

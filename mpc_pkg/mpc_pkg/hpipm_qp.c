@@ -82,9 +82,9 @@ static void set_dims(struct nmpc_qp *h)
 /* The data that stays the same from solve to solve: Hessian, box indices, slack set-up. */
 static void set_constant_data(struct nmpc_qp *h, double w_lin, double w_quad)
 {
-    double hq[NX * NX] = {0}, hr[NU * NU] = {0}, s[NU * NX] = {0};
+    double hq[NX * NX] = {0}, hr[NU * NU] = {0};     /* S = 0: the memory starts zeroed */
     double ones[NU + NBX + MAX_OBS + NSBX + MAX_OBS], zeros[NSBX + MAX_OBS] = {0};
-    double zl[NSBX + MAX_OBS], zq[NSBX + MAX_OBS];
+    double zl[NSBX + MAX_OBS], zq[NSBX + MAX_OBS], ug[MAX_OBS];
     int idxbu[NU], idxs_rev[NU + NBX + MAX_OBS];
     for (int i = 0; i < NX; i++)
         hq[i * NX + i] = 2.0 * h->q[i];       /* HPIPM's cost is 1/2 x'Qx: Q_hpipm = 2 Q */
@@ -98,6 +98,8 @@ static void set_constant_data(struct nmpc_qp *h, double w_lin, double w_quad)
         zl[i] = w_lin;
         zq[i] = 2.0 * w_quad;
     }
+    for (int j = 0; j < h->nobs; j++)
+        ug[j] = BIG;
     /* constraint order within a stage: [box du (NU), box x (NBX), obstacle rows (nobs)] */
     for (int i = 0; i < NU + NBX + h->nobs; i++)
         idxs_rev[i] = -1;
@@ -113,8 +115,6 @@ static void set_constant_data(struct nmpc_qp *h, double w_lin, double w_quad)
             d_ocp_qp_set_idxbu(k, idxbu, &h->qp);
             d_ocp_qp_set_lbu_mask(k, ones, &h->qp);
             d_ocp_qp_set_ubu_mask(k, ones, &h->qp);
-            if (!first)
-                d_ocp_qp_set_S(k, s, &h->qp);
         }
         if (first)
             continue;
@@ -124,6 +124,8 @@ static void set_constant_data(struct nmpc_qp *h, double w_lin, double w_quad)
         d_ocp_qp_set_ubx_mask(k, ones, &h->qp);
         d_ocp_qp_set_lg_mask(k, ones, &h->qp);
         d_ocp_qp_set_ug_mask(k, ones, &h->qp);
+        if (h->nobs)
+            d_ocp_qp_set_ug(k, ug, &h->qp);
         /* idxs_rev covers [du, x, g] of this stage; for the last stage (no du) shift it */
         d_ocp_qp_set_idxs_rev(k, last ? idxs_rev + NU : idxs_rev, &h->qp);
         d_ocp_qp_set_Zl(k, zq, &h->qp);
@@ -245,7 +247,7 @@ int nmpc_qp_solve(struct nmpc_qp *h, const double *x, const double *du, const do
 {
     const int n = h->n, nobs = h->nobs, ns = h->ns;
     double gap[NX], grad[NX], lo[NBX], hi[NBX], vec[NU], vec2[NU];
-    double c[MAX_OBS * NX], lg[MAX_OBS], ug[MAX_OBS];
+    double c[MAX_OBS * NX], lg[MAX_OBS];
     double sl[NSBX + MAX_OBS], su[NSBX + MAX_OBS];
     const double bound[NBX] = {h->e_max, h->e_max, h->e_max, h->v_max, h->v_max, h->v_max,
                                h->euler_max, h->euler_max, h->omega_max, h->omega_max,
@@ -289,12 +291,10 @@ int nmpc_qp_solve(struct nmpc_qp *h, const double *x, const double *du, const do
             for (int i = 0; i < 3; i++)
                 c[j + nobs * i] = d[i] / dist;        /* C is nobs x 12, column-major */
             lg[j] = h->d_safe - dist;
-            ug[j] = BIG;
         }
         if (nobs) {
             d_ocp_qp_set_C(k, c, &h->qp);
             d_ocp_qp_set_lg(k, lg, &h->qp);
-            d_ocp_qp_set_ug(k, ug, &h->qp);
         }
     }
     int status = 0, iter = 0, total = 0;

@@ -10,15 +10,17 @@ from __future__ import annotations
 
 import ctypes
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from mpc_pkg import codegen
+from mpc_pkg import codegen, ocp as ocp_module
 from mpc_pkg.buffered_call import BufferedCall
 from mpc_pkg.nmpc_config import NmpcConfig
 from mpc_pkg.ocp import NU, NX, Ocp, OcpLayout
+from sim_pkg import quadrotor_model
 
 SOURCE = Path(__file__).with_name('hpipm_qp.c')
 _MODES = {'speed_abs': 0, 'speed': 1, 'balance': 2, 'robust': 3}   # enum hpipm_mode
@@ -53,13 +55,17 @@ class HpipmSqpStep:
     """One Gauss-Newton SQP iteration, (w, x0, p) -> (w_next, step_inf, cost, max_slack,
     x_extend) as in sqp_step.py; raises RuntimeError when HPIPM does not solve the QP."""
 
-    def __init__(self, config: NmpcConfig, ocp: Ocp, key: str) -> None:
-        """Loads (or compiles, once) both libraries from config.cache_path; `key` identifies the
-        problem set-up (the stage Jacobians depend on the model, dt and N)."""
+    def __init__(self, config: NmpcConfig, ocp: Ocp) -> None:
+        """Loads (or compiles, once) both libraries from config.cache_path. The stage Jacobians
+        are keyed by what defines them (model parameters, dt, N, flags, the sources that build
+        them), the driver by its source and the flags."""
         self.config, self.layout = config, ocp.layout
         self.built_now = False
         lay: OcpLayout = ocp.layout
         n, k = config.horizon, config.n_obstacles
+        key = codegen.cache_key(dict(config.codegen_dict(), params=asdict(ocp.params)),
+                                [ocp_module.__file__, __file__, codegen.__file__,
+                                 quadrotor_model.__file__])
         jac, built = codegen.load_or_build('nmpc_stage_jacobians', key, config.cache_path,
                                            lambda: build_stage_jacobians(ocp),
                                            config.compiler_flags)
@@ -71,6 +77,7 @@ class HpipmSqpStep:
         self.built_now |= built
         self._jac = BufferedCall(jac)
         self._extend = BufferedCall(ocp.dynamics)
+        self._cost = BufferedCall(ocp.cost)          # Eq. (9), the one definition in ocp.py
         self._lib.nmpc_qp_create.restype = ctypes.c_void_p
         self._lib.nmpc_qp_create.argtypes = [
             ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
@@ -106,7 +113,6 @@ class HpipmSqpStep:
         self._args = [ctypes.c_void_p(self._handle)] + [
             _pointer(v) for v in (self._x, self._du, self._xref, self._obs, f, a, b, self._dx,
                                   self._ddu, self._slack, self._info)]
-        self._q, self._r = q, r
         self._x_idx, self._du_idx, self._s_idx = lay.x_index, lay.du_index, lay.s_index
         self._n_ref = n * NX
         # of the last call, for diagnostics (benchmark breakdown): IPM iterations, wall times
@@ -142,8 +148,7 @@ class HpipmSqpStep:
         w_next[self._du_idx] = du_next
         w_next[self._s_idx] = self._slack
         step_inf = float(np.max(np.abs(w_next - w)))
-        err = x_next[1:] - self._xref
-        cost = float(np.sum(self._q * err * err) + np.sum(self._r * du_next * du_next))
+        cost = float(self._cost(w_next, p)[0][0])
         x_extend = self._extend(x_next[-1], du_next[-1])[0].copy()
         return w_next, step_inf, cost, float(self._slack.max()), x_extend
 

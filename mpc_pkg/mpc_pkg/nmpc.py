@@ -8,11 +8,11 @@ FRD [rad/s], rotor thrusts F1..F4 [N] numbered as in Eq. (3). The ROS node conve
 with ``sim_pkg.frames``. No ROS import here.
 
 Algorithm 1 in one solve: the soft bounds (tracking error, v, omega, obstacle distance) carry
-always-present slack variables, one per row, with an exact (linear + quadratic) penalty, so the slack is zero
-whenever the hard-constrained problem is feasible (for a linear weight above the constraints'
-multipliers: 1e3 by default); a slack above slack_tolerance is reported as SLACK_ACTIVE. The
-thrust offsets |du| <= du_max and the Euler bounds |phi|, |theta| <= euler_max stay hard: a state
-beyond the Euler bound makes the QP infeasible, which is a solver failure.
+always-present slack variables, one per row, with an exact (linear + quadratic) penalty, so the
+slack is zero whenever the hard-constrained problem is feasible (for a linear weight above the
+constraints' multipliers: 1e3 by default); a slack above slack_tolerance is reported as
+SLACK_ACTIVE. The thrust offsets |du| <= du_max and the Euler bounds |phi|, |theta| <= euler_max
+stay hard: a state beyond the Euler bound makes the QP infeasible, which is a solver failure.
 
 One solve = at most config.sqp_iterations Gauss-Newton SQP iterations, each one linearisation
 + one HPIPM QP, with an early exit when the step is small (default: a second iteration only when
@@ -29,16 +29,15 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
 
-from mpc_pkg import codegen, hpipm_qp, ocp as ocp_module, sqp_step as sqp_step_module
+from mpc_pkg import hpipm_qp, sqp_step as sqp_step_module
 from mpc_pkg.buffered_call import BufferedCall
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 from mpc_pkg.ocp import NX, Ocp, OcpLayout
-from sim_pkg import quadrotor_model
 from sim_pkg.quadrotor_model import QuadrotorParams
 
 _log = logging.getLogger(__name__)
@@ -126,10 +125,7 @@ class NmpcController:
         self.compiled_now = False     # True when this construction compiled C code
         ocp = Ocp(config, params)
         if config.compiled:
-            settings = dict(config.codegen_dict(), params=asdict(params))
-            key = codegen.cache_key(settings, [ocp_module.__file__, hpipm_qp.__file__,
-                                               codegen.__file__, quadrotor_model.__file__])
-            self._step = hpipm_qp.HpipmSqpStep(config, ocp, key)
+            self._step = hpipm_qp.HpipmSqpStep(config, ocp)
             self.compiled_now = self._step.built_now
         else:
             self._step = _ConicSqpStep(sqp_step_module.build_sqp_step(config, ocp))

@@ -131,15 +131,13 @@ def paper_flight(d_safe: float = 1.0, resolution: float = 0.25) -> PaperFlight:
     start and goal grown by 5 m, not below z = 0; inflated by d_safe), HLT* with the node's
     defaults from the world's start to its goal, then the NMPC node's smoothing (corners checked
     on the same inflated map) and speed profile (default SpeedLimits: 2 m/s cruise)."""
-    from planner_pkg.occupancy_map import ObstacleMap
+    from planner_pkg.occupancy_map import ObstacleMap, auto_bounds
     from planner_pkg.planner import plan
     from planner_pkg.segment_check import segment_free
     from sim_pkg.worlds import load_world
     world = load_world('paper_obstacles')
     points = world.surface_points(0.25)
-    known = np.vstack([points, world.start, world.goal])
-    lo, hi = known.min(axis=0) - 5.0, known.max(axis=0) + 5.0
-    lo[2] = max(lo[2], 0.0)
+    lo, hi = auto_bounds(np.vstack([points, world.start, world.goal]), 5.0, 0.0)
     obstacle_map = ObstacleMap(lo, hi, resolution, d_safe)
     obstacle_map.add_points(points)
     grid = obstacle_map.inflated()

@@ -158,15 +158,27 @@ class Ocp:
         self.w, self.p, self.g, self.objective = w, p, g, objective
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
         self.lbw, self.ubw = self._bounds()
-        # Gauss-Newton = exact Hessian of the objective (a sum of squares plus linear terms):
-        # constant; the concave obstacle rows contribute no curvature (keeps the QP convex).
-        self.hessian = ca.DM(ca.hessian(objective, w)[0])
-        self.jacobian_sparsity = ca.jacobian(g, w).sparsity()
-        self.linearization = ca.Function(
-            'nmpc_linearization', [w, p],
-            [ca.gradient(objective, w), g, ca.jacobian(g, w)],
-            ['w', 'p'], ['grad', 'g', 'jac'])
         self.cost = ca.Function('nmpc_cost', [w, p], [cost], ['w', 'p'], ['cost'])
+
+    # The whole-problem derivatives serve the uncompiled path (sqp_step.py) only; built on first
+    # use, they are most of the construction time (0.5 s), which compiled mode does not pay.
+    @cached_property
+    def hessian(self) -> ca.DM:
+        """Gauss-Newton = exact Hessian of the objective (a sum of squares plus linear terms):
+        constant; the concave obstacle rows contribute no curvature (keeps the QP convex)."""
+        return ca.DM(ca.hessian(self.objective, self.w)[0])
+
+    @cached_property
+    def jacobian_sparsity(self) -> ca.Sparsity:
+        return ca.jacobian(self.g, self.w).sparsity()
+
+    @cached_property
+    def linearization(self) -> ca.Function:
+        """(w, p) -> (gradient of the objective, g, dg/dw)."""
+        return ca.Function('nmpc_linearization', [self.w, self.p],
+                           [ca.gradient(self.objective, self.w), self.g,
+                            ca.jacobian(self.g, self.w)],
+                           ['w', 'p'], ['grad', 'g', 'jac'])
 
     def _stage_rows(self, x, s, x_ref, obs, rows, lbg, ubg) -> None:
         """Soft bounds of one stage, one slack per row: |p_i - p_ref,i| <= e_max + s_i,

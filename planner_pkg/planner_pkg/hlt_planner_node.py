@@ -23,8 +23,9 @@ from msgs_pkg.msg import PlannerStatus
 from planner_pkg import errors
 from planner_pkg.grid import OccupancyGrid
 from planner_pkg.line_of_sight import BACKEND as LOS_BACKEND
-from planner_pkg.occupancy_map import ObstacleMap
+from planner_pkg.occupancy_map import ObstacleMap, auto_bounds
 from planner_pkg.planner import ALGORITHMS, plan
+from planner_pkg.segment_check import nearest_segment
 from sim_pkg.node_main import run_node
 from sim_pkg.path_msg import path_from_points
 from sim_pkg.point_cloud import read_cloud
@@ -137,10 +138,7 @@ class HltPlannerNode(Node):
         pts = np.vstack(pts)
         if len(pts) == 0:
             return False
-        margin = max(self.p['bounds_margin'], 0.5)
-        lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
-        lo[2] = max(lo[2], self.p['ground_z'])
-        hi[2] = max(hi[2], lo[2] + 2 * margin)
+        lo, hi = auto_bounds(pts, self.p['bounds_margin'], self.p['ground_z'])
         self.map = self._new_map(lo, hi)
         self.map.add_points(self.pending_points)
         self.get_logger().info(f'map bounds {np.round(lo, 2).tolist()} .. {np.round(hi, 2).tolist()} '
@@ -177,11 +175,8 @@ class HltPlannerNode(Node):
     def _remaining_path_free(self) -> bool:
         path = self.path
         if self.position is not None and len(path) > 1:
-            seg = np.diff(path, axis=0)
-            t = np.clip(np.einsum('ij,ij->i', self.position - path[:-1], seg) /
-                        np.maximum(np.einsum('ij,ij->i', seg, seg), 1e-12), 0.0, 1.0)
-            k = int(np.argmin(np.linalg.norm(path[:-1] + t[:, None] * seg - self.position, axis=1)))
-            path = np.vstack([path[:-1][k] + t[k] * seg[k], path[k + 1:]])
+            k, foot = nearest_segment(self.position, path)
+            path = np.vstack([foot, path[k + 1:]])
         return self.map.path_free(path)
 
     # --- requests ----------------------------------------------------------------------------

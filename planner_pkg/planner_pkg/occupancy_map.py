@@ -21,6 +21,17 @@ from .grid import OccupancyGrid
 from .segment_check import path_free, segment_free
 
 
+def auto_bounds(points, margin: float, ground_z: float) -> tuple[np.ndarray, np.ndarray]:
+    """Map bounds around what is known (obstacle points, start, goal; (N, 3) m): their box
+    grown by `margin` (at least 0.5 m), never below `ground_z`, at least 2 margins high."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    margin = max(margin, 0.5)
+    lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
+    lo[2] = max(lo[2], ground_z)
+    hi[2] = max(hi[2], lo[2] + 2 * margin)
+    return lo, hi
+
+
 class ObstacleMap:
     """Occupancy over fixed bounds at a fixed resolution; inflated by d_safe on demand (cached)."""
 

@@ -59,3 +59,17 @@ def path_free(grid: OccupancyGrid, waypoints, outside_blocked: bool = True) -> b
     if len(w) == 1:
         return segment_free(grid, w[0], w[0], outside_blocked)
     return all(segment_free(grid, w[i], w[i + 1], outside_blocked) for i in range(len(w) - 1))
+
+
+def nearest_segment(point, waypoints) -> tuple[int, np.ndarray]:
+    """(k, foot): the segment k of a polyline (N >= 2, 3) m nearest to `point` and the nearest
+    point on it: where a vehicle at `point` is along a path (what lies ahead is foot, then
+    waypoints k+1..)."""
+    p = np.asarray(point, dtype=float).reshape(3)
+    w = np.asarray(waypoints, dtype=float).reshape(-1, 3)
+    a, seg = w[:-1], np.diff(w, axis=0)
+    t = np.clip(np.einsum('ij,ij->i', p - a, seg) / np.maximum(np.einsum('ij,ij->i', seg, seg),
+                                                               1e-12), 0.0, 1.0)
+    feet = a + t[:, None] * seg
+    k = int(np.argmin(np.linalg.norm(feet - p, axis=1)))
+    return k, feet[k]

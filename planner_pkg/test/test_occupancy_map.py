@@ -44,3 +44,13 @@ def test_bad_parameters():
         ObstacleMap([0, 0, 0], [10, 10, 10], 0.5, d_safe=float('nan'))
     with pytest.raises(EmptyMapError):
         ObstacleMap([0, 0, 0], [0, 10, 10], 0.5, d_safe=1.0)
+
+
+def test_auto_bounds_grow_the_known_box_but_not_below_the_ground():
+    from planner_pkg.occupancy_map import auto_bounds
+    lo, hi = auto_bounds([[0.0, 0.0, 1.0], [10.0, 4.0, 2.0]], 5.0, 0.0)
+    np.testing.assert_allclose(lo, [-5.0, -5.0, 0.0])
+    np.testing.assert_allclose(hi, [15.0, 9.0, 10.0])          # at least 2 margins high
+    lo, hi = auto_bounds([[0.0, 0.0, 1.0]], 0.1, -3.0)           # margin at least 0.5 m
+    np.testing.assert_allclose(lo, [-0.5, -0.5, 0.5])
+    np.testing.assert_allclose(hi, [0.5, 0.5, 1.5])

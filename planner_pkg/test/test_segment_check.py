@@ -5,7 +5,7 @@ import pytest
 
 from planner_pkg.grid import OccupancyGrid
 from planner_pkg.line_of_sight import supercover
-from planner_pkg.segment_check import path_free, segment_free, touched_cells
+from planner_pkg.segment_check import nearest_segment, path_free, segment_free, touched_cells
 
 rng = np.random.default_rng(5)
 
@@ -56,3 +56,15 @@ def test_blocked_cells_and_outside():
     assert segment_free(grid, [0.5, 0.5, 0.5], [6.0, 0.5, 0.5], outside_blocked=False)
     assert path_free(grid, [[0.5, 0.5, 0.5], [4.5, 0.5, 0.5], [4.5, 4.5, 0.5]])
     assert not path_free(grid, [[0.5, 0.5, 0.5], [4.5, 4.5, 4.5]])
+
+
+def test_nearest_segment_and_foot_point():
+    w = [[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 4.0, 0.0]]
+    k, foot = nearest_segment([1.0, 0.5, 0.0], w)
+    assert k == 0 and foot == pytest.approx([1.0, 0.0, 0.0])
+    k, foot = nearest_segment([4.5, 3.0, 1.0], w)
+    assert k == 1 and foot == pytest.approx([4.0, 3.0, 0.0])
+    k, foot = nearest_segment([-2.0, 0.0, 0.0], w)             # before the start: clamped
+    assert k == 0 and foot == pytest.approx([0.0, 0.0, 0.0])
+    k, foot = nearest_segment([4.0, 9.0, 0.0], w)              # past the end
+    assert k == 1 and foot == pytest.approx([4.0, 4.0, 0.0])
