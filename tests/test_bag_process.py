@@ -119,7 +119,7 @@ def test_sigkill_leaves_a_bag_readable_up_to_its_last_chunk(ros_node, procs, bag
     from nav_msgs.msg import Odometry
     from ros_processes import spin_until
 
-    from sim_pkg.bag_reader import BagReader
+    from sim_pkg.bag.reader import BagReader
 
     out = tmp_path / 'killed.mcap'
     sim = procs('sim_pkg', 'quadrotor_sim', params=SIM_PARAMS)
@@ -186,8 +186,8 @@ def write_play_bag(path: Path) -> dict:
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
 
-    from sim_pkg.bag_format import DURATION_INFINITE, QosProfile
-    from sim_pkg.bag_writer import BagWriter
+    from sim_pkg.bag.format import DURATION_INFINITE, QosProfile
+    from sim_pkg.bag.writer import BagWriter
     inf = DURATION_INFINITE
     reliable = QosProfile(history='unknown', depth=0, deadline=inf, lifespan=inf,
                           liveliness='automatic', liveliness_lease_duration=inf)
@@ -311,7 +311,7 @@ def test_late_topics_relative_names_and_best_effort(ros_node, bag_procs, tmp_pat
     from ros_processes import spin_until
     from std_msgs.msg import String
 
-    from sim_pkg.bag_reader import BagReader
+    from sim_pkg.bag.reader import BagReader
 
     out = tmp_path / 'ns_bag'
     rec = bag_procs('bag_record', [out, 'chatter', '/abs'], ros_args=['-r', '__ns:=/ns1'])

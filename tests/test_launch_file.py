@@ -142,7 +142,7 @@ def test_launch_file_overrides_are_declared_parameters(monkeypatch):
     """Every override the launch file sets is a parameter its node declares (a typo would be
     silently ignored by rclpy): the names are looked up in the node sources' declarations."""
     _, nodes, _ = interpret(load_description(monkeypatch), {})
-    sources = {'quadrotor_sim': 'sim_pkg.quadrotor_sim_node', 'hlt_planner': 'planner_pkg.hlt_planner_node',
+    sources = {'quadrotor_sim': 'sim_pkg.sim.quadrotor_sim_node', 'hlt_planner': 'planner_pkg.hlt_planner_node',
                'nmpc_controller': 'mpc_pkg.nmpc_node'}
     for _package, name, _files, params, _ns in nodes:
         source = Path(importlib.util.find_spec(sources[name]).origin).read_text()

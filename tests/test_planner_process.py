@@ -43,7 +43,7 @@ def send_goal(ros_node, xyz, frame='map'):
 
 def test_goal_gives_collision_free_path_within_2_s(ros_node, procs):
     from ros_processes import spin_until
-    from sim_pkg.worlds import load_world
+    from sim_pkg.sim.worlds import load_world
     sim, planner, paths, status = start_stack(ros_node, procs)
     t0 = send_goal(ros_node, [20.0, 15.0, 6.0])
     assert spin_until(ros_node, lambda: paths, timeout=10.0), planner.output()

@@ -25,7 +25,7 @@ def fly(tmp_path, *args, timeout=600):
 
 
 def recorded(bag, ns=''):
-    from sim_pkg.plot_run import read_run
+    from sim_pkg.analysis.plot_run import read_run
     return read_run(bag, ns)
 
 
@@ -62,7 +62,7 @@ def test_section_4_2_paper_obstacles(paper_flight):
 
 @pytest.mark.parametrize('world', ['forest', 'city'])
 def test_forest_and_city_reach_the_goal_without_collision(tmp_path, world):
-    from sim_pkg.worlds import load_world
+    from sim_pkg.sim.worlds import load_world
     run, bag = fly(tmp_path, '--world', world, '--duration', '120')
     assert run.returncode == 0, run.stdout + run.stderr
     check_flight(recorded(bag), np.asarray(load_world(world).goal), clearance_min=0.25,

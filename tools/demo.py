@@ -25,7 +25,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
 from ros_processes import RosProcess, executable, spin_until
-from sim_pkg.worlds import load_world
+from sim_pkg.sim.worlds import load_world
 
 REPO = Path(__file__).resolve().parent.parent
 HOVER = 0.8 * 9.81 / 4
@@ -90,7 +90,7 @@ def main() -> int:
     world = load_world(args.world)
     goal = np.array(args.goal if args.goal else world.goal, dtype=float)
     name = 'spiral' if args.spiral else world.name
-    out = args.out or REPO / 'bags' / 'runs' / f"{name}_{datetime.now():%Y%m%d_%H%M%S}"
+    out = args.out or REPO / 'bags' / 'runs' / f'{name}_{datetime.now():%Y%m%d_%H%M%S}'
     out.parent.mkdir(parents=True, exist_ok=True)
     logs = out.parent / f'{out.name}_logs'
     logs.mkdir(parents=True, exist_ok=True)

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Closed-loop benchmark of the NMPC set-ups and the baselines, side by side in one run.
 
-Each set-up flies the spiral (no obstacles) and the obstacle course of mpc_pkg.nmpc_scenarios
+Each set-up flies the spiral (no obstacles) and the obstacle course of nmpc_scenarios (beside this script)
 with the model in the loop (RK4, 10 substeps); the table reports solve time per step (wall and
 thread CPU time: the machine is shared, CPU time is the steadier number), iterations, tracking,
 constraint violations on the simulated state and the closest approach to the obstacle cloud.
@@ -31,7 +31,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from baselines import DoMpcBaseline, IpoptBaseline  # noqa: E402
 
-from mpc_pkg import nmpc_scenarios as sc  # noqa: E402
+import nmpc_scenarios as sc  # noqa: E402
 from mpc_pkg.nmpc import NmpcController  # noqa: E402
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus  # noqa: E402
 

@@ -27,5 +27,5 @@ class BufferedCall:
         self._eval()
         code = self._buffer.ret()
         if code != 0:
-            raise RuntimeError(f"{self._name} returned error code {code}")
+            raise RuntimeError(f'{self._name} returned error code {code}')
         return self._res

@@ -3,7 +3,7 @@ publishes the four rotor thrusts; or flies the paper's spiral (Section 4.1) with
 
 Thin by design: smoothing is ``bezier``, the time law ``reference``, the controller ``nmpc``;
 the node converts messages (REP-103 map/ENU, base_link/FLU <-> model NED/FRD through
-``sim_pkg.frames``), holds parameters and the watchdog. One command per odometry message:
+``sim_pkg.model.frames``), holds parameters and the watchdog. One command per odometry message:
 in lockstep with the simulator (use_sim_time) that is exactly one command per step.
 """
 from __future__ import annotations
@@ -29,11 +29,11 @@ from mpc_pkg.reference import PathFollower, SpeedLimits, TimedPath, helix, model
 from msgs_pkg.msg import MpcStatus, RotorThrust
 from planner_pkg.occupancy_map import ObstacleMap
 from planner_pkg.segment_check import segment_free
-from sim_pkg import frames
-from sim_pkg.node_main import run_node
-from sim_pkg.path_msg import path_from_points
-from sim_pkg.point_cloud import read_cloud
-from sim_pkg.quadrotor_model import QuadrotorParams
+from sim_pkg.model import frames
+from sim_pkg.ros_io.node_main import run_node
+from sim_pkg.ros_io.path_msg import path_from_points
+from sim_pkg.ros_io.point_cloud import read_cloud
+from sim_pkg.model.quadrotor_model import QuadrotorParams
 
 _CFG = NmpcConfig()     # the NMPC defaults live in NmpcConfig; the node only exposes them
 _DEFAULTS = {

@@ -1,6 +1,6 @@
 """The NMPC optimal control problem of Eq. (9)-(10) as CasADi functions, multiple shooting.
 
-Model frames (NED world, FRD body); the prediction model is ``sim_pkg.quadrotor_model.rk4_step``
+Model frames (NED world, FRD body); the prediction model is ``sim_pkg.model.quadrotor_model.rk4_step``
 on the symbolic backend, so Eq. (5) is written once, in sim_pkg.
 
 Decision vector w, in the stage order hpipm needs (x_k, u_k, x_k+1, ...):
@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from mpc_pkg.nmpc_config import NmpcConfig
-from sim_pkg.quadrotor_model import (INPUT_SIZE, STATE_SIZE, QuadrotorParams, casadi_backend,
+from sim_pkg.model.quadrotor_model import (INPUT_SIZE, STATE_SIZE, QuadrotorParams, casadi_backend,
                                      rk4_step)
 
 NX, NU = STATE_SIZE, INPUT_SIZE

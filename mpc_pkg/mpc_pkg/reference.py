@@ -1,7 +1,7 @@
 """Time-parametrised references for the NMPC: the smoothed path, or the paper's spiral.
 
 Positions and velocities are produced in map (ENU) and turned into the model's 12-state
-reference (NED/FRD, see sim_pkg.quadrotor_model) by ``model_reference``, through sim_pkg.frames.
+reference (NED/FRD, see sim_pkg.model.quadrotor_model) by ``model_reference``, through sim_pkg.model.frames.
 """
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mpc_pkg.bezier import SmoothPath
-from sim_pkg import frames
+from sim_pkg.model import frames
 
 
 @dataclass(frozen=True)

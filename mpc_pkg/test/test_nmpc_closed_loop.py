@@ -3,7 +3,7 @@ solver paths (conftest.nmpc_config)."""
 import numpy as np
 import pytest
 
-from mpc_pkg import nmpc_scenarios as sc
+import nmpc_scenarios as sc
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 

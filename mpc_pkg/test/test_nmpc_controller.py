@@ -6,7 +6,7 @@ import pytest
 
 from mpc_pkg.nmpc import NmpcController, nearest_points
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
-from sim_pkg.quadrotor_model import QuadrotorParams
+from sim_pkg.model.quadrotor_model import QuadrotorParams
 
 PARAMS = QuadrotorParams()
 U_EQ = PARAMS.mass * PARAMS.gravity / 4.0

@@ -4,10 +4,10 @@ in the loop, on both solver paths."""
 import numpy as np
 import pytest
 
-from mpc_pkg import nmpc_scenarios as sc
+import nmpc_scenarios as sc
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcConfig
-from sim_pkg import frames
+from sim_pkg.model import frames
 
 LIMITS = NmpcConfig()
 

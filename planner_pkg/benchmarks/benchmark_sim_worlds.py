@@ -28,7 +28,7 @@ from planner_pkg.grid import OccupancyGrid  # noqa: E402
 from planner_pkg.line_of_sight import BACKEND  # noqa: E402
 from planner_pkg.planner import ALGORITHMS, plan  # noqa: E402
 from planner_pkg.segment_check import path_free  # noqa: E402
-from sim_pkg.worlds import load_world  # noqa: E402
+from sim_pkg.sim.worlds import load_world  # noqa: E402
 
 
 def scenarios(grid, n, seed, min_distance):

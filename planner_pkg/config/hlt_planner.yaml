@@ -9,9 +9,6 @@
     cluster_size: 2               # HLT* cells per axis merged per level
     snap_radius: 1.5              # [m] snap start/goal out of inflated obstacles (reported); 0 = never
     time_limit: 3.0               # [s] planning gives up (NO_PATH) after this
-    world: ''                     # plan on this world instead of map_cloud ('' = use map_cloud/obstacles)
-    world_resolution: 1.0         # [m] .3dmap voxel edge
-    seed: -1
     bounds_min: [0.0, 0.0, 0.0]   # [m] planning volume; min == max = automatic from what is known
     bounds_max: [0.0, 0.0, 0.0]
     bounds_margin: 5.0            # [m]

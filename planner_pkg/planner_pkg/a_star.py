@@ -12,8 +12,8 @@ import math
 import time
 from itertools import compress
 
-from .search_common import SearchResult, reconstruct
-from .search_grid import SQRT2, SQRT3, allowed
+from planner_pkg.search_common import SearchResult, reconstruct
+from planner_pkg.search_grid import SQRT2, SQRT3, allowed
 
 _C2 = SQRT2 - 1.0
 _C3 = SQRT3 - SQRT2
@@ -53,11 +53,11 @@ def a_star(grid, start, goal, time_limit=None):
         if s in closed:
             continue
         if s == goal:
-            return SearchResult(reconstruct(parent, start, goal), g[goal], "found", expansions)
+            return SearchResult(reconstruct(parent, start, goal), g[goal], 'found', expansions)
         closed.add(s)
         expansions += 1
         if deadline is not None and not expansions & 1023 and time.perf_counter() > deadline:
-            return SearchResult(status="timeout", expansions=expansions)
+            return SearchResult(status='timeout', expansions=expansions)
         gs = g[s]
         x, r = divmod(s, sx)
         y, z = divmod(r, sy)

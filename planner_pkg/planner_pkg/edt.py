@@ -116,7 +116,7 @@ def squared_edt(mask, max_sq=None):
     """
     mask = np.asarray(mask, dtype=bool)
     if mask.ndim != 3:
-        raise ValueError("squared_edt expects a 3D array")
+        raise ValueError('squared_edt expects a 3D array')
     nx, ny, nz = mask.shape
     if mask.size == 0:
         return np.zeros(mask.shape, dtype=np.float32)

@@ -17,8 +17,8 @@ cache on a grid (padded search arrays, the HLT* hierarchy) therefore stays valid
 """
 import numpy as np
 
-from .edt import BIG, squared_edt
-from .errors import EmptyMapError, InvalidInputError
+from planner_pkg.edt import BIG, squared_edt
+from planner_pkg.errors import EmptyMapError, InvalidInputError
 
 
 def _shape_from_bounds(bounds_min, bounds_max, resolution):
@@ -26,11 +26,11 @@ def _shape_from_bounds(bounds_min, bounds_max, resolution):
     bmax = np.asarray(bounds_max, dtype=np.float64).reshape(3)
     res = float(resolution)
     if not (np.all(np.isfinite(bmin)) and np.all(np.isfinite(bmax)) and np.isfinite(res)):
-        raise InvalidInputError("bounds and resolution must be finite")
+        raise InvalidInputError('bounds and resolution must be finite')
     if res <= 0:
-        raise InvalidInputError(f"resolution must be > 0, got {res}")
+        raise InvalidInputError(f'resolution must be > 0, got {res}')
     if np.any(bmax <= bmin):
-        raise EmptyMapError(f"empty bounds: min {bmin}, max {bmax}")
+        raise EmptyMapError(f'empty bounds: min {bmin}, max {bmax}')
     # tolerance so that e.g. (10 - 0) / 0.1 gives 100 cells, not 101
     shape = np.ceil((bmax - bmin) / res - 1e-9).astype(np.int64)
     return bmin, tuple(int(max(1, s)) for s in shape), res
@@ -42,14 +42,14 @@ def _sample_cells(fn, bmin, res, lo, hi, subsamples, chunk_points):
     about ``chunk_points`` points per call."""
     s = int(subsamples)
     if s < 1:
-        raise InvalidInputError("subsamples must be >= 1")
+        raise InvalidInputError('subsamples must be >= 1')
     sub = (np.arange(s) + 0.5) / s  # sample offsets inside a cell, in cells
-    offs = np.stack(np.meshgrid(sub, sub, sub, indexing="ij"), -1).reshape(-1, 3)
+    offs = np.stack(np.meshgrid(sub, sub, sub, indexing='ij'), -1).reshape(-1, 3)
     (x0, y0, z0), (x1, y1, z1) = (tuple(int(v) for v in lo), tuple(int(v) for v in hi))
     ny, nz = y1 - y0, z1 - z0
     occ = np.zeros((x1 - x0, ny, nz), dtype=bool)
     slab = max(1, max(1, chunk_points // len(offs)) // (ny * nz))  # whole x-slabs per call
-    jj, kk = np.meshgrid(np.arange(y0, y1), np.arange(z0, z1), indexing="ij")
+    jj, kk = np.meshgrid(np.arange(y0, y1), np.arange(z0, z1), indexing='ij')
     for i0 in range(x0, x1, slab):
         ii = np.arange(i0, min(x1, i0 + slab))
         cells = np.stack(np.broadcast_arrays(ii[:, None, None], jj[None], kk[None]), -1)
@@ -67,19 +67,19 @@ class OccupancyGrid:
                  unknown_is_occupied=False):
         occ = np.array(occupied, dtype=bool, copy=True)
         if occ.ndim != 3:
-            raise InvalidInputError(f"occupied must be 3D, got shape {occ.shape}")
+            raise InvalidInputError(f'occupied must be 3D, got shape {occ.shape}')
         if occ.size == 0:
-            raise EmptyMapError(f"grid has no cells (shape {occ.shape})")
+            raise EmptyMapError(f'grid has no cells (shape {occ.shape})')
         origin = np.asarray(origin, dtype=np.float64).reshape(3)
         resolution = float(resolution)
         if not np.all(np.isfinite(origin)) or not np.isfinite(resolution) or resolution <= 0:
-            raise InvalidInputError("origin must be finite and resolution > 0")
+            raise InvalidInputError('origin must be finite and resolution > 0')
         occ.setflags(write=False)
         self.occupied = occ
         if known is not None:
             known = np.array(known, dtype=bool, copy=True)
             if known.shape != occ.shape:
-                raise InvalidInputError("known mask must have the shape of occupied")
+                raise InvalidInputError('known mask must have the shape of occupied')
             known.setflags(write=False)
         self.known = known
         self.unknown_is_occupied = bool(unknown_is_occupied)
@@ -175,21 +175,6 @@ class OccupancyGrid:
         return cls(occ, bmin, res, known=known, unknown_is_occupied=unknown_is_occupied)
 
     @classmethod
-    def from_3dmap(cls, path, resolution=1.0, origin=(0.0, 0.0, 0.0)):
-        """Load a Moving AI ``.3dmap`` file (``voxel X Y Z`` then one ``x y z`` line per blocked voxel)."""
-        with open(path, "rb") as f:
-            header = f.readline().split()
-            body = f.read()
-        if len(header) != 4 or header[0].lower() != b"voxel":
-            raise InvalidInputError(f"{path}: not a .3dmap file (header {header!r})")
-        shape = tuple(int(v) for v in header[1:])
-        occ = np.zeros(shape, dtype=bool)
-        if body.strip():
-            xyz = np.array(body.split(), dtype=np.int64).reshape(-1, 3)
-            occ[xyz[:, 0], xyz[:, 1], xyz[:, 2]] = True
-        return cls(occ, origin, resolution)
-
-    @classmethod
     def from_occupancy_fn(cls, fn, bounds_min, bounds_max, resolution, subsamples=1,
                           chunk_points=1 << 20):
         """Grid from ``fn(points (N, 3) m) -> bool (N,)`` (e.g. ``World.is_occupied``).
@@ -210,7 +195,7 @@ class OccupancyGrid:
         cells that overlap each solid's bounding box (a world's cells are mostly free).
 
         Each solid has ``contains(points (N, 3) m) -> bool (N,)`` and ``aabb() -> (lo, hi)``
-        (m, map frame), e.g. the obstacles of a ``sim_pkg.worlds.World``.
+        (m, map frame), e.g. the obstacles of a ``sim_pkg.sim.worlds.World``.
         """
         bmin, shape, res = _shape_from_bounds(bounds_min, bounds_max, resolution)
         occ = np.zeros(shape, dtype=bool)
@@ -253,7 +238,7 @@ class OccupancyGrid:
         """
         d = float(d_safe)
         if not np.isfinite(d):
-            raise InvalidInputError(f"d_safe must be finite, got {d_safe}")
+            raise InvalidInputError(f'd_safe must be finite, got {d_safe}')
         if d <= 0:
             return self
         r_cells = d / self.resolution
@@ -263,6 +248,6 @@ class OccupancyGrid:
                              unknown_is_occupied=self.unknown_is_occupied)
 
     def __repr__(self):
-        return (f"OccupancyGrid(shape={self.shape}, origin={self.origin.tolist()}, "
-                f"resolution={self.resolution}, blocked={int(self.blocked.sum())})")
+        return (f'OccupancyGrid(shape={self.shape}, origin={self.origin.tolist()}, '
+                f'resolution={self.resolution}, blocked={int(self.blocked.sum())})')
 

@@ -30,8 +30,8 @@ from array import array
 
 import numpy as np
 
-from .line_of_sight import supercover
-from .search_grid import MOVES
+from planner_pkg.line_of_sight import supercover
+from planner_pkg.search_grid import MOVES
 
 
 class LatticeLevel:
@@ -87,8 +87,8 @@ class LatticeLevel:
             dst = tuple(slice(1 + max(0, v), 1 + mi + min(0, v)) for v, mi in zip(d, self.shape))
             src = tuple(slice(max(0, -v), mi - max(0, v)) for v, mi in zip(d, self.shape))
             packed[dst] |= ok[src].astype(np.uint32) << np.uint32(j)
-        del phases, bpad
-        self.mask = array("I", packed.ravel().tobytes())
+        phases.clear()          # free the padded copies before packing the masks
+        self.mask = array('I', packed.ravel().tobytes())
         # connectivity: mean fraction of the 26 moves allowed from a free node (1 in open
         # space, low where obstacles are dense relative to K: the abstraction is then lossy)
         n_free = int(self.free.sum())
@@ -126,7 +126,7 @@ class Hierarchy:
 
     def __init__(self, blocked, cluster_size=2, levels=3):
         if int(cluster_size) < 2 or int(levels) < 1:
-            raise ValueError("cluster_size must be >= 2 and levels >= 1")
+            raise ValueError('cluster_size must be >= 2 and levels >= 1')
         self.cluster_size = int(cluster_size)
         self.levels = int(levels)
         self._blocked = blocked
@@ -136,7 +136,7 @@ class Hierarchy:
         lv = self.lattice.get(lvl)
         if lv is None:
             if not 1 <= lvl <= self.levels:
-                raise ValueError(f"no level {lvl} (levels 1..{self.levels})")
+                raise ValueError(f'no level {lvl} (levels 1..{self.levels})')
             lv = self.lattice[lvl] = LatticeLevel(self._blocked, self.cluster_size ** lvl)
         return lv
 
@@ -156,7 +156,7 @@ class Hierarchy:
 
 def get_hierarchy(grid, cluster_size=2, levels=3):
     """The Hierarchy of ``grid.blocked`` for these parameters, created once and cached on the grid."""
-    key = ("hierarchy", int(cluster_size), int(levels))
+    key = ('hierarchy', int(cluster_size), int(levels))
     h = grid.cache.get(key)
     if h is None:
         h = Hierarchy(grid.blocked, cluster_size, levels)

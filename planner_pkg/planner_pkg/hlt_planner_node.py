@@ -21,15 +21,13 @@ from std_msgs.msg import Header
 
 from msgs_pkg.msg import PlannerStatus
 from planner_pkg import errors
-from planner_pkg.grid import OccupancyGrid
 from planner_pkg.line_of_sight import BACKEND as LOS_BACKEND
 from planner_pkg.occupancy_map import ObstacleMap, auto_bounds
 from planner_pkg.planner import ALGORITHMS, plan
 from planner_pkg.segment_check import nearest_segment
-from sim_pkg.node_main import run_node
-from sim_pkg.path_msg import path_from_points
-from sim_pkg.point_cloud import read_cloud
-from sim_pkg.worlds import WorldFormatError, load_world
+from sim_pkg.ros_io.node_main import run_node
+from sim_pkg.ros_io.path_msg import path_from_points
+from sim_pkg.ros_io.point_cloud import read_cloud
 
 _DEFAULTS = {
     'algorithm': ('hlt_star', 'hlt_star, lazy_theta_star or a_star'),
@@ -40,9 +38,6 @@ _DEFAULTS = {
     'snap_radius': (1.5, 'start/goal inside an inflated obstacle are moved to the nearest free '
                          'voxel within this radius (and it is reported); 0 = never [m]'),
     'time_limit': (3.0, 'give up planning after this long (reported as NO_PATH) [s]'),
-    'world': ('', 'plan on this world (built-in name, .yaml or .3dmap) instead of map_cloud'),
-    'world_resolution': (1.0, 'voxel edge of a .3dmap world [m]'),
-    'seed': (-1, "seed of the world's random generators; -1 = the file's"),
     'bounds_min': ([0.0, 0.0, 0.0], 'planning volume min corner in map [m]; min == max = automatic'),
     'bounds_max': ([0.0, 0.0, 0.0], 'planning volume max corner in map [m]'),
     'bounds_margin': (5.0, 'automatic bounds: obstacle/start/goal box grown by this [m]'),
@@ -98,8 +93,6 @@ class HltPlannerNode(Node):
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, qos_profile_sensor_data)
 
-        if self.p['world']:
-            self._map_from_world()
         explicit = np.asarray(self.p['bounds_max']) > np.asarray(self.p['bounds_min'])
         if self.map is None and np.all(explicit):
             self.map = self._new_map(self.p['bounds_min'], self.p['bounds_max'])
@@ -107,24 +100,13 @@ class HltPlannerNode(Node):
             self.goal = np.asarray(self.p['goal'], dtype=float)
         self.get_logger().info(
             f"{self.p['algorithm']} at {self.p['resolution']} m, d_safe {self.p['d_safe']} m; map "
-            f"from {'world ' + self.p['world'] if self.p['world'] else 'map_cloud/obstacles'}; "
+            f"from map_cloud/obstacles; "
             f"line of sight: {LOS_BACKEND}")
 
     # --- map ---------------------------------------------------------------------------------
     def _new_map(self, lo, hi) -> ObstacleMap:
         return ObstacleMap(lo, hi, self.p['resolution'], self.p['d_safe'],
                            unknown_is_occupied=self.p['unknown_is_occupied'])
-
-    def _map_from_world(self) -> None:
-        try:
-            world = load_world(self.p['world'], resolution=self.p['world_resolution'],
-                               seed=self.p['seed'] if self.p['seed'] >= 0 else None)
-        except (WorldFormatError, OSError, ValueError) as exc:
-            self.get_logger().error(f"cannot load world '{self.p['world']}': {exc}")
-            return
-        grid = OccupancyGrid.from_solids(world.obstacles, world.bounds_min, world.bounds_max,
-                                         self.p['resolution'], subsamples=2)
-        self.map = ObstacleMap.from_grid(grid, self.p['d_safe'])
 
     def _cloud(self, msg: PointCloud2, topic: str) -> Optional[np.ndarray]:
         return read_cloud(msg, self.frame_id, topic, self.get_logger())

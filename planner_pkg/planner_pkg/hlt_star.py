@@ -54,13 +54,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .hierarchy import get_hierarchy
-from .lattice_search import escape_to_lattice, lattice_lazy_theta_star
-from .lazy_theta_star import lazy_theta_star
-from .line_of_sight import supercover
-from .path_smoothing import FineLOS, path_length, prune, tauten
-from .search_common import SearchResult
-from .search_grid import SearchGrid
+from planner_pkg.hierarchy import get_hierarchy
+from planner_pkg.lattice_search import escape_to_lattice, lattice_lazy_theta_star
+from planner_pkg.lazy_theta_star import lazy_theta_star
+from planner_pkg.line_of_sight import supercover
+from planner_pkg.path_smoothing import FineLOS, path_length, prune, tauten
+from planner_pkg.search_common import SearchResult
+from planner_pkg.search_grid import SearchGrid
 
 
 @dataclass
@@ -135,13 +135,13 @@ def _lattice_route(level, fine, start, goal, weight, time_limit, budget):
     for _ in range(3):  # at most one escape per endpoint
         r = lattice_lazy_theta_star(level, fine, s, g, weight=weight, time_limit=time_limit,
                                     max_expansions=budget)
-        side = r.extra.get("unlinked")
+        side = r.extra.get('unlinked')
         if side is None:
             break
-        esc = escape_to_lattice(level, fine, s if side == "start" else g)
+        esc = escape_to_lattice(level, fine, s if side == 'start' else g)
         if esc is None:
             break
-        if side == "start":
+        if side == 'start':
             head, s = esc[:-1], esc[-1]
         else:
             tail, g = esc[::-1][1:], esc[-1]
@@ -154,10 +154,10 @@ def _lattice_route(level, fine, start, goal, weight, time_limit, budget):
 
 def get_fine_grid(grid):
     """Padded fine SearchGrid of an OccupancyGrid's blocked mask (cached on the grid)."""
-    sg = grid.cache.get("search_grid")
+    sg = grid.cache.get('search_grid')
     if sg is None:
         sg = SearchGrid(grid.blocked)
-        grid.cache["search_grid"] = sg
+        grid.cache['search_grid'] = sg
     return sg
 
 
@@ -181,14 +181,14 @@ def hlt_star(grid, start, goal, params=None, time_limit=None, **overrides):
     goal = tuple(int(v) for v in goal)
     expansions = 0
     los_checks = 0
-    extra = {"top_level": 0, "levels_used": [], "flat_search": False}
+    extra = {'top_level': 0, 'levels_used': [], 'flat_search': False}
 
     def remaining():
         return None if t_end is None else max(0.0, t_end - time.perf_counter())
 
     if los.visible(start, goal):
         path = [start, goal]
-        return SearchResult(path, path_length(path), "found", 0, los.checks, extra)
+        return SearchResult(path, path_length(path), 'found', 0, los.checks, extra)
 
     # 2. coarse search, falling back to finer levels
     t_phase = time.perf_counter()
@@ -211,17 +211,17 @@ def hlt_star(grid, start, goal, params=None, time_limit=None, **overrides):
             r, new_path = _lattice_route(h.level(lvl), fine, start, goal, p.top_weight,
                                          remaining(), budget)
         else:
-            extra["flat_search"] = True
+            extra['flat_search'] = True
             r = lazy_theta_star(fine, fine.node(start), fine.node(goal), time_limit=remaining(),
                                 heuristic_weight=p.flat_weight,
                                 max_expansions=None if path is None else min(budget, p.max_flat_budget))
             new_path = None if r.path is None else [fine.cell(n) for n in r.path]
         expansions += r.expansions
         los_checks += r.los_checks
-        if r.status == "timeout":
+        if r.status == 'timeout':
             if path is not None:
                 break
-            return SearchResult(status="timeout", expansions=expansions,
+            return SearchResult(status='timeout', expansions=expansions,
                                 los_checks=los_checks + los.checks, extra=extra)
         if new_path is not None and r.cost < cost:
             path, top, cost = new_path, lvl, r.cost
@@ -235,13 +235,13 @@ def hlt_star(grid, start, goal, params=None, time_limit=None, **overrides):
         # is one budgeted flat search (the last entry of ``levels``), not the next level.
         i = len(levels) - 1
     if path is None:
-        return SearchResult(status="no_path", expansions=expansions, los_checks=los_checks + los.checks,
+        return SearchResult(status='no_path', expansions=expansions, los_checks=los_checks + los.checks,
                             extra=extra)
-    extra["top_level"] = top
-    extra["levels_used"].append(top)
-    extra["coarse_expansions"] = expansions
+    extra['top_level'] = top
+    extra['levels_used'].append(top)
+    extra['coarse_expansions'] = expansions
     now = time.perf_counter()
-    extra["t_coarse"], t_phase = now - t_phase, now
+    extra['t_coarse'], t_phase = now - t_phase, now
 
     # 3. optional corridor refinement (each level's path is valid: keep the best)
     cost = path_length(path)
@@ -262,20 +262,20 @@ def hlt_star(grid, start, goal, params=None, time_limit=None, **overrides):
             new_path = None if r.path is None else [sub.cell(n) for n in r.path]
         expansions += r.expansions
         los_checks += r.los_checks
-        if r.status == "timeout":
+        if r.status == 'timeout':
             break
         if new_path is not None and r.cost <= cost + 1e-9:
             path, cost, cur = new_path, r.cost, lvl
-            extra["levels_used"].append(lvl)
+            extra['levels_used'].append(lvl)
 
     now = time.perf_counter()
-    extra["t_refine"], t_phase = now - t_phase, now
-    extra["cost_before_smoothing"] = cost
+    extra['t_refine'], t_phase = now - t_phase, now
+    extra['cost_before_smoothing'] = cost
 
     # 4. smoothing on the fine grid
     if p.smooth:
         path = prune(los, path)
         path = tauten(los, path, passes=p.tauten_passes, steps=tuple(p.tauten_steps),
                       max_tries=p.tauten_tries)
-    extra["t_smooth"] = time.perf_counter() - t_phase
-    return SearchResult(path, path_length(path), "found", expansions, los_checks + los.checks, extra)
+    extra['t_smooth'] = time.perf_counter() - t_phase
+    return SearchResult(path, path_length(path), 'found', expansions, los_checks + los.checks, extra)

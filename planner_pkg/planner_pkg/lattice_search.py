@@ -18,8 +18,8 @@ import math
 import time
 from itertools import compress
 
-from .line_of_sight import make_visible_fn
-from .search_common import SearchResult
+from planner_pkg.line_of_sight import make_visible_fn
+from planner_pkg.search_common import SearchResult
 
 START = -1
 GOAL = -2
@@ -105,10 +105,10 @@ def lattice_lazy_theta_star(level, fine, start, goal, corridor=None, weight=1.0,
     # virtual links of GOAL and START (lattice node -> distance)
     goal_links = links(goal, False)
     if not goal_links:
-        return SearchResult(los_checks=los_checks, extra={"unlinked": "goal"})
+        return SearchResult(los_checks=los_checks, extra={'unlinked': 'goal'})
     start_links = links(start, True)
     if not start_links:
-        return SearchResult(los_checks=los_checks, extra={"unlinked": "start"})
+        return SearchResult(los_checks=los_checks, extra={'unlinked': 'start'})
 
     g = {START: 0.0}
     parent = {START: START}
@@ -176,13 +176,13 @@ def lattice_lazy_theta_star(level, fine, start, goal, corridor=None, weight=1.0,
                 n = parent[n]
             path.append(start)
             path.reverse()
-            return SearchResult(path, g[GOAL], "found", expansions, los_checks)
+            return SearchResult(path, g[GOAL], 'found', expansions, los_checks)
         closed.add(u)
         expansions += 1
         if expansions > cap:
-            return SearchResult(status="capped", expansions=expansions, los_checks=los_checks)
+            return SearchResult(status='capped', expansions=expansions, los_checks=los_checks)
         if deadline is not None and not expansions & 255 and time.perf_counter() > deadline:
-            return SearchResult(status="timeout", expansions=expansions, los_checks=los_checks)
+            return SearchResult(status='timeout', expansions=expansions, los_checks=los_checks)
         gp = g[p]
         pget = parent.get
         for o, _c, dx, dy, dz in compress(moves, ok):
@@ -217,7 +217,7 @@ def escape_to_lattice(level, fine, p, max_expansions=2000):
 
     Used when p sits in a nook that sees none of the lattice points around it.
     """
-    from .search_grid import allowed
+    from planner_pkg.search_grid import allowed
     K = level.K
     blk = fine.blk
     offs = fine.offsets

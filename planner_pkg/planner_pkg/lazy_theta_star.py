@@ -18,9 +18,9 @@ import math
 import time
 from itertools import compress
 
-from .line_of_sight import make_visible_fn
-from .search_common import SearchResult, reconstruct
-from .search_grid import allowed
+from planner_pkg.line_of_sight import make_visible_fn
+from planner_pkg.search_common import SearchResult, reconstruct
+from planner_pkg.search_grid import allowed
 
 
 def lazy_theta_star(grid, start, goal, time_limit=None, heuristic_weight=1.0, max_expansions=None):
@@ -41,7 +41,7 @@ def lazy_theta_star(grid, start, goal, time_limit=None, heuristic_weight=1.0, ma
     gx, r = divmod(goal, sx)
     gy, gz = divmod(r, sy)
     w = float(heuristic_weight)
-    cap = float("inf")
+    cap = float('inf')
     if max_expansions is not None:
         cap = max_expansions
     deadline = None if time_limit is None else time.perf_counter() + time_limit
@@ -83,14 +83,14 @@ def lazy_theta_star(grid, start, goal, time_limit=None, heuristic_weight=1.0, ma
                 g[s] = best
                 parent[s] = p
         if s == goal:
-            return SearchResult(reconstruct(parent, start, goal), g[goal], "found",
+            return SearchResult(reconstruct(parent, start, goal), g[goal], 'found',
                                 expansions, los_checks)
         closed.add(s)
         expansions += 1
         if expansions > cap:
-            return SearchResult(status="capped", expansions=expansions, los_checks=los_checks)
+            return SearchResult(status='capped', expansions=expansions, los_checks=los_checks)
         if deadline is not None and not expansions & 1023 and time.perf_counter() > deadline:
-            return SearchResult(status="timeout", expansions=expansions, los_checks=los_checks)
+            return SearchResult(status='timeout', expansions=expansions, los_checks=los_checks)
         # path 2 from parent(s) for every neighbour (lazy: no line of sight yet)
         if p == s:
             px, py, pz = x, y, z

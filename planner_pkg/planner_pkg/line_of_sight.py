@@ -29,14 +29,14 @@ import os
 import numpy as np
 
 try:  # optional compiled kernel (see module docstring)
-    from ._los import visible as _visible_c
+    from planner_pkg._los import visible as _visible_c
 except ImportError:  # not built: pure Python
     _visible_c = None
-if os.environ.get("PLANNER_PKG_PURE_PYTHON"):
+if os.environ.get('PLANNER_PKG_PURE_PYTHON'):
     _visible_c = None
 
 #: which line-of-sight implementation the planners use: 'c' or 'python'
-BACKEND = "python" if _visible_c is None else "c"
+BACKEND = 'python' if _visible_c is None else 'c'
 
 #: segments with more plane crossings than this use the numpy walk
 NUMPY_MIN_CROSSINGS = 150  # measured crossover: scalar ~0.3 us/crossing, numpy ~45 us flat
@@ -142,7 +142,7 @@ def _crossings(d, strides):
             steps.append(np.full(a, s if v > 0 else -s, dtype=np.int64))
     keys = np.concatenate(keys)
     steps = np.concatenate(steps)
-    order = np.argsort(keys, kind="stable")
+    order = np.argsort(keys, kind='stable')
     return keys[order], steps[order]
 
 

@@ -16,9 +16,9 @@ from typing import Optional
 
 import numpy as np
 
-from .errors import InvalidInputError
-from .grid import OccupancyGrid
-from .segment_check import path_free, segment_free
+from planner_pkg.errors import InvalidInputError
+from planner_pkg.grid import OccupancyGrid
+from planner_pkg.segment_check import path_free, segment_free
 
 
 def auto_bounds(points, margin: float, ground_z: float) -> tuple[np.ndarray, np.ndarray]:

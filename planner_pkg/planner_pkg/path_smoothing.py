@@ -15,8 +15,8 @@ Points are fine cells as int tuples (unpadded), costs in cells.
 """
 import math
 
-from .line_of_sight import make_visible_fn
-from .search_grid import MOVES
+from planner_pkg.line_of_sight import make_visible_fn
+from planner_pkg.search_grid import MOVES
 
 
 def path_length(points):

@@ -30,16 +30,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .a_star import a_star
-from .errors import (EmptyMapError, GoalOccupiedError, InvalidInputError, NoPathError,
-                     OutOfBoundsError, PlanningTimeoutError, StartOccupiedError)
-from .hierarchy import get_hierarchy
-from .hlt_star import HLTParams, get_fine_grid, hlt_star
-from .lazy_theta_star import lazy_theta_star
-from .line_of_sight import visible
-from .segment_check import segment_free
+from planner_pkg.a_star import a_star
+from planner_pkg.errors import EmptyMapError, GoalOccupiedError, InvalidInputError, NoPathError, OutOfBoundsError, PlanningTimeoutError, StartOccupiedError
+from planner_pkg.hierarchy import get_hierarchy
+from planner_pkg.hlt_star import HLTParams, get_fine_grid, hlt_star
+from planner_pkg.lazy_theta_star import lazy_theta_star
+from planner_pkg.line_of_sight import visible
+from planner_pkg.segment_check import segment_free
 
-ALGORITHMS = ("hlt_star", "lazy_theta_star", "a_star")
+ALGORITHMS = ('hlt_star', 'lazy_theta_star', 'a_star')
 
 
 @dataclass
@@ -70,11 +69,11 @@ def _as_point(p, name):
     try:
         a = np.asarray(p, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError) as e:
-        raise InvalidInputError(f"{name} must be 3 numbers, got {p!r}") from e
+        raise InvalidInputError(f'{name} must be 3 numbers, got {p!r}') from e
     if a.shape != (3,):
-        raise InvalidInputError(f"{name} must be 3 numbers, got shape {a.shape}")
+        raise InvalidInputError(f'{name} must be 3 numbers, got shape {a.shape}')
     if not np.all(np.isfinite(a)):
-        raise InvalidInputError(f"{name} must be finite, got {a.tolist()}")
+        raise InvalidInputError(f'{name} must be finite, got {a.tolist()}')
     return a
 
 
@@ -106,8 +105,8 @@ def _endpoint_cell(grid, p, radius, occupied_error, name):
         snapped = nearest_free_cell(grid, p, radius)
         if snapped is not None:
             return snapped, True
-    raise occupied_error(f"{name} {p.tolist()} m lies in blocked cell {cell} (inflated grid)"
-                         + (f" and no free cell within {radius} m" if radius > 0 else ""))
+    raise occupied_error(f'{name} {p.tolist()} m lies in blocked cell {cell} (inflated grid)'
+                         + (f' and no free cell within {radius} m' if radius > 0 else ''))
 
 
 def _compress_collinear(cells):
@@ -127,29 +126,29 @@ def _compress_collinear(cells):
 def _search(grid, algorithm, s, g, time_limit, params):
     """Run one algorithm between free cells s, g; returns (cells, SearchResult)."""
     fine = get_fine_grid(grid)
-    if algorithm == "hlt_star":
+    if algorithm == 'hlt_star':
         hp = HLTParams()
         unknown = set(params) - set(hp.__dict__)
         if unknown:
-            raise InvalidInputError(f"unknown hlt_star parameters: {sorted(unknown)}")
+            raise InvalidInputError(f'unknown hlt_star parameters: {sorted(unknown)}')
         r = hlt_star(grid, s, g, HLTParams(**{**hp.__dict__, **params}), time_limit=time_limit)
         return r.path, r
-    if algorithm == "lazy_theta_star":
-        unknown = set(params) - {"heuristic_weight"}
+    if algorithm == 'lazy_theta_star':
+        unknown = set(params) - {'heuristic_weight'}
         if unknown:
-            raise InvalidInputError(f"unknown lazy_theta_star parameters: {sorted(unknown)}")
+            raise InvalidInputError(f'unknown lazy_theta_star parameters: {sorted(unknown)}')
         r = lazy_theta_star(fine, fine.node(s), fine.node(g), time_limit=time_limit, **params)
     else:
         if params:
-            raise InvalidInputError(f"a_star takes no parameters, got {sorted(params)}")
+            raise InvalidInputError(f'a_star takes no parameters, got {sorted(params)}')
         r = a_star(fine, fine.node(s), fine.node(g), time_limit=time_limit)
     cells = None if r.path is None else [fine.cell(n) for n in r.path]
-    if algorithm == "a_star" and cells is not None:
+    if algorithm == 'a_star' and cells is not None:
         cells = _compress_collinear(cells)
     return cells, r
 
 
-def plan(grid, start_m, goal_m, algorithm="hlt_star", *, d_safe=0.0, snap_radius=0.0,
+def plan(grid, start_m, goal_m, algorithm='hlt_star', *, d_safe=0.0, snap_radius=0.0,
          time_limit=None, verify=True, **params):
     """Plan a collision-free path on ``grid`` (see the module docstring). Returns PlanResult.
 
@@ -158,43 +157,43 @@ def plan(grid, start_m, goal_m, algorithm="hlt_star", *, d_safe=0.0, snap_radius
     """
     t0 = time.perf_counter()
     if algorithm not in ALGORITHMS:
-        raise InvalidInputError(f"unknown algorithm {algorithm!r}; choose one of {ALGORITHMS}")
-    start = _as_point(start_m, "start")
-    goal = _as_point(goal_m, "goal")
-    for name, v in (("d_safe", d_safe), ("snap_radius", snap_radius)):
+        raise InvalidInputError(f'unknown algorithm {algorithm!r}; choose one of {ALGORITHMS}')
+    start = _as_point(start_m, 'start')
+    goal = _as_point(goal_m, 'goal')
+    for name, v in (('d_safe', d_safe), ('snap_radius', snap_radius)):
         if not np.isfinite(v) or v < 0:
-            raise InvalidInputError(f"{name} must be finite and >= 0, got {v}")
+            raise InvalidInputError(f'{name} must be finite and >= 0, got {v}')
     if time_limit is not None and not (time_limit > 0):
-        raise InvalidInputError(f"time_limit must be > 0 s, got {time_limit}")
-    if grid is None or getattr(grid, "blocked", None) is None or grid.blocked.size == 0:
-        raise EmptyMapError("no grid / grid without cells")
+        raise InvalidInputError(f'time_limit must be > 0 s, got {time_limit}')
+    if grid is None or getattr(grid, 'blocked', None) is None or grid.blocked.size == 0:
+        raise EmptyMapError('no grid / grid without cells')
     pre = 0.0
     if d_safe > 0:
-        key = ("inflated", float(d_safe))
+        key = ('inflated', float(d_safe))
         if key not in grid.cache:
             tp = time.perf_counter()
             grid.cache[key] = grid.inflate(d_safe)
             pre += time.perf_counter() - tp
         grid = grid.cache[key]
-    if "all_blocked" not in grid.cache:  # O(cells): once per grid
-        grid.cache["all_blocked"] = bool(grid.blocked.all())
-    if grid.cache["all_blocked"]:
-        raise EmptyMapError("every cell of the grid is blocked")
-    for name, p in (("start", start), ("goal", goal)):
+    if 'all_blocked' not in grid.cache:  # O(cells): once per grid
+        grid.cache['all_blocked'] = bool(grid.blocked.all())
+    if grid.cache['all_blocked']:
+        raise EmptyMapError('every cell of the grid is blocked')
+    for name, p in (('start', start), ('goal', goal)):
         if not grid.contains_points(p):
-            raise OutOfBoundsError(f"{name} {p.tolist()} m is outside the grid box "
-                                   f"{grid.bounds_min.tolist()} .. {grid.bounds_max.tolist()}")
-    s, s_snap = _endpoint_cell(grid, start, snap_radius, StartOccupiedError, "start")
-    g, g_snap = _endpoint_cell(grid, goal, snap_radius, GoalOccupiedError, "goal")
+            raise OutOfBoundsError(f'{name} {p.tolist()} m is outside the grid box '
+                                   f'{grid.bounds_min.tolist()} .. {grid.bounds_max.tolist()}')
+    s, s_snap = _endpoint_cell(grid, start, snap_radius, StartOccupiedError, 'start')
+    g, g_snap = _endpoint_cell(grid, goal, snap_radius, GoalOccupiedError, 'goal')
 
     # one-time per-map structures (timed separately so the benchmark reports both); HLT*
     # levels are built on first use, inside the search: their build time is moved too
     tp = time.perf_counter()
     fine = get_fine_grid(grid)
     hier = None
-    if algorithm == "hlt_star":
+    if algorithm == 'hlt_star':
         hp = {**HLTParams().__dict__, **params}
-        hier = get_hierarchy(grid, hp["cluster_size"], hp["levels"])
+        hier = get_hierarchy(grid, hp['cluster_size'], hp['levels'])
     built_before = 0.0 if hier is None else hier.build_time
     pre += time.perf_counter() - tp
     t_search = time.perf_counter()
@@ -205,9 +204,9 @@ def plan(grid, start_m, goal_m, algorithm="hlt_star", *, d_safe=0.0, snap_radius
         remaining = None if time_limit is None else max(1e-3, time_limit - (t_search - t0 - pre))
         cells, r = _search(grid, algorithm, s, g, remaining, params)
         if cells is None:
-            if r.status == "timeout":
-                raise PlanningTimeoutError(f"{algorithm} exceeded {time_limit} s")
-            raise NoPathError(f"no collision-free path from cell {s} to cell {g}")
+            if r.status == 'timeout':
+                raise PlanningTimeoutError(f'{algorithm} exceeded {time_limit} s')
+            raise NoPathError(f'no collision-free path from cell {s} to cell {g}')
 
     # metric waypoints, with exact endpoints where the end segments stay free
     centres = grid.cell_to_world(np.array(cells, dtype=np.float64))
@@ -239,8 +238,8 @@ def plan(grid, start_m, goal_m, algorithm="hlt_star", *, d_safe=0.0, snap_radius
     t_end = time.perf_counter()
     built = 0.0 if hier is None else hier.build_time - built_before
     pre += built
-    stats = {"preprocess_time": pre, "search_time": t_end - t_search - built,
-             "status": "found" if r is None else r.status}
+    stats = {'preprocess_time': pre, 'search_time': t_end - t_search - built,
+             'status': 'found' if r is None else r.status}
     if r is not None:
         stats.update(r.extra)
     return PlanResult(
@@ -251,7 +250,7 @@ def plan(grid, start_m, goal_m, algorithm="hlt_star", *, d_safe=0.0, snap_radius
         expansions=0 if r is None else r.expansions,
         los_checks=0 if r is None else r.los_checks,
         planning_time=t_end - t0 - pre,
-        levels_used=[] if r is None else list(r.extra.get("levels_used", [0])),
+        levels_used=[] if r is None else list(r.extra.get('levels_used', [0])),
         start_snapped=s_snap, goal_snapped=g_snap,
         start_exact=start_exact, goal_exact=goal_exact, stats=stats)
 
@@ -260,8 +259,8 @@ def _verify(fine, cells, waypoints, grid):
     """Re-check the returned geometry; raises AssertionError on a planner bug."""
     for a, b in zip(cells, cells[1:]):
         if not visible(fine, fine.node(a), fine.node(b)):
-            raise AssertionError(f"planner bug: segment {a} -> {b} is not collision-free")
+            raise AssertionError(f'planner bug: segment {a} -> {b} is not collision-free')
     for a, b in {(0, 1), (len(waypoints) - 2, len(waypoints) - 1)}:  # arbitrary-point segments
         if a >= 0 and not segment_free(grid, waypoints[a], waypoints[b]):
-            raise AssertionError(f"planner bug: end segment {waypoints[a]} -> {waypoints[b]} "
-                                 "is not free")
+            raise AssertionError(f'planner bug: end segment {waypoints[a]} -> {waypoints[b]} '
+                                 'is not free')

@@ -10,8 +10,8 @@ class SearchResult:
     length in cells of that grid, ``status``: 'found' | 'no_path' | 'timeout'.
     """
     path: list = None
-    cost: float = float("inf")
-    status: str = "no_path"
+    cost: float = float('inf')
+    status: str = 'no_path'
     expansions: int = 0
     los_checks: int = 0
     extra: dict = field(default_factory=dict)

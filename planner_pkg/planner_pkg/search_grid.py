@@ -52,17 +52,17 @@ def _make_allowed_fn():
     26 moves costs several times more.  ``and`` short-circuits, so near obstacles most
     edge/corner cells are never looked up.
     """
-    lines = ["def allowed(blk, n, o):"]
+    lines = ['def allowed(blk, n, o):']
     for i in range(6):
-        lines.append(f"    m{i} = not blk[n + o[{i}]]")
+        lines.append(f'    m{i} = not blk[n + o[{i}]]')
     for i, (a, b) in enumerate(EDGE_FACES, 6):
-        lines.append(f"    m{i} = m{a} and m{b} and not blk[n + o[{i}]]")
+        lines.append(f'    m{i} = m{a} and m{b} and not blk[n + o[{i}]]')
     for i, (a, b, c) in enumerate(CORNER_EDGES, 18):
-        lines.append(f"    m{i} = m{a} and m{b} and m{c} and not blk[n + o[{i}]]")
-    lines.append("    return (" + ", ".join(f"m{i}" for i in range(26)) + ")")
+        lines.append(f'    m{i} = m{a} and m{b} and m{c} and not blk[n + o[{i}]]')
+    lines.append('    return (' + ', '.join(f'm{i}' for i in range(26)) + ')')
     env = {}
-    exec("\n".join(lines), env)  # noqa: S102 - source is generated above, not user input
-    return env["allowed"]
+    exec('\n'.join(lines), env)  # noqa: S102 - source is generated above, not user input
+    return env['allowed']
 
 
 #: allowed(blk, n, offsets) -> 26 bools: move i from flat node n is allowed (no corner cutting)
@@ -78,7 +78,7 @@ class SearchGrid:
     local cell (0,0,0)), ``offsets`` (flat offset of each of the 26 MOVES).
     """
 
-    __slots__ = ("shape", "pshape", "sx", "sy", "blk", "arr", "offset", "offsets", "moves")
+    __slots__ = ('shape', 'pshape', 'sx', 'sy', 'blk', 'arr', 'offset', 'offsets', 'moves')
 
     def __init__(self, blocked, offset=(0, 0, 0)):
         blocked = np.asarray(blocked, dtype=bool)

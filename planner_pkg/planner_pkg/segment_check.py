@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .grid import OccupancyGrid
+from planner_pkg.grid import OccupancyGrid
 
 
 def touched_cells(grid: OccupancyGrid, p0, p1, eps: float = 1e-9) -> np.ndarray:

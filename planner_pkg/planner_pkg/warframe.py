@@ -17,7 +17,7 @@ class Scenario:
 def load_scenarios(path):
     """All scenarios of a ``.3dscen`` file, in file order (index = 0-based problem number)."""
     with open(path) as f:
-        lines = f.read().split("\n")
+        lines = f.read().split('\n')
     out = []
     for line in lines[2:]:
         parts = line.split()

@@ -15,7 +15,7 @@ def grid():
     return OccupancyGrid(occ, origin=(0, 0, 0), resolution=0.5)
 
 
-@pytest.mark.parametrize("bad", [(np.nan, 1, 1), (1, np.inf, 1), (1, 2), "abc", None, (1, 2, 3, 4)])
+@pytest.mark.parametrize('bad', [(np.nan, 1, 1), (1, np.inf, 1), (1, 2), 'abc', None, (1, 2, 3, 4)])
 def test_invalid_points(grid, bad):
     with pytest.raises(InvalidInputError):
         plan(grid, bad, (1, 1, 1))
@@ -25,13 +25,13 @@ def test_invalid_points(grid, bad):
 
 def test_invalid_parameters(grid):
     with pytest.raises(InvalidInputError):
-        plan(grid, (1, 1, 1), (9, 9, 1), algorithm="dijkstra")
+        plan(grid, (1, 1, 1), (9, 9, 1), algorithm='dijkstra')
     with pytest.raises(InvalidInputError):
         plan(grid, (1, 1, 1), (9, 9, 1), snap_radius=-1)
     with pytest.raises(InvalidInputError):
-        plan(grid, (1, 1, 1), (9, 9, 1), "hlt_star", no_such_param=3)
+        plan(grid, (1, 1, 1), (9, 9, 1), 'hlt_star', no_such_param=3)
     with pytest.raises(InvalidInputError):
-        plan(grid, (1, 1, 1), (9, 9, 1), "a_star", heuristic_weight=2)
+        plan(grid, (1, 1, 1), (9, 9, 1), 'a_star', heuristic_weight=2)
 
 
 def test_out_of_bounds(grid):
@@ -71,7 +71,7 @@ def test_no_path():
     occ = np.zeros((10, 10, 10), bool)
     occ[5, :, :] = True
     g = OccupancyGrid(occ)
-    for alg in ("a_star", "lazy_theta_star", "hlt_star"):
+    for alg in ('a_star', 'lazy_theta_star', 'hlt_star'):
         with pytest.raises(NoPathError):
             plan(g, (1.5, 1.5, 1.5), (8.5, 8.5, 8.5), alg)
 

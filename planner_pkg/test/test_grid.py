@@ -41,17 +41,6 @@ def test_from_points_unknown_space():
     assert g2.blocked.sum() == 1
 
 
-def test_from_3dmap(tmp_path):
-    p = tmp_path / "t.3dmap"
-    p.write_text("voxel 4 3 2\n0 0 0\n3 2 1\n1 1 0\n")
-    g = OccupancyGrid.from_3dmap(p)
-    assert g.shape == (4, 3, 2) and g.resolution == 1.0
-    assert set(map(tuple, np.argwhere(g.blocked).tolist())) == {(0, 0, 0), (3, 2, 1), (1, 1, 0)}
-    p.write_text("nonsense\n")
-    with pytest.raises(InvalidInputError):
-        OccupancyGrid.from_3dmap(p)
-
-
 def test_from_occupancy_fn_and_thin_obstacles():
     def thin_wall(p):  # a 1 cm wall at x = 0.52 m: between the centres of 10 cm cells
         return np.abs(p[:, 0] - 0.52) < 0.005
@@ -70,10 +59,10 @@ def test_from_occupancy_fn_and_thin_obstacles():
 
 
 
-@pytest.mark.parametrize("world_name, resolution", [("paper_obstacles", 0.5), ("forest", 1.0)])
+@pytest.mark.parametrize('world_name, resolution', [('paper_obstacles', 0.5), ('forest', 1.0)])
 def test_from_solids_equals_sampling_everywhere(world_name, resolution):
     """Bounding-box culling changes the cost, not the grid: same cells as sampling every cell."""
-    from sim_pkg.worlds import load_world
+    from sim_pkg.sim.worlds import load_world
     world = load_world(world_name)
     args = (world.bounds_min, world.bounds_max, resolution)
     culled = OccupancyGrid.from_solids(world.obstacles, *args, subsamples=2)
@@ -82,12 +71,12 @@ def test_from_solids_equals_sampling_everywhere(world_name, resolution):
 
 
 def test_from_solids_rotated_and_clipped_solids():
-    from sim_pkg.worlds import Box, Cylinder, Sphere, World
+    from sim_pkg.sim.worlds import Box, Cylinder, Sphere, World
     solids = (Box((1.0, 1.0, 1.0), (3.0, 0.4, 1.0), yaw=0.7),      # rotated, sticks out of the box
               Sphere((4.3, 4.1, 0.2), 0.6),                        # cut by the floor and a corner
               Cylinder((2.5, 3.6, ), 0.3, 0.5, 9.0),               # taller than the grid
               Box((-5.0, 2.0, 1.0), (1.0, 1.0, 1.0)))              # entirely outside
-    world = World("solids", (0, 0, 0), (5, 5, 3), solids)
+    world = World('solids', (0, 0, 0), (5, 5, 3), solids)
     for res, sub in ((0.1, 1), (0.25, 3)):
         culled = OccupancyGrid.from_solids(solids, (0, 0, 0), (5, 5, 3), res, subsamples=sub)
         full = OccupancyGrid.from_occupancy_fn(world.is_occupied, (0, 0, 0), (5, 5, 3), res,
@@ -120,7 +109,7 @@ def test_squared_edt_matches_brute_force(rng):
         assert np.array_equal(d, ref)
 
 
-@pytest.mark.parametrize("r_cells", [0.5, 1.0, 1.5, 2.0, 2.9, 3.0, 4.3])
+@pytest.mark.parametrize('r_cells', [0.5, 1.0, 1.5, 2.0, 2.9, 3.0, 4.3])
 def test_inflation_is_a_euclidean_ball(r_cells):
     """A single blocked cell inflated by r marks exactly the cells whose centre is within r."""
     res = 0.2
@@ -147,7 +136,7 @@ def test_inflation_of_two_obstacles_and_identity():
     d = np.minimum(np.linalg.norm(c - [2, 5, 5], axis=1), np.linalg.norm(c - [17, 5, 5], axis=1))
     assert np.array_equal(inf.blocked.ravel(), d <= 3.0)
     with pytest.raises(InvalidInputError):
-        g.inflate(float("nan"))
+        g.inflate(float('nan'))
 
 
 def test_distance_to_obstacle():

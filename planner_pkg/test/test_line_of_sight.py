@@ -90,7 +90,7 @@ def test_neighbour_moves_equal_no_corner_cutting_rule(rng):
                 assert allowed[i] == rule == los.visible(sg, sg.node(c), sg.node(t))
 
 
-@pytest.mark.parametrize("axis", range(3))
+@pytest.mark.parametrize('axis', range(3))
 def test_axis_aligned_wall(axis):
     occ = np.zeros((9, 9, 9), dtype=bool)
     sl = [slice(None)] * 3
@@ -136,7 +136,7 @@ def test_compiled_kernel_matches_python_reference(rng):
     try:
         from planner_pkg import _los
     except ImportError:
-        pytest.skip("compiled kernel planner_pkg._los not built (pure-Python line of sight in use)")
+        pytest.skip('compiled kernel planner_pkg._los not built (pure-Python line of sight in use)')
     n = 0
     for _ in range(60):
         occ = random_grid(rng)
@@ -167,8 +167,8 @@ def test_compiled_kernel_matches_numpy_walk_on_a_warframe_map(load_map, rng):
     try:
         from planner_pkg import _los
     except ImportError:
-        pytest.skip("compiled kernel planner_pkg._los not built (pure-Python line of sight in use)")
-    grid = load_map("Complex")
+        pytest.skip('compiled kernel planner_pkg._los not built (pure-Python line of sight in use)')
+    grid = load_map('Complex')
     sg = SearchGrid(grid.blocked)
     free = np.argwhere(~grid.blocked)
     seen = set()

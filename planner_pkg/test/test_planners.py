@@ -10,21 +10,21 @@ from planner_pkg.grid import OccupancyGrid
 from planner_pkg.hlt_star import HLTParams, hlt_star
 from planner_pkg.planner import plan
 
-ALGS = ("a_star", "lazy_theta_star", "hlt_star")
+ALGS = ('a_star', 'lazy_theta_star', 'hlt_star')
 
 
 def centre(grid, cell):
     return grid.cell_to_world(np.array([cell], float))[0]
 
 
-@pytest.mark.parametrize("alg", ALGS)
+@pytest.mark.parametrize('alg', ALGS)
 def test_empty_grid_lengths(alg):
     """Any-angle planners return the straight line; A* the octile (26-neighbour) length."""
     g = OccupancyGrid(np.zeros((40, 30, 20), bool), origin=(1.0, -2.0, 0.0), resolution=0.5)
     for s, t in [((0, 0, 0), (39, 29, 19)), ((3, 25, 2), (36, 4, 17)), ((5, 5, 5), (30, 12, 5))]:
         r = plan(g, centre(g, s), centre(g, t), alg)
         d = np.subtract(t, s)
-        if alg == "a_star":
+        if alg == 'a_star':
             assert r.length == pytest.approx(octile(*d) * 0.5, abs=1e-9)
         else:
             assert r.length == pytest.approx(np.linalg.norm(d) * 0.5, abs=1e-9)
@@ -34,7 +34,7 @@ def test_empty_grid_lengths(alg):
 def test_exact_endpoints_inside_cells():
     g = OccupancyGrid(np.zeros((20, 20, 20), bool), resolution=0.1)
     s, t = np.array([0.013, 0.19, 0.5]), np.array([1.77, 1.01, 0.333])
-    r = plan(g, s, t, "hlt_star")
+    r = plan(g, s, t, 'hlt_star')
     assert r.start_exact and r.goal_exact
     assert np.array_equal(r.waypoints[0], s) and np.array_equal(r.waypoints[-1], t)
     assert r.length == pytest.approx(np.linalg.norm(t - s), abs=1e-12)
@@ -47,7 +47,7 @@ def _wall_grid():
     return OccupancyGrid(occ)
 
 
-@pytest.mark.parametrize("alg", ALGS)
+@pytest.mark.parametrize('alg', ALGS)
 def test_path_through_hole_is_valid(alg):
     g = _wall_grid()
     r = plan(g, centre(g, (2, 2, 2)), centre(g, (27, 3, 9)), alg)
@@ -90,8 +90,8 @@ def test_every_segment_valid_on_random_grids(rng):
             assert len(kinds) == 1, lengths  # all found a path or all reported the same error
             if float in kinds:
                 # any-angle paths are never longer than the optimal grid path by much
-                assert lengths["lazy_theta_star"] <= lengths["a_star"] * 1.1 + 1e-9
-                assert lengths["hlt_star"] <= lengths["a_star"] * 1.2 + 1e-9
+                assert lengths['lazy_theta_star'] <= lengths['a_star'] * 1.1 + 1e-9
+                assert lengths['hlt_star'] <= lengths['a_star'] * 1.2 + 1e-9
     assert n_paths > 100
 
 
@@ -124,7 +124,7 @@ def test_hlt_statistics_reported():
     g = OccupancyGrid(occ)
     # detour_ratio 2: accept the coarse route around the wall (default 1.15 would also run
     # the flat search, as the detour is 1.25 x the straight line)
-    r = plan(g, centre(g, (24, 5, 5)), centre(g, (24, 44, 5)), "hlt_star", detour_ratio=2.0)
+    r = plan(g, centre(g, (24, 5, 5)), centre(g, (24, 44, 5)), 'hlt_star', detour_ratio=2.0)
     assert r.expansions > 0 and r.los_checks > 0 and r.planning_time > 0
     assert r.levels_used and r.levels_used[0] >= 1
     assert ref_path_valid(g.blocked, [tuple(c) for c in r.cells.tolist()])
@@ -142,7 +142,7 @@ def test_hlt_escapes_from_a_nook():
     s, t = (25, 24, 25), (60, 60, 60)
     r = hlt_star(g, s, t, detour_ratio=3.0)  # the tunnel is a detour: no flat look here
     assert r.found and ref_path_valid(occ, r.path)
-    assert r.extra["top_level"] >= 1 and not r.extra["flat_search"]
+    assert r.extra['top_level'] >= 1 and not r.extra['flat_search']
 
 
 def test_hierarchy_levels_are_sound_and_lazy():

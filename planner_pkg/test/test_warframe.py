@@ -13,12 +13,12 @@ from planner_pkg.planner import plan
 from planner_pkg.warframe import load_scenarios, sample_scenarios
 
 # map -> (max scenario length used here, number of problems)
-SAMPLES = {"Simple": (30.0, 8), "Complex": (30.0, 8), "DA1": (45.0, 6), "BC1": (45.0, 6)}
+SAMPLES = {'Simple': (30.0, 8), 'Complex': (30.0, 8), 'DA1': (45.0, 6), 'BC1': (45.0, 6)}
 
 
 def short_sample(warframe, name, seed=7):
     max_len, n = SAMPLES[name]
-    scen = load_scenarios(warframe / f"{name}.3dmap.3dscen")
+    scen = load_scenarios(warframe / f'{name}.3dmap.3dscen')
     pool = [s for s in scen if s.length <= max_len]
     return sample_scenarios(pool, n, seed)
 
@@ -27,17 +27,17 @@ def centres(grid, sc):
     return grid.cell_to_world(np.array([sc.start, sc.goal], float))
 
 
-@pytest.mark.parametrize("name", list(SAMPLES))
+@pytest.mark.parametrize('name', list(SAMPLES))
 def test_a_star_reproduces_optimal_lengths(warframe, load_map, name):
     grid = load_map(name)
     for sc in short_sample(warframe, name):
         s, g = centres(grid, sc)
-        r = plan(grid, s, g, "a_star")
+        r = plan(grid, s, g, 'a_star')
         assert abs(r.length - sc.length) < 1e-6, (name, sc)
 
 
-@pytest.mark.parametrize("name", list(SAMPLES))
-@pytest.mark.parametrize("alg", ["lazy_theta_star", "hlt_star"])
+@pytest.mark.parametrize('name', list(SAMPLES))
+@pytest.mark.parametrize('alg', ['lazy_theta_star', 'hlt_star'])
 def test_any_angle_paths_valid_and_short(warframe, load_map, name, alg):
     grid = load_map(name)
     for sc in short_sample(warframe, name)[:4]:
@@ -47,5 +47,5 @@ def test_any_angle_paths_valid_and_short(warframe, load_map, name, alg):
         assert cells[0] == sc.start and cells[-1] == sc.goal
         assert ref_path_valid(grid.blocked, cells), (name, alg, sc)
         assert r.length >= np.linalg.norm(np.subtract(sc.goal, sc.start)) - 1e-9
-        limit = 1.0 if alg == "lazy_theta_star" else 1.05
+        limit = 1.0 if alg == 'lazy_theta_star' else 1.05
         assert r.length <= sc.length * limit + 1e-9, (name, alg, sc, r.length)

@@ -1,4 +1,4 @@
-"""Unit tests for sim_pkg.bag_format (no rclpy): rosbag2's message definition concatenation,
+"""Unit tests for sim_pkg.bag.format (no rclpy): rosbag2's message definition concatenation,
 QoS YAML, bag metadata and the yaml-cpp style emitter.
 
 Expected texts are written out by hand from rosbag2 Jazzy's sources and tests
@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from sim_pkg.bag_format import (
+from sim_pkg.bag.format import (
     DURATION_INFINITE, BagMetadata, FileInformation, MessageDefinitionSource, QosProfile,
     TopicInformation, TopicMetadata, adapt_offer_to_recorded_offers, adapt_request_to_offers,
     dump_qos_profiles, emit_yaml, parse_msg_dependencies, parse_qos_profiles, split_type_name)

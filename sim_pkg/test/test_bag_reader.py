@@ -1,13 +1,13 @@
-"""Unit tests for sim_pkg.bag_reader (no rclpy): complete, truncated and foreign files, bag
+"""Unit tests for sim_pkg.bag.reader (no rclpy): complete, truncated and foreign files, bag
 folders, and a bag written by an independent writer (rosbags)."""
 import struct
 
 import pytest
 from mcap.writer import Writer
 
-from sim_pkg.bag_format import DURATION_INFINITE, QosProfile
-from sim_pkg.bag_reader import BagError, BagReader
-from sim_pkg.bag_writer import BagWriter
+from sim_pkg.bag.format import DURATION_INFINITE, QosProfile
+from sim_pkg.bag.reader import BagError, BagReader
+from sim_pkg.bag.writer import BagWriter
 
 POINT = 'geometry_msgs/msg/Point'
 LATCHED = QosProfile(history='unknown', depth=0, durability='transient_local',

@@ -3,7 +3,7 @@ import signal
 import threading
 import time
 
-from sim_pkg.bag_ros import StopFlag
+from sim_pkg.bag.ros import StopFlag
 
 
 def test_stop_flag_waits_times_out_and_wakes():

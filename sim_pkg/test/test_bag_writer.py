@@ -1,4 +1,4 @@
-"""Unit tests for sim_pkg.bag_writer (no rclpy): the file is checked record by record with the
+"""Unit tests for sim_pkg.bag.writer (no rclpy): the file is checked record by record with the
 plain `mcap` reader and decoded by two independent ROS 2 readers (rosbags, mcap-ros2-support),
 which only use what the file itself holds (embedded definitions, channel metadata)."""
 import shutil
@@ -10,9 +10,9 @@ from mcap.reader import make_reader
 from mcap.records import Chunk, Message, Metadata
 from mcap.stream_reader import StreamReader
 
-from sim_pkg.bag_format import (DURATION_INFINITE, NS_MAX, MessageDefinitionSource, QosProfile,
+from sim_pkg.bag.format import (DURATION_INFINITE, NS_MAX, MessageDefinitionSource, QosProfile,
                                 dump_qos_profiles)
-from sim_pkg.bag_writer import BagWriter, BagWriterError
+from sim_pkg.bag.writer import BagWriter, BagWriterError
 
 POINT = 'geometry_msgs/msg/Point'
 STRING = 'std_msgs/msg/String'

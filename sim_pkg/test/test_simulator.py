@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from sim_pkg.quadrotor_model import QuadrotorParams
-from sim_pkg.simulator import QuadrotorSimulator, wrap_angle
-from sim_pkg.worlds import load_world
+from sim_pkg.model.quadrotor_model import QuadrotorParams
+from sim_pkg.sim.simulator import QuadrotorSimulator, wrap_angle
+from sim_pkg.sim.worlds import load_world
 
 P = QuadrotorParams()
 

@@ -1,4 +1,4 @@
-"""Unit tests for sim_pkg.worlds: exact geometry, sampling guarantees, file formats, built-ins.
+"""Unit tests for sim_pkg.sim.worlds: exact geometry, sampling guarantees, file formats, built-ins.
 
 Expected values are computed by hand or by brute force independent of the module's algorithms.
 """
@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim_pkg.worlds import (
+from sim_pkg.sim.worlds import (
     Box, Cylinder, Sphere, VoxelSet, World, WorldFormatError, builtin_world_names, load_world,
 )
 

@@ -7,37 +7,53 @@ Model frames (the paper's): world NED, body FRD.
 State x (12): p = position in NED [m]; v = velocity in the body frame FRD [m/s];
 eta = (phi, theta, psi) ZYX Euler angles of FRD with respect to NED [rad]; omega = body rates in
 FRD [rad/s]. Input: rotor thrusts F1..F4 [N] (u = u_eq + du of Eq. (5)), numbered as in Eq. (3).
-Conversion to the REP-103 frames of the ROS interface lives in ``sim_pkg.frames``.
+Conversion to the REP-103 frames of the ROS interface lives in ``sim_pkg.model.frames``; the
+named state layout in ``sim_pkg.model.state``.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
+import yaml
 
-STATE_SIZE = 12
-INPUT_SIZE = 4
+from sim_pkg.model.state import INPUT_SIZE, STATE_SIZE
+
+TABLE1_FILE = Path(__file__).with_name('quadrotor_model.yaml')
+
+
+def table1() -> dict[str, float]:
+    """The paper's Table 1 as written in quadrotor_model.yaml: mass, gravity, inertia, arm
+    length, gamma and the thrust limit du_max (SI units)."""
+    doc = yaml.safe_load(TABLE1_FILE.read_text())
+    return {k: float(v) for k, v in doc['/**']['ros__parameters'].items()}
+
+
+_TABLE1 = table1()
 
 
 @dataclass(frozen=True)
 class QuadrotorParams:
-    """Physical parameters; defaults are the paper's Table 1 (SI units)."""
+    """Physical parameters and thrust limit; defaults: Table 1 (quadrotor_model.yaml)."""
 
-    mass: float = 0.8            # m [kg]
-    gravity: float = 9.81        # g [m/s^2]
-    jx: float = 0.0244           # J_x [kg m^2]
-    jy: float = 0.0244           # J_y [kg m^2]
-    jz: float = 0.0436           # J_z [kg m^2]
-    arm_length: float = 0.162    # L, centre to rotor [m]
-    gamma: float = 2.17e-3       # ratio of rotor angular momentum to lift [m]
+    mass: float = _TABLE1['mass']                # m [kg]
+    gravity: float = _TABLE1['gravity']          # g [m/s^2]
+    jx: float = _TABLE1['jx']                    # J_x [kg m^2]
+    jy: float = _TABLE1['jy']                    # J_y [kg m^2]
+    jz: float = _TABLE1['jz']                    # J_z [kg m^2]
+    arm_length: float = _TABLE1['arm_length']    # L, centre to rotor [m]
+    gamma: float = _TABLE1['gamma']              # ratio of rotor angular momentum to lift [m]
+    du_max: float = _TABLE1['du_max']            # |F_i - m g / 4| bound per rotor [N]
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
             if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f'quadrotor parameter {f.name} must be finite and > 0, got {value}')
+                raise ValueError(f'quadrotor parameter {f.name} must be finite and > 0, '
+                                 f'got {value}')
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> 'QuadrotorParams':
@@ -50,8 +66,14 @@ class QuadrotorParams:
         """u_eq per rotor, m g / 4 [N]."""
         return self.mass * self.gravity / 4.0
 
+    @property
+    def thrust_max(self) -> float:
+        """F_max per rotor, m g / 4 + du_max [N]."""
+        return self.hover_thrust + self.du_max
+
     def mixer(self) -> np.ndarray:
-        """Eq. (3): [T, tau_1, tau_2, tau_3] = M @ [F1, F2, F3, F4] (T along FRD z, i.e. negative up)."""
+        """Eq. (3): [T, tau_1, tau_2, tau_3] = M @ [F1, F2, F3, F4] (T along FRD z, i.e. negative
+        up)."""
         L, c = self.arm_length, self.gamma
         return np.array([[-1.0, -1.0, -1.0, -1.0],
                          [0.0, -L, 0.0, L],

@@ -5,12 +5,17 @@ import sys
 from typing import Callable
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+
+# What a node raises while it is being built from bad parameters or files: one line, exit 1.
+CONFIGURATION_ERRORS = (ValueError, OSError, ParameterException)
 
 
 def run_node(factory: Callable[[], 'rclpy.node.Node'], args=None) -> None:
-    """Create the node with `factory` and spin it. A configuration error (ValueError, OSError
-    raised while constructing) is logged without a traceback and exits with status 1."""
+    """Create the node with `factory` and spin it. A configuration error (a bad parameter value
+    or type, a missing file: CONFIGURATION_ERRORS raised while constructing) is printed as one
+    ``[FATAL]`` line without a traceback and exits with status 1."""
     rclpy.init(args=args)
     node = None
     code = 0
@@ -19,7 +24,7 @@ def run_node(factory: Callable[[], 'rclpy.node.Node'], args=None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
         pass
-    except (ValueError, OSError) as exc:
+    except CONFIGURATION_ERRORS as exc:
         if node is None:
             print(f'[FATAL] cannot start: {exc}', file=sys.stderr)
             code = 1

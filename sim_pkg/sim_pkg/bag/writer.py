@@ -27,7 +27,7 @@ from typing import Iterable, Optional
 
 from mcap.writer import CompressionType, Writer
 
-from sim_pkg.bag_format import (
+from sim_pkg.bag.format import (
     CHANNEL_QOS_KEY, CHANNEL_TYPE_HASH_KEY, MESSAGE_ENCODING, METADATA_FILENAME, METADATA_KEY,
     METADATA_RECORD_NAME, NS_MAX, PROFILE, BagMetadata, FileInformation, MessageDefinition,
     MessageDefinitionSource, QosProfile, TopicInformation, TopicMetadata, dump_qos_profiles)

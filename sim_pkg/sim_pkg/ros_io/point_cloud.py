@@ -24,7 +24,8 @@ class CloudFormatError(ValueError):
 
 
 def xyz_to_cloud(points: np.ndarray, header) -> PointCloud2:
-    """Pack (N, 3) points [m] into a PointCloud2 with float32 x, y, z; `header` gives frame and stamp."""
+    """Pack (N, 3) points [m] into a PointCloud2 with float32 x, y, z; `header` gives frame and
+    stamp."""
     pts = np.ascontiguousarray(np.asarray(points, dtype=np.float32).reshape(-1, 3))
     if _pc2 is not None:
         return _pc2.create_cloud_xyz32(header, pts)
@@ -64,7 +65,8 @@ def cloud_to_xyz(msg: PointCloud2) -> np.ndarray:
     names, formats, offsets = [], [], []
     for n in 'xyz':
         f = by_name[n]
-        if f.datatype not in _DTYPES or f.offset + np.dtype(_DTYPES[f.datatype]).itemsize > msg.point_step:
+        size = np.dtype(_DTYPES[f.datatype]).itemsize if f.datatype in _DTYPES else 0
+        if not size or f.offset + size > msg.point_step:
             raise CloudFormatError(f'PointCloud2 field {n} has datatype {f.datatype} at offset '
                                    f'{f.offset}, outside point_step {msg.point_step}')
         names.append(n)

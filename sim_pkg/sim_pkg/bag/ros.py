@@ -12,7 +12,7 @@ from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
-from sim_pkg.bag_format import (
+from sim_pkg.bag.format import (
     DURABILITY_NAMES, DURATION_INFINITE, DURATION_UNSPECIFIED, HISTORY_NAMES, LIVELINESS_NAMES,
     RELIABILITY_NAMES, QosProfile, duration_from_ns, duration_to_ns, split_type_name)
 

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_pkg import frames
-from sim_pkg.quadrotor_model import INPUT_SIZE, STATE_SIZE, QuadrotorParams, rk4_step
+from sim_pkg.model import frames
+from sim_pkg.model.quadrotor_model import INPUT_SIZE, STATE_SIZE, QuadrotorParams, rk4_step
 
 
 @dataclass
@@ -35,10 +35,9 @@ class QuadrotorSimulator:
     """Holds the vehicle state and advances it by dt with a zero-order-hold thrust command."""
 
     def __init__(self, params: QuadrotorParams, world, x0: np.ndarray, dt: float = 0.05,
-                 substeps: int = 10, delta_thrust_max: float = 1.96,
-                 vehicle_radius: float = 0.25) -> None:
-        if not (dt > 0.0 and substeps >= 1 and delta_thrust_max >= 0.0 and vehicle_radius >= 0.0):
-            raise ValueError('need dt > 0, substeps >= 1, delta_thrust_max >= 0, vehicle_radius >= 0')
+                 substeps: int = 10, vehicle_radius: float = 0.25) -> None:
+        if not (dt > 0.0 and substeps >= 1 and vehicle_radius >= 0.0):
+            raise ValueError('need dt > 0, substeps >= 1, vehicle_radius >= 0')
         x0 = np.asarray(x0, dtype=float).reshape(-1)
         if x0.shape != (STATE_SIZE,) or not np.all(np.isfinite(x0)):
             raise ValueError(f'initial state must be {STATE_SIZE} finite numbers, got {x0}')
@@ -46,7 +45,7 @@ class QuadrotorSimulator:
         self.world = world
         self.dt = dt
         self.substeps = substeps
-        self.thrust_max = params.hover_thrust + delta_thrust_max   # F_max [N] per rotor
+        self.thrust_max = params.thrust_max      # F_max [N] per rotor
         self.vehicle_radius = vehicle_radius
         self.state = x0.copy()
         self.command = np.full(INPUT_SIZE, params.hover_thrust)     # held until a valid command

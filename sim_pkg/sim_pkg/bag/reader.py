@@ -21,7 +21,7 @@ from mcap.reader import SeekingReader
 from mcap.records import Channel, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
-from sim_pkg.bag_format import (
+from sim_pkg.bag.format import (
     CHANNEL_QOS_KEY, CHANNEL_TYPE_HASH_KEY, MESSAGE_ENCODING, METADATA_FILENAME, METADATA_KEY,
     METADATA_RECORD_NAME, PROFILE, BagMetadata, QosProfile, parse_qos_profiles)
 

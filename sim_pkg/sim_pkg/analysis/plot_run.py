@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sim_pkg.bag_reader import BagError, BagReader
-from sim_pkg.bag_ros import import_message_type
-from sim_pkg.point_cloud import cloud_to_xyz
+from sim_pkg.bag.reader import BagError, BagReader
+from sim_pkg.bag.ros import import_message_type
+from sim_pkg.ros_io.point_cloud import cloud_to_xyz
 
 DU_MAX, V_MAX, W_MAX, ERR_MAX, D_SAFE, CAP = 1.96, 5.0, 2.0, 2.5, 1.0, 12.0   # Table 1, Fig. 9
 HOVER = 0.8 * 9.81 / 4

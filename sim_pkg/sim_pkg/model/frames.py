@@ -81,7 +81,8 @@ def quaternion_to_matrix(q) -> np.ndarray:
 
 
 def euler_ned_frd_to_quaternion_enu_flu(phi: float, theta: float, psi: float) -> np.ndarray:
-    """Model attitude (ZYX Euler of FRD in NED) to the orientation of base_link (FLU) in map (ENU)."""
+    """Model attitude (ZYX Euler of FRD in NED) to the orientation of base_link (FLU) in map
+    (ENU)."""
     r_enu_flu = ENU_FROM_NED @ euler_zyx_to_matrix(phi, theta, psi) @ FLU_FROM_FRD
     return matrix_to_quaternion(r_enu_flu)
 

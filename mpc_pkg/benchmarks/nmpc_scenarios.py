@@ -1,5 +1,5 @@
 """Closed-loop scenarios for the NMPC without ROS: references, obstacle clouds and a loop with the
-model (sim_pkg.quadrotor_model.rk4_step, 10 substeps) in place of the simulator node.
+model (sim_pkg.model.quadrotor_model.rk4_step, 10 substeps) in place of the simulator node.
 
 All in the model frames: NED [m], body FRD, ZYX Euler [rad]. Used by the tests and by
 mpc_pkg/benchmarks/benchmark_nmpc.py.
@@ -14,9 +14,9 @@ import numpy as np
 
 from mpc_pkg.bezier import smooth_waypoints
 from mpc_pkg.reference import SpeedLimits, TimedPath, model_reference
-from sim_pkg import frames
-from sim_pkg.quadrotor_model import QuadrotorParams, rk4_step, rotation_world_to_body
-from sim_pkg.simulator import wrap_angle
+from sim_pkg.model import frames
+from sim_pkg.model.quadrotor_model import QuadrotorParams, rk4_step, rotation_world_to_body
+from sim_pkg.sim.simulator import wrap_angle
 
 Reference = Callable[[np.ndarray], np.ndarray]   # times (n,) [s] -> model states (n, 12)
 
@@ -119,7 +119,7 @@ def obstacle_scenario(duration: float = 20.0) -> Scenario:
 class PaperFlight:
     """The ingredients of the paper_obstacles scenario, in the map frame (ENU) [m]."""
 
-    world: object                   # sim_pkg.worlds.World
+    world: object                   # sim_pkg.sim.worlds.World
     waypoints: np.ndarray           # HLT* waypoints (n, 3)
     timed: TimedPath                # the smoothed, time-parametrised path
     grid: object                    # the planner's inflated map the smoothing was checked on
@@ -134,7 +134,7 @@ def paper_flight(d_safe: float = 1.0, resolution: float = 0.25) -> PaperFlight:
     from planner_pkg.occupancy_map import ObstacleMap, auto_bounds
     from planner_pkg.planner import plan
     from planner_pkg.segment_check import segment_free
-    from sim_pkg.worlds import load_world
+    from sim_pkg.sim.worlds import load_world
     world = load_world('paper_obstacles')
     points = world.surface_points(0.25)
     lo, hi = auto_bounds(np.vstack([points, world.start, world.goal]), 5.0, 0.0)

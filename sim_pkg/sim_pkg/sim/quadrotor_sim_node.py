@@ -20,12 +20,12 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
 from msgs_pkg.msg import RotorThrust, SimStatus
-from sim_pkg import frames
-from sim_pkg.node_main import run_node
-from sim_pkg.point_cloud import xyz_to_cloud
-from sim_pkg.quadrotor_model import QuadrotorParams
-from sim_pkg.simulator import QuadrotorSimulator
-from sim_pkg.worlds import load_world
+from sim_pkg.model import frames
+from sim_pkg.ros_io.node_main import run_node
+from sim_pkg.ros_io.point_cloud import xyz_to_cloud
+from sim_pkg.model.quadrotor_model import QuadrotorParams
+from sim_pkg.sim.simulator import QuadrotorSimulator
+from sim_pkg.sim.worlds import load_world
 
 CLOCK_MODES = ('real_time', 'lockstep')
 
@@ -47,10 +47,9 @@ class QuadrotorSimNode(Node):
 
         seed = p['seed'] if p['seed'] >= 0 else None
         self.world = load_world(p['world'], resolution=p['world_resolution'], seed=seed)
-        params = QuadrotorParams.from_mapping(p)
+        params = QuadrotorParams.from_mapping({**p, 'du_max': p['delta_thrust_max']})
         x0 = self._initial_state(p)
         self.sim = QuadrotorSimulator(params, self.world, x0, dt=p['dt'], substeps=p['substeps'],
-                                      delta_thrust_max=p['delta_thrust_max'],
                                       vehicle_radius=p['vehicle_radius'])
         self.dt_ns = int(round(p['dt'] * 1e9))
         self.r_det = p['r_det']
@@ -98,7 +97,7 @@ class QuadrotorSimNode(Node):
             'world': ('paper_obstacles', 'built-in world name (empty, paper_obstacles, forest, '
                       'city) or a path to a .yaml world file or a .3dmap voxel map'),
             'world_resolution': (1.0, 'voxel edge of a .3dmap world [m]'),
-            'seed': (-1, 'seed of random world generators; -1 keeps the world file\'s seed'),
+            'seed': (-1, "seed of random world generators; -1 keeps the world file's seed"),
             'clock_mode': ('real_time', 'real_time (wall timer) or lockstep (publishes /clock, '
                            'each step waits for the command of that step)'),
             'dt': (0.05, 'integration step = control period [s]'),
@@ -114,7 +113,7 @@ class QuadrotorSimNode(Node):
             'gamma': (2.17e-3, 'rotor angular momentum to lift ratio [m]'),
             'delta_thrust_max': (1.96, 'per-rotor thrust is clamped to [0, m g / 4 + this] [N]'),
             'vehicle_radius': (0.25, 'collision when the clearance is below this [m]'),
-            'start_from_world': (True, 'start at the world file\'s start position if it has one'),
+            'start_from_world': (True, "start at the world file's start position if it has one"),
             'initial_position': ([0.0, 0.0, 1.0], 'start position in map (ENU) [m]'),
             'initial_yaw': (0.0, 'start heading about map z, 0 = facing east [rad]'),
             'r_det': (10.0, 'obstacle sensor detection radius [m]'),

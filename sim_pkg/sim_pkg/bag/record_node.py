@@ -49,10 +49,10 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from sim_pkg.bag_format import adapt_request_to_offers
-from sim_pkg.bag_ros import (import_message_type, install_stop_handlers, is_hidden_topic,
+from sim_pkg.bag.format import adapt_request_to_offers
+from sim_pkg.bag.ros import (import_message_type, install_stop_handlers, is_hidden_topic,
                              qos_from_rclpy, qos_to_rclpy)
-from sim_pkg.bag_writer import COMPRESSIONS, BagWriter, BagWriterError
+from sim_pkg.bag.writer import COMPRESSIONS, BagWriter, BagWriterError
 
 WARN_QOS_PERIOD = 1.0   # s between checks of new publishers on subscribed topics
 
