@@ -186,7 +186,7 @@ def write_play_bag(path: Path) -> dict:
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
 
-    from sim_pkg.bag.format import DURATION_INFINITE, QosProfile
+    from sim_pkg.bag.qos import DURATION_INFINITE, QosProfile
     from sim_pkg.bag.writer import BagWriter
     inf = DURATION_INFINITE
     reliable = QosProfile(history='unknown', depth=0, deadline=inf, lifespan=inf,

@@ -1,5 +1,5 @@
-"""Unit tests for sim_pkg.bag.format (no rclpy): rosbag2's message definition concatenation,
-QoS YAML, bag metadata and the yaml-cpp style emitter.
+"""Unit tests for sim_pkg.bag.definitions, .qos, .metadata and .yaml_emit (no rclpy): rosbag2's
+message definition concatenation, QoS YAML, bag metadata and the yaml-cpp style emitter.
 
 Expected texts are written out by hand from rosbag2 Jazzy's sources and tests
 (local_message_definition_source.cpp and its test, qos.cpp, yaml.hpp), not produced by the
@@ -10,10 +10,12 @@ from pathlib import Path
 import pytest
 import yaml
 
-from sim_pkg.bag.format import (
-    DURATION_INFINITE, BagMetadata, FileInformation, MessageDefinitionSource, QosProfile,
-    TopicInformation, TopicMetadata, adapt_offer_to_recorded_offers, adapt_request_to_offers,
-    dump_qos_profiles, emit_yaml, parse_msg_dependencies, parse_qos_profiles, split_type_name)
+from sim_pkg.bag.definitions import (MessageDefinitionSource, parse_msg_dependencies,
+                                     split_type_name)
+from sim_pkg.bag.metadata import BagMetadata, FileInformation, TopicInformation, TopicMetadata
+from sim_pkg.bag.qos import (DURATION_INFINITE, QosProfile, adapt_offer_to_recorded_offers,
+                             adapt_request_to_offers, dump_qos_profiles, parse_qos_profiles)
+from sim_pkg.bag.yaml_emit import emit_yaml
 
 DELIM = '=' * 80 + '\n'
 

@@ -5,7 +5,7 @@ import struct
 import pytest
 from mcap.writer import Writer
 
-from sim_pkg.bag.format import DURATION_INFINITE, QosProfile
+from sim_pkg.bag.qos import DURATION_INFINITE, QosProfile
 from sim_pkg.bag.reader import BagError, BagReader
 from sim_pkg.bag.writer import BagWriter
 

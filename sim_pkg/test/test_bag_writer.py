@@ -10,8 +10,9 @@ from mcap.reader import make_reader
 from mcap.records import Chunk, Message, Metadata
 from mcap.stream_reader import StreamReader
 
-from sim_pkg.bag.format import (DURATION_INFINITE, NS_MAX, MessageDefinitionSource, QosProfile,
-                                dump_qos_profiles)
+from sim_pkg.bag.definitions import MessageDefinitionSource
+from sim_pkg.bag.metadata import NS_MAX
+from sim_pkg.bag.qos import DURATION_INFINITE, QosProfile, dump_qos_profiles
 from sim_pkg.bag.writer import BagWriter, BagWriterError
 
 POINT = 'geometry_msgs/msg/Point'

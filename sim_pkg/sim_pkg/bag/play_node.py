@@ -51,7 +51,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from sim_pkg.bag.format import adapt_offer_to_recorded_offers
+from sim_pkg.bag.qos import adapt_offer_to_recorded_offers
 from sim_pkg.bag.reader import BagError, BagReader
 from sim_pkg.bag.ros import StopFlag, import_message_type, install_stop_handlers, qos_to_rclpy
 

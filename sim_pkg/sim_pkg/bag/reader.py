@@ -21,9 +21,10 @@ from mcap.reader import SeekingReader
 from mcap.records import Channel, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
-from sim_pkg.bag.format import (
+from sim_pkg.bag.metadata import (
     CHANNEL_QOS_KEY, CHANNEL_TYPE_HASH_KEY, MESSAGE_ENCODING, METADATA_FILENAME, METADATA_KEY,
-    METADATA_RECORD_NAME, PROFILE, BagMetadata, QosProfile, parse_qos_profiles)
+    METADATA_RECORD_NAME, PROFILE, BagMetadata)
+from sim_pkg.bag.qos import QosProfile, parse_qos_profiles
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 _FOOTER_AND_MAGIC = 1 + 8 + 20 + 8

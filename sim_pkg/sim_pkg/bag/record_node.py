@@ -49,7 +49,7 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from sim_pkg.bag.format import adapt_request_to_offers
+from sim_pkg.bag.qos import adapt_request_to_offers
 from sim_pkg.bag.ros import (import_message_type, install_stop_handlers, is_hidden_topic,
                              qos_from_rclpy, qos_to_rclpy)
 from sim_pkg.bag.writer import COMPRESSIONS, BagWriter, BagWriterError

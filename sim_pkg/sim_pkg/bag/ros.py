@@ -1,5 +1,5 @@
 """rclpy glue shared by the bag_record and bag_play nodes: QoS conversions between rclpy and
-bag_format.QosProfile, message classes by type name, SIGINT/SIGTERM handling."""
+sim_pkg.bag.qos.QosProfile, message classes by type name, SIGINT/SIGTERM handling."""
 from __future__ import annotations
 
 import importlib
@@ -12,9 +12,10 @@ from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
-from sim_pkg.bag.format import (
+from sim_pkg.bag.definitions import split_type_name
+from sim_pkg.bag.qos import (
     DURABILITY_NAMES, DURATION_INFINITE, DURATION_UNSPECIFIED, HISTORY_NAMES, LIVELINESS_NAMES,
-    RELIABILITY_NAMES, QosProfile, duration_from_ns, duration_to_ns, split_type_name)
+    RELIABILITY_NAMES, QosProfile, duration_from_ns, duration_to_ns)
 
 
 def _duration_ns(value) -> int:

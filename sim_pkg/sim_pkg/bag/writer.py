@@ -7,8 +7,8 @@ Layout:
 - single file (a path ending in ``.mcap``): only that file (its own ``rosbag2`` metadata record
   makes it self-contained; rosbag2 readers accept a bare ``.mcap``).
 
-File content (see bag_format for the sources): header profile ``ros2``; one schema per type
-(``ros2msg`` full definition), one channel per topic (message encoding ``cdr``, metadata
+File content (sources in sim_pkg.bag.definitions, .qos and .metadata): header profile ``ros2``;
+one schema per type (``ros2msg`` full definition), one channel per topic (encoding ``cdr``, metadata
 ``offered_qos_profiles`` and ``topic_type_hash``); messages with log time = receive time and
 publish time = send time, sequence 0 (Jazzy); a ``rosbag2`` metadata record with
 ``serialized_metadata`` when opened and again when closed; uncompressed chunks (rosbag2's
@@ -27,10 +27,12 @@ from typing import Iterable, Optional
 
 from mcap.writer import CompressionType, Writer
 
-from sim_pkg.bag.format import (
+from sim_pkg.bag.definitions import MessageDefinition, MessageDefinitionSource
+from sim_pkg.bag.metadata import (
     CHANNEL_QOS_KEY, CHANNEL_TYPE_HASH_KEY, MESSAGE_ENCODING, METADATA_FILENAME, METADATA_KEY,
-    METADATA_RECORD_NAME, NS_MAX, PROFILE, BagMetadata, FileInformation, MessageDefinition,
-    MessageDefinitionSource, QosProfile, TopicInformation, TopicMetadata, dump_qos_profiles)
+    METADATA_RECORD_NAME, NS_MAX, PROFILE, BagMetadata, FileInformation, TopicInformation,
+    TopicMetadata)
+from sim_pkg.bag.qos import QosProfile, dump_qos_profiles
 
 DEFAULT_CHUNK_SIZE = 256 * 1024
 COMPRESSIONS = {'none': CompressionType.NONE, '': CompressionType.NONE,
@@ -114,10 +116,6 @@ class BagWriter:
         self._closed = False
 
     # --------------------------------------------------------------------------------- lifecycle
-    @property
-    def is_open(self) -> bool:
-        return self._writer is not None
-
     def open(self) -> None:
         if self._writer is not None or self._closed:
             raise BagWriterError('writer already opened')
@@ -178,9 +176,6 @@ class BagWriter:
         self.close()
 
     # --------------------------------------------------------------------------------- topics
-    def has_topic(self, name: str) -> bool:
-        return name in self._channels
-
     def create_topic(self, name: str, type_name: str,
                      offered_qos_profiles: Iterable[QosProfile] = (),
                      type_description_hash: str = '',
