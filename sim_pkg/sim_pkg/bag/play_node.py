@@ -7,29 +7,18 @@ Usage::
     ros2 run sim_pkg bag_play run1 --rate 2.0 --topics /odom /map_cloud --clock
     ros2 run sim_pkg bag_play run1/run1_0.mcap --ros-args -p loop:=true -r /odom:=/replay/odom
 
-BAG is a bag folder (with or without metadata.yaml) or a ``.mcap`` file. Each option has a
-parameter of the same meaning; an option given on the command line wins.
-
-==================  ===================  ======  ==========================================
-parameter           option               default meaning
-==================  ===================  ======  ==========================================
-``bag``             BAG                  ``''``  bag folder or .mcap file
-``rate``            ``--rate R``         1.0     playback speed factor (> 0)
-``topics``          ``--topics T ...``   []      topics to play (empty = all)
-``loop``            ``--loop``           false   play again from the start when done
-``start_offset``    ``--start-offset S`` 0.0     skip the first S seconds of the bag
-``delay``           ``--delay S``        0.0     wait S wall seconds (publishers up) first
-``clock``           ``--clock [HZ]``     0.0     publish /clock (bag time) at HZ; 0 = off
-                                                 (``--clock`` alone = 40 Hz, as rosbag2)
-``keep_alive``      ``--keep-alive``     false   keep the publishers (latched topics) after
-                                                 the end, until SIGINT
-==================  ===================  ======  ==========================================
+BAG is a bag folder (with or without metadata.yaml) or a ``.mcap`` file. Parameters: the table
+of ``sim_pkg.bag.params.PlayParameters`` (README, "Bags"); each option has a parameter of the same
+meaning, and an option given on the command line wins (checked against the same ranges).
 
 Messages are republished as the recorded bytes, at their recorded receive times (scaled by
 `rate`), with the recorded QoS (rosbag2's adapt_offer_to_recorded_offers: the recorded profile
-with keep-last-10 history), so transient-local topics stay latched. A truncated bag plays up to
-its last complete chunk with a warning. A missing, unreadable or non-ROS file is reported and
-the exit code is 1.
+with keep-last-10 history), so transient-local topics stay latched.
+
+Exit status: 0 = played (to the end, or stopped by SIGINT/SIGTERM), also a truncated bag (played
+up to its last complete chunk, with a warning); 1 = bad parameters or options (one ``[FATAL]``
+line) or a bag that cannot be opened (missing, not MCAP, not ROS 2: one ``[ERROR]`` line);
+3 = played, but damaged chunks were skipped (one ``[ERROR]`` line per chunk, naming its offset).
 """
 from __future__ import annotations
 
@@ -41,69 +30,46 @@ from typing import Optional
 
 import rclpy
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from sim_pkg.bag.params import PlayParameters
 from sim_pkg.bag.qos import adapt_offer_to_recorded_offers
 from sim_pkg.bag.reader import BagError, BagReader
 from sim_pkg.bag.ros import StopFlag, import_message_type, install_stop_handlers, qos_to_rclpy
+from sim_pkg.ros_io.parameters import NodeParameters
+from sim_pkg.ros_io.schema import build
 
 DEFAULT_CLOCK_HZ = 40.0
 
 
-class UsageError(ValueError):
-    pass
+EXIT_DAMAGED = 3
 
 
 class BagPlayer(Node):
 
     def __init__(self, cli: argparse.Namespace) -> None:
         super().__init__('bag_play')
-        p = self._declare_parameters()
-
-        def pick(cli_value, param):
-            return param if cli_value is None else cli_value
-
-        self.bag = pick(cli.bag, p['bag'])
-        self.rate = float(pick(cli.rate, p['rate']))
-        self.loop = bool(cli.loop or p['loop'])
-        self.start_offset = float(pick(cli.start_offset, p['start_offset']))
-        self.delay = float(pick(cli.delay, p['delay']))
-        self.clock_hz = float(pick(cli.clock, p['clock']))
-        self.keep_alive = bool(cli.keep_alive or p['keep_alive'])
-        topics = cli.topics if cli.topics else p['topics']
+        self.params = NodeParameters(self, PlayParameters)
+        given = {'bag': cli.bag, 'rate': cli.rate, 'start_offset': cli.start_offset,
+                 'delay': cli.delay, 'clock': cli.clock, 'topics': cli.topics or None,
+                 'loop': cli.loop or None, 'keep_alive': cli.keep_alive or None}
+        p = build(PlayParameters, {k: v for k, v in given.items() if v is not None},
+                  base=self.params.values)                 # ValueError: a bad option
+        if not p.bag:
+            raise ValueError('no bag given (bag_play BAG, or -p bag:=PATH)')
+        self.bag, self.rate, self.loop = p.bag, p.rate, p.loop
+        self.start_offset, self.delay, self.clock_hz = p.start_offset, p.delay, p.clock
+        self.keep_alive = p.keep_alive
         self.topics = ({expand_topic_name(t, self.get_name(), self.get_namespace())
-                        for t in topics} if topics else None)
-        if not self.bag:
-            raise UsageError('no bag given (bag_play BAG, or -p bag:=PATH)')
-        if not self.rate > 0.0:
-            raise UsageError(f'rate must be > 0, got {self.rate}')
-        if self.start_offset < 0.0 or self.delay < 0.0 or self.clock_hz < 0.0:
-            raise UsageError('start_offset, delay and clock must be >= 0')
+                        for t in p.topics if t} if any(p.topics) else None)
         self._bag_pubs: dict[str, object] = {}
         self._clock_pub = None
-
-    def _declare_parameters(self) -> dict:
-        defaults = {
-            'bag': ('', 'bag folder or .mcap file'),
-            'rate': (1.0, 'playback speed factor (> 0)'),
-            'topics': (Parameter.Type.STRING_ARRAY, 'topics to play; empty = all'),
-            'loop': (False, 'play again from the start when done'),
-            'start_offset': (0.0, 'skip the first seconds of the bag [s]'),
-            'delay': (0.0, 'wall time to wait before playing, publishers up [s]'),
-            'clock': (0.0, 'publish /clock (bag time) at this rate [Hz]; 0 = off'),
-            'keep_alive': (False, 'keep publishing nodes up (latched topics) after the end'),
-        }
-        return {name: self.declare_parameter(name, value,
-                                             ParameterDescriptor(description=doc)).value
-                for name, (value, doc) in defaults.items()}
 
     def play(self, stop: StopFlag) -> int:
         log = self.get_logger()
@@ -116,6 +82,8 @@ class BagPlayer(Node):
     def _play(self, reader: BagReader, stop: StopFlag, log) -> int:
         for warning in reader.warnings:
             log.warning(warning)
+        for chunk in reader.damaged_chunks:          # found while opening (no summary)
+            log.error(f"'{reader.mcap_path}': {chunk}")
         infos = {t.name: t for t in reader.topics()}
         if self.topics is not None:
             for missing in sorted(self.topics - set(infos)):
@@ -151,7 +119,8 @@ class BagPlayer(Node):
         while not stop.is_set():
             t0 = time.monotonic()
             self._next_clock = t0
-            for msg in reader.messages(topics=names, start_time=start):
+            for msg in reader.messages(topics=names, start_time=start, on_damaged=lambda c: (
+                    log.error(f"'{reader.mcap_path}': {c}"))):
                 due = t0 + (msg.log_time - start) * 1e-9 / self.rate
                 if not self._wait_until(due, t0, start, stop):
                     break
@@ -160,10 +129,12 @@ class BagPlayer(Node):
             if not self.loop:
                 break
         log.info(f'played {played} messages')
+        if reader.damaged_chunks:
+            log.error(f'{len(reader.damaged_chunks)} damaged chunks were skipped')
         if self.keep_alive and not stop.is_set():
             log.info('keeping the publishers up until SIGINT (keep_alive)')
             stop.wait()
-        return 0
+        return EXIT_DAMAGED if reader.damaged_chunks else 0
 
     def _bag_time(self, now: float, t0: float, start: int) -> int:
         return start + int((now - t0) * self.rate * 1e9)
@@ -213,15 +184,16 @@ def main(args=None) -> int:
     spinner = None
     code = 0
     try:
-        node = BagPlayer(cli)
+        try:
+            node = BagPlayer(cli)
+        except ValueError as exc:       # bad parameters or options
+            print(f'[FATAL] cannot start: {exc}', file=sys.stderr)
+            return 1
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         spinner = threading.Thread(target=executor.spin, daemon=True)
         spinner.start()
         code = node.play(stop)
-    except UsageError as exc:
-        logger.error(str(exc))
-        code = 2
     except BagError as exc:
         logger.error(str(exc))
         code = 1

@@ -6,20 +6,26 @@ without rclpy, and tells clearly what is wrong with a file that is not one.
 - A file without a valid footer/summary (a recorder killed with SIGKILL, a copy cut short) is
   read linearly up to its last complete record: every complete chunk is recovered,
   ``truncated`` is set and ``warnings`` says what was lost.
+- A damaged chunk (bytes changed on disk: a CRC mismatch, a compression or record error) is
+  skipped, not fatal: ``damaged_chunks`` names it (file offset, log time range, reason) and the
+  messages of every other chunk are still returned, in log time order.
 - Errors (BagError): missing path, not an MCAP file, not a ROS 2 file (profile other than
   ``ros2``, or a channel whose message encoding is not ``cdr``), no MCAP file in a folder.
 """
 from __future__ import annotations
 
+import heapq
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator, Optional
+from typing import Callable, Iterator, Optional
 
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
+from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, ChunkIndex, Footer, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 
 from sim_pkg.bag.metadata import (
     CHANNEL_QOS_KEY, CHANNEL_TYPE_HASH_KEY, MESSAGE_ENCODING, METADATA_FILENAME, METADATA_KEY,
@@ -53,6 +59,30 @@ class BagMessage:
     data: bytes
     log_time: int        # receive time [ns]
     publish_time: int    # send time [ns]
+
+
+@dataclass(frozen=True)
+class DamagedChunk:
+    """A chunk whose content cannot be read; its messages are skipped."""
+
+    offset: int          # file offset of the chunk record [bytes]
+    start_time: int      # log time range of its messages [ns] (0 when unknown)
+    end_time: int
+    reason: str
+
+    def __str__(self) -> str:
+        times = (f', log time {self.start_time * 1e-9:.3f} .. {self.end_time * 1e-9:.3f} s'
+                 if self.end_time else '')
+        return f'damaged chunk at offset {self.offset}{times} skipped: {self.reason}'
+
+
+def _chunk_messages(chunk: Chunk) -> list[Message]:
+    """The messages of a chunk, its CRC checked; raises on any damage."""
+    return [r for r in breakup_chunk(chunk, validate_crc=True) if isinstance(r, Message)]
+
+
+def _reason(exc: BaseException) -> str:
+    return f'{type(exc).__name__}: {exc}'[:200]
 
 
 @dataclass
@@ -99,6 +129,7 @@ class BagReader:
         self.mcap_path, self.metadata_path = resolve_bag_path(self.path)
         self.truncated = False
         self.warnings: list[str] = []
+        self.damaged_chunks: list[DamagedChunk] = []
         self._stream = open(self.mcap_path, 'rb')
         try:
             self._open()
@@ -194,23 +225,39 @@ class BagReader:
     def _scan_linearly(self) -> _Scan:
         scan = _Scan()
         self._stream.seek(0)
-        reader = StreamReader(self._stream)
+        reader = StreamReader(self._stream, emit_chunks=True)
         order = 0
         complete_footer = False
+        offset = len(MCAP_MAGIC)
+
+        def add(record) -> None:
+            nonlocal order
+            if isinstance(record, Schema):
+                scan.schemas[record.id] = record
+            elif isinstance(record, Channel):
+                scan.channels[record.id] = record
+            elif isinstance(record, Message):
+                scan.messages.append((record.log_time, order, record))
+                order += 1
+
         try:
             for record in reader.records:
-                if isinstance(record, Schema):
-                    scan.schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    scan.channels[record.id] = record
+                if isinstance(record, Chunk):
+                    try:
+                        for inner in breakup_chunk(record, validate_crc=True):
+                            add(inner)
+                    except Exception as exc:  # noqa: BLE001 - any damage: skip the chunk
+                        self._damaged(DamagedChunk(offset, record.message_start_time,
+                                                   record.message_end_time, _reason(exc)))
                 elif isinstance(record, Metadata):
                     scan.metadata.append(record)
-                elif isinstance(record, Message):
-                    scan.messages.append((record.log_time, order, record))
-                    order += 1
                 elif isinstance(record, Footer):
                     complete_footer = True
-        except (McapError, struct.error, EOFError, ValueError, MemoryError) as exc:
+                else:
+                    add(record)
+                offset = reader._stream.count      # where the next record starts
+        except (McapError, struct.error, EOFError, ValueError, MemoryError,
+                OverflowError) as exc:
             if not self.truncated:
                 self._mark_truncated(f'a record is cut short ({type(exc).__name__})')
             self.warnings.append(f'recovered {order} messages from the complete chunks')
@@ -264,9 +311,12 @@ class BagReader:
     def message_count(self) -> int:
         return sum(self._counts.values())
 
-    def messages(self, topics=None, start_time: Optional[int] = None) -> Iterator[BagMessage]:
+    def messages(self, topics=None, start_time: Optional[int] = None,
+                 on_damaged: Optional[Callable[[DamagedChunk], None]] = None
+                 ) -> Iterator[BagMessage]:
         """Messages in log time order; `topics` filters by name, `start_time` [ns] skips the
-        messages logged before it."""
+        messages logged before it; `on_damaged` is called once for each damaged chunk met
+        (its messages are skipped; `damaged_chunks` lists them all)."""
         wanted = set(topics) if topics is not None else None
         if self._messages is not None:
             for m in self._messages:
@@ -277,10 +327,60 @@ class BagReader:
                     continue
                 yield BagMessage(channel.topic, m.data, m.log_time, m.publish_time)
             return
-        for _schema, channel, m in self._seeking.iter_messages(
-                topics=sorted(wanted) if wanted is not None else None,
-                starting_at=start_time, log_time_order=True):
-            yield BagMessage(channel.topic, m.data, m.log_time, m.publish_time)
+        if not self._summary.chunk_indexes:      # an unchunked file: messages at top level
+            for _schema, channel, m in self._seeking.iter_messages(
+                    topics=sorted(wanted) if wanted is not None else None,
+                    starting_at=start_time, log_time_order=True):
+                yield BagMessage(channel.topic, m.data, m.log_time, m.publish_time)
+            return
+        ids = ({cid for cid, c in self._channels.items() if c.topic in wanted}
+               if wanted is not None else set(self._channels))
+        chunks = sorted((c for c in self._summary.chunk_indexes
+                         if ids & set(c.message_index_offsets) or not c.message_index_offsets
+                         if start_time is None or c.message_end_time >= start_time),
+                        key=lambda c: (c.message_start_time, c.chunk_start_offset))
+        # Merge the chunks in log time order: a chunk is read once every message before its
+        # start time has been returned.
+        heap: list[tuple[int, int, int, Message]] = []
+        next_chunk = 0
+        while heap or next_chunk < len(chunks):
+            while next_chunk < len(chunks) and (
+                    not heap or chunks[next_chunk].message_start_time <= heap[0][0]):
+                index = chunks[next_chunk]
+                next_chunk += 1
+                for i, m in enumerate(self._read_chunk(index, on_damaged)):
+                    if m.channel_id in ids and (start_time is None or m.log_time >= start_time):
+                        heapq.heappush(heap, (m.log_time, index.chunk_start_offset, i, m))
+            if heap:
+                m = heapq.heappop(heap)[3]
+                yield BagMessage(self._channels[m.channel_id].topic, m.data, m.log_time,
+                                 m.publish_time)
+
+    def _read_chunk(self, index: ChunkIndex, on_damaged) -> list[Message]:
+        """The messages of the chunk `index` points to ([] when it is damaged)."""
+        try:
+            self._stream.seek(index.chunk_start_offset)
+            head = self._stream.read(9)
+            if len(head) < 9 or head[0] != Opcode.CHUNK:
+                raise ValueError('no chunk record at this offset')
+            length = struct.unpack_from('<Q', head, 1)[0]
+            if 9 + length != index.chunk_length:
+                raise ValueError(f'chunk record length {length} does not match its index')
+            chunk = Chunk.read(ReadDataStream(self._stream))
+            return _chunk_messages(chunk)
+        except Exception as exc:  # noqa: BLE001 - any damage: skip the chunk, say which
+            damaged = DamagedChunk(index.chunk_start_offset, index.message_start_time,
+                                   index.message_end_time, _reason(exc))
+            if self._damaged(damaged) and on_damaged is not None:
+                on_damaged(damaged)
+            return []
+
+    def _damaged(self, chunk: DamagedChunk) -> bool:
+        """Records a damaged chunk; True the first time it is seen."""
+        if any(c.offset == chunk.offset for c in self.damaged_chunks):
+            return False
+        self.damaged_chunks.append(chunk)
+        return True
 
     def close(self) -> None:
         self._stream.close()

@@ -13,83 +13,106 @@ ends in ``.mcap``, a single file; default ``rosbag2_YYYY_MM_DD-HH_MM_SS``. TOPIC
 are resolved like any topic of the node: relative names get the node's namespace and remaps
 apply, and the absolute names they resolve to are recorded.
 
-Parameters (positional arguments win over `output` and `topics`):
+Parameters: the table of ``sim_pkg.bag.params.RecordParameters`` (README, "Bags"); positional
+arguments win over `output` and `topics`. ``use_sim_time``: log time from /clock instead of the
+receive stamp (sim time 0 is a valid log time: recording starts at once, whatever the clock).
 
-=========================  ==========  ====================================================
-``output``                 ``''``      bag folder or ``.mcap`` file
-``topics``                 ``[]``      topics to record; empty = every topic with a publisher
-``exclude_topics``         ``[]``      topics not to record when recording all
-``include_hidden_topics``  ``false``   record hidden topics (a name token starting with _)
-``topic_polling_interval`` ``0.1``     s between graph rescans for new topics
-``chunk_size``             ``262144``  bytes of an MCAP chunk before it is written out
-``flush_period``           ``1.0``     s; the chunk in progress is also written out this often
-                                       (bounds what a SIGKILL loses); 0 = only by size
-``compression``            ``none``    chunk compression: none (rosbag2's default), zstd, lz4
-``use_sim_time``           ``false``   log time from /clock instead of the receive stamp
-=========================  ==========  ====================================================
+Each topic is subscribed (raw CDR, keep last `queue_depth`) with the QoS rosbag2 requests:
+reliable unless a publisher is best effort, transient local when every publisher is (so latched
+topics like map_cloud are recorded). Log time = receive time, publish time = source time of the
+MessageInfo.
 
-Each topic is subscribed (raw CDR) with the QoS rosbag2 requests: reliable unless a publisher
-is best effort, transient local when every publisher is (so latched topics like map_cloud are
-recorded). Log time = receive time, publish time = source time of the MessageInfo. SIGINT or
-SIGTERM closes the bag (summary, metadata record, metadata.yaml) and exits 0.
+Readiness: every subscription is logged (``subscribed to topic '/odom' ...``) and the latched
+status ``~/recording`` (diagnostic_msgs/DiagnosticStatus) lists, per subscribed topic, the
+number of messages received so far (key = topic, value = count), republished when it changes
+(at most every STATUS_PERIOD). A topic with a count >= 1 is matched and recording.
+
+Stop (SIGINT or SIGTERM): discovery stops, what has already arrived is drained (spin until
+nothing arrives for STOP_QUIET_PERIOD, at most STOP_DRAIN_MAX), then the bag is closed (summary,
+metadata record, metadata.yaml) and the process exits 0. The received and missing steps of every
+topic (sim_pkg.bag.steps) are logged, a warning names the topics with gaps, and the counts go
+into the bag metadata's ``custom_data`` (``bag_record.received.<topic>``,
+``bag_record.missing_steps.<topic>``).
 """
 from __future__ import annotations
 
 import argparse
 import sys
 import time
+from dataclasses import replace
 from typing import Optional
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
+from sim_pkg.bag.params import RecordParameters
 from sim_pkg.bag.qos import adapt_request_to_offers
 from sim_pkg.bag.ros import (import_message_type, install_stop_handlers, is_hidden_topic,
                              qos_from_rclpy, qos_to_rclpy)
-from sim_pkg.bag.writer import COMPRESSIONS, BagWriter, BagWriterError
+from sim_pkg.bag.steps import STAMPED_FIRST_FIELDS, TopicSteps, report
+from sim_pkg.bag.writer import BagWriter, BagWriterError
+from sim_pkg.ros_io.parameters import NodeParameters
 
-WARN_QOS_PERIOD = 1.0   # s between checks of new publishers on subscribed topics
+WARN_QOS_PERIOD = 1.0     # s (wall) between checks of new publishers on subscribed topics
+STATUS_PERIOD = 0.5       # s (wall): ~/recording is republished at most this often
+STOP_QUIET_PERIOD = 0.3   # s (wall) without a message that ends the drain at stop
+STOP_DRAIN_MAX = 3.0      # s (wall): the drain at stop never takes longer
 
 
 def default_bag_name() -> str:
     return time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
 
 
+def _is_stamped(msg_class) -> bool:
+    """True when the type's first field is a Header or a Time (its CDR starts with a stamp)."""
+    types = list(msg_class.get_fields_and_field_types().values())
+    return bool(types) and types[0] in STAMPED_FIRST_FIELDS
+
+
 class BagRecorder(Node):
 
     def __init__(self, output: Optional[str] = None, topics: Optional[list[str]] = None) -> None:
         super().__init__('bag_record')
-        p = self._declare_parameters()
-        output = output or p['output'] or default_bag_name()
-        requested = topics if topics else list(p['topics'])
+        self.params = NodeParameters(self, RecordParameters)
+        p = self.params.values
+        output = output or p.output or default_bag_name()
+        requested = [t for t in (topics if topics else p.topics) if t]
         self.requested = ({self.resolve_topic_name(t) for t in requested} if requested
                           else None)
-        self.excluded = {self.resolve_topic_name(t) for t in p['exclude_topics']}
-        self.include_hidden = p['include_hidden_topics']
+        self.status_pub = self.create_publisher(DiagnosticStatus, '~/recording', QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        # our own status is not recorded unless asked for
+        self.excluded = ({self.resolve_topic_name(t) for t in p.exclude_topics if t}
+                         | {self.status_pub.topic_name})
+        self.include_hidden = p.include_hidden_topics
         self.use_sim_time = self.get_parameter('use_sim_time').value
-        if p['compression'] not in COMPRESSIONS:
-            raise ValueError(f"compression must be none, zstd or lz4, got '{p['compression']}'")
 
-        self.writer = BagWriter(output, chunk_size=p['chunk_size'], compression=p['compression'])
+        self.writer = BagWriter(output, chunk_size=p.chunk_size, compression=p.compression)
         self.writer.open()
         self.output = output
         self._bag_subs: dict[str, object] = {}
         self._used_qos: dict[str, object] = {}
+        self._steps: dict[str, TopicSteps] = {}
         self._warned: set[str] = set()
         self._write_errors = 0
         self._last_qos_check = 0.0
+        self._last_receive = 0.0
+        self._status_due = True
+        self._status_sent = 0.0
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._discovery_timer = self.create_timer(max(0.01, p['topic_polling_interval']),
-                                                  self._discover, clock=steady)
-        if p['flush_period'] > 0.0:
-            self.create_timer(p['flush_period'], self.writer.flush, clock=steady)
+        self._discovery_timer = self.create_timer(p.topic_polling_interval, self._discover,
+                                                  clock=steady)
+        if p.flush_period > 0.0:
+            self.create_timer(p.flush_period, self.writer.flush, clock=steady)
+        self.create_timer(STATUS_PERIOD / 2.0, self._publish_status_if_due, clock=steady)
         what = ', '.join(sorted(self.requested)) if self.requested else 'all topics'
         self.get_logger().info(f"recording {what} to '{self.writer.mcap_path}'")
         try:
@@ -97,29 +120,6 @@ class BagRecorder(Node):
         except Exception:
             self.writer.close()
             raise
-
-    def _declare_parameters(self) -> dict:
-        defaults = {
-            'output': ('', 'bag folder (<output>/<name>_0.mcap + metadata.yaml) or a .mcap '
-                           'file; default rosbag2_<date>-<time>'),
-            'topics': (Parameter.Type.STRING_ARRAY,
-                       'topics to record; empty = all topics with a publisher'),
-            'exclude_topics': (Parameter.Type.STRING_ARRAY,
-                               'topics not to record when recording all'),
-            'include_hidden_topics': (False, 'also record hidden topics (a name token starting '
-                                             'with _)'),
-            'topic_polling_interval': (0.1, 'period of the graph rescan for new topics [s]'),
-            'chunk_size': (262144, 'MCAP chunk size before a chunk is written [bytes]'),
-            'flush_period': (1.0, 'also write the chunk in progress this often [s]; 0 = off'),
-            'compression': ('none', 'chunk compression: none, zstd or lz4'),
-        }
-        out = {}
-        for name, (value, doc) in defaults.items():
-            out[name] = self.declare_parameter(
-                name, value, ParameterDescriptor(description=doc)).value
-        for name in ('topics', 'exclude_topics'):
-            out[name] = [t for t in (out[name] or []) if t]
-        return out
 
     # --------------------------------------------------------------------------------- discovery
     def _warn_once(self, key: str, text: str) -> None:
@@ -135,9 +135,6 @@ class BagRecorder(Node):
         return self.include_hidden or not is_hidden_topic(name)
 
     def _discover(self) -> None:
-        if self.use_sim_time and self.get_clock().now().nanoseconds == 0:
-            self._warn_once('sim_time', 'use_sim_time set: waiting for /clock before recording')
-            return
         if self.requested is not None and self.requested <= set(self._bag_subs):
             self.get_logger().info('all requested topics are subscribed; stopping discovery')
             self._discovery_timer.cancel()
@@ -173,19 +170,26 @@ class BagRecorder(Node):
         request, warnings = adapt_request_to_offers(offers)
         for w in warnings:
             self.get_logger().warning(f"topic '{name}': {w}")
+        request = replace(request, history='keep_last', depth=self.params.values.queue_depth)
         self.writer.create_topic(name, type_name, offers, type_hash)
-        qos = qos_to_rclpy(request)
+        self._steps[name] = TopicSteps(stamped=_is_stamped(msg_class))
         self._bag_subs[name] = self.create_subscription(
-            msg_class, name, self._make_callback(name), qos, raw=True)
+            msg_class, name, self._make_callback(name), qos_to_rclpy(request), raw=True)
         self._used_qos[name] = request
+        self._status_due = True
         self.get_logger().info(f"subscribed to topic '{name}' [{type_name}] "
                                f'({request.reliability}, {request.durability})')
 
     def _make_callback(self, name: str):
         writer, clock = self.writer, self.get_clock()
         use_sim_time = self.use_sim_time
+        steps = self._steps[name]
 
         def on_message(data: bytes, info) -> None:
+            self._last_receive = time.monotonic()
+            steps.add(data)
+            if steps.received == 1:
+                self._status_due = True
             recv = int(info.get('received_timestamp') or 0) if info else 0
             send = int(info.get('source_timestamp') or 0) if info else 0
             if use_sim_time:
@@ -214,16 +218,56 @@ class BagRecorder(Node):
                                     'volatile but the recorder subscribed transient local: its '
                                     'messages will not be recorded')
 
+    # --------------------------------------------------------------------------------- status
+    def _status(self, message: str, level=DiagnosticStatus.OK) -> DiagnosticStatus:
+        values = [KeyValue(key=name, value=str(steps.received))
+                  for name, steps in sorted(self._steps.items())]
+        return DiagnosticStatus(level=level, name=self.get_fully_qualified_name(),
+                                message=message, hardware_id=str(self.writer.mcap_path),
+                                values=values)
+
+    def _publish_status_if_due(self) -> None:
+        now = time.monotonic()
+        if self._status_due and now - self._status_sent >= STATUS_PERIOD:
+            self._status_due, self._status_sent = False, now
+            self.status_pub.publish(self._status('recording'))
+
     # --------------------------------------------------------------------------------- closing
+    def drain(self, executor) -> None:
+        """Stop discovery and take what has already arrived: spin until nothing has come for
+        STOP_QUIET_PERIOD (wall), at most STOP_DRAIN_MAX."""
+        self._discovery_timer.cancel()
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < STOP_DRAIN_MAX:
+            executor.spin_once(timeout_sec=0.02)
+            if time.monotonic() - max(self._last_receive, t0) >= STOP_QUIET_PERIOD:
+                break
+
     def close(self) -> None:
         for sub in list(self._bag_subs.values()):
             self.destroy_subscription(sub)
         self._bag_subs.clear()
+        period = self.params.values.step_period
+        reports = [report(name, steps, period) for name, steps in sorted(self._steps.items())]
+        custom = self.writer.metadata.custom_data
+        for r in reports:
+            custom[f'bag_record.received.{r.topic}'] = str(r.received)
+            if r.spacing:
+                custom[f'bag_record.missing_steps.{r.topic}'] = str(r.missing)
         meta = self.writer.close()
-        counts = ', '.join(f'{t.topic_metadata.name}: {t.message_count}'
-                           for t in meta.topics_with_message_count)
-        self.get_logger().info(f"recording stopped: {meta.message_count} messages in "
-                               f"'{self.output}' ({counts or 'no topics'})")
+        log = self.get_logger()
+        log.info(f"recording stopped: {meta.message_count} messages in '{self.output}'"
+                 + ('' if reports else ' (no topics)'))
+        for r in reports:
+            log.info('  ' + r.text())
+        gaps = [r for r in reports if r.missing]
+        if gaps:
+            log.warning('gaps in the recording: ' + ', '.join(
+                f'{r.topic} ({r.missing} missing steps)' for r in gaps))
+        if self._write_errors:
+            log.warning(f'{self._write_errors} messages could not be written')
+        level = DiagnosticStatus.WARN if gaps or self._write_errors else DiagnosticStatus.OK
+        self.status_pub.publish(self._status('stopped', level))
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -245,11 +289,17 @@ def main(args=None) -> int:
     node = None
     code = 0
     try:
-        node = BagRecorder(ns.output, ns.topics)
+        try:
+            node = BagRecorder(ns.output, ns.topics)
+        except (BagWriterError, ValueError, OSError) as exc:   # bad parameters or output
+            print(f'[FATAL] cannot start: {exc}', file=sys.stderr)
+            return 1
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+        if rclpy.ok():
+            node.drain(executor)
     except (BagWriterError, ValueError, OSError) as exc:
         logger.error(str(exc))
         code = 1
