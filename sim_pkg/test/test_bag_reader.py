@@ -1,6 +1,7 @@
 """Unit tests for sim_pkg.bag.reader (no rclpy): complete, truncated and foreign files, bag
 folders, and a bag written by an independent writer (rosbags)."""
 import struct
+from pathlib import Path
 
 import pytest
 from mcap.writer import Writer
@@ -186,3 +187,53 @@ def test_files_without_statistics_or_chunks(tmp_path, options):
         assert (r.start_time, r.end_time) == (10, 30)
         assert [x_of(m.data) for m in r.messages()] == [10.0, 20.0, 30.0]
         assert r.topics()[0].offered_qos_profiles == []
+
+
+def flip_bytes_in_chunk(src, dst, which: int, n: int = 64):
+    """Copies `src` to `dst` with `n` bytes inverted in the middle of chunk number `which`;
+    returns that chunk's index record (from the intact original)."""
+    from mcap.reader import make_reader
+    with open(src, 'rb') as f:
+        chunks = sorted(make_reader(f).get_summary().chunk_indexes,
+                        key=lambda c: c.chunk_start_offset)
+    chunk = chunks[which]
+    data = bytearray(Path(src).read_bytes())
+    middle = chunk.chunk_start_offset + chunk.chunk_length // 2
+    for i in range(middle - n // 2, middle + n // 2):
+        data[i] ^= 0xFF
+    Path(dst).write_bytes(bytes(data))
+    return chunk
+
+
+@pytest.mark.parametrize('compression', ['none', 'zstd'])
+@pytest.mark.parametrize('summary', [True, False])
+def test_damaged_chunk_is_skipped_and_named(tmp_path, compression, summary):
+    times = list(range(1_000, 1_000 + 10 * 600, 10))             # increasing: chunks in order
+    w = BagWriter(tmp_path / 'ok.mcap', chunk_size=2048, compression=compression)
+    w.open()
+    w.create_topic('/p', POINT, [LATCHED])
+    for i, t in enumerate(times):
+        w.write('/p', cdr_point(i) + bytes(range(40)), log_time=t)
+    w.close()
+    chunk = flip_bytes_in_chunk(tmp_path / 'ok.mcap', tmp_path / 'bad.mcap', which=3)
+    bad = tmp_path / 'bad.mcap'
+    if not summary:                                   # and cut: read linearly, no index
+        bad.write_bytes(bad.read_bytes()[:-2000])
+    lost = [t for t in times if chunk.message_start_time <= t <= chunk.message_end_time]
+    assert 10 < len(lost) < 100
+    met = []
+    with BagReader(bad) as r:
+        assert r.truncated is not summary
+        got = [m.log_time for m in r.messages(on_damaged=met.append)]
+        got_again = [m.log_time for m in r.messages(on_damaged=met.append)]
+        (damaged,) = r.damaged_chunks
+    assert damaged.offset == chunk.chunk_start_offset
+    assert (damaged.start_time, damaged.end_time) == (chunk.message_start_time,
+                                                      chunk.message_end_time)
+    assert f'offset {chunk.chunk_start_offset}' in str(damaged)
+    assert met == ([damaged] if summary else [])      # once, not again on a second pass
+    expected = [t for t in times if t not in lost]
+    if summary:
+        assert got == expected == got_again
+    else:                                             # the cut end is lost too
+        assert got == expected[:len(got)] and len(got) > len(expected) - 100

@@ -15,8 +15,8 @@ COMPRESSION_CHOICES = ('none', 'zstd', 'lz4')
 
 @dataclass(frozen=True)
 class RecordParameters:
-    output: str = param('', 'bag folder (<output>/<name>_0.mcap + metadata.yaml) or a .mcap file; '
-                        "'' = rosbag2_<date>-<time>")
+    output: str = param('', 'bag folder (OUTPUT/NAME_0.mcap + metadata.yaml) or a .mcap file; '
+                        "'' = rosbag2_DATE-TIME")
     topics: tuple = param((), 'topics to record; empty = every topic with a publisher',
                           element=str)
     exclude_topics: tuple = param((), 'topics not to record when recording all', element=str)
