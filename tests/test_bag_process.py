@@ -290,20 +290,31 @@ def test_clear_errors_without_traceback(bag_procs, tmp_path):
         w.add_message(w.register_channel('/j', 'json', 0), 1, b'{}', 1)
         w.finish()
     (tmp_path / 'exists').mkdir()
-    cases = [
-        ('bag_play', [tmp_path / 'missing'], 'does not exist'),
-        ('bag_play', [tmp_path / 'notes.mcap'], 'not an MCAP file'),
-        ('bag_play', [tmp_path / 'json.mcap'], 'not a ROS 2 bag'),
-        ('bag_play', [], 'no bag given'),
-        ('bag_record', [tmp_path / 'exists'], 'already exists'),
+    cases = [   # bags that cannot be read: [ERROR]; cannot start (bad input): [FATAL]
+        ('bag_play', [tmp_path / 'missing'], {}, 'ERROR', 'does not exist'),
+        ('bag_play', [tmp_path / 'notes.mcap'], {}, 'ERROR', 'not an MCAP file'),
+        ('bag_play', [tmp_path / 'json.mcap'], {}, 'ERROR', 'not a ROS 2 bag'),
+        ('bag_play', [], {}, '[FATAL]', 'no bag given'),
+        ('bag_play', [tmp_path / 'missing', '--rate', '0'], {}, '[FATAL]',
+         'rate must be > 0.0, got 0.0'),
+        ('bag_play', [tmp_path / 'missing'], {'start_offset': -1.0}, '[FATAL]',
+         'start_offset out of range'),
+        ('bag_record', [tmp_path / 'exists'], {}, '[FATAL]', 'already exists'),
+        ('bag_record', [tmp_path / 'new1'], {'chunk_size': 0}, '[FATAL]',
+         'chunk_size must be > 0, got 0'),
+        ('bag_record', [tmp_path / 'new2'], {'compression': 'gzip'}, '[FATAL]',
+         'compression must be one of none, zstd, lz4'),
     ]
-    procs = [(bag_procs(exe, args), text) for exe, args, text in cases]
-    for p, text in procs:
+    procs = [(bag_procs(exe, args, params=params), level, text)
+             for exe, args, params, level, text in cases]
+    for p, level, text in procs:
         code = p.wait(30.0)
         out = p.output()
-        assert code != 0, out
-        assert text in out and 'ERROR' in out, out
+        assert code == 1, out
+        assert text in out and level in out, out
         assert 'Traceback' not in out, out
+        assert len([line for line in out.splitlines() if line.strip()]) == 1, out
+    assert not (tmp_path / 'new1').exists() and not (tmp_path / 'new2').exists()
 
 
 def test_late_topics_relative_names_and_best_effort(ros_node, bag_procs, tmp_path):

@@ -42,6 +42,7 @@ from sim_pkg.bag.params import PlayParameters
 from sim_pkg.bag.qos import adapt_offer_to_recorded_offers
 from sim_pkg.bag.reader import BagError, BagReader
 from sim_pkg.bag.ros import StopFlag, import_message_type, install_stop_handlers, qos_to_rclpy
+from sim_pkg.ros_io.node_main import CONFIGURATION_ERRORS
 from sim_pkg.ros_io.parameters import NodeParameters
 from sim_pkg.ros_io.schema import build
 
@@ -186,7 +187,7 @@ def main(args=None) -> int:
     try:
         try:
             node = BagPlayer(cli)
-        except ValueError as exc:       # bad parameters or options
+        except CONFIGURATION_ERRORS as exc:       # bad parameters or options
             print(f'[FATAL] cannot start: {exc}', file=sys.stderr)
             return 1
         executor = SingleThreadedExecutor()

@@ -57,6 +57,7 @@ from sim_pkg.bag.ros import (import_message_type, install_stop_handlers, is_hidd
                              qos_from_rclpy, qos_to_rclpy)
 from sim_pkg.bag.steps import STAMPED_FIRST_FIELDS, TopicSteps, report
 from sim_pkg.bag.writer import BagWriter, BagWriterError
+from sim_pkg.ros_io.node_main import CONFIGURATION_ERRORS
 from sim_pkg.ros_io.parameters import NodeParameters
 
 WARN_QOS_PERIOD = 1.0     # s (wall) between checks of new publishers on subscribed topics
@@ -291,7 +292,7 @@ def main(args=None) -> int:
     try:
         try:
             node = BagRecorder(ns.output, ns.topics)
-        except (BagWriterError, ValueError, OSError) as exc:   # bad parameters or output
+        except (BagWriterError, *CONFIGURATION_ERRORS) as exc:   # bad parameters or output
             print(f'[FATAL] cannot start: {exc}', file=sys.stderr)
             return 1
         executor = SingleThreadedExecutor()
