@@ -366,3 +366,152 @@ def test_late_topics_relative_names_and_best_effort(ros_node, bag_procs, tmp_pat
                                                    if int(d[3:]) >= first]
     # best effort over loopback: nearly all
     assert sum(1 for d in data['/ns1/chatter'] if int(d[2:]) >= first) >= 25
+
+
+LOCKSTEP_SIM = {'world': 'empty', 'clock_mode': 'lockstep', 'obstacles_rate': 0.0,
+                'lockstep_timeout': 1.0}
+STEP_NS = 50_000_000     # the simulator's dt
+
+
+def recorder_counts(status) -> dict:
+    """Topic -> messages received, from the recorder's ~/recording status."""
+    return {kv.key: int(kv.value) for kv in status.values}
+
+
+def fly_lockstep(ros_node, procs, bag_procs, out: Path, steps: int) -> tuple[str, int]:
+    """One lockstep flight recorded from step 0: the recorder first, the simulator waiting for
+    its first command, hover commands stamped with the odometry they answer; the first command
+    only once the recorder receives /clock, odom and sim_status and has rotor_thrusts.
+    Returns (recorder output, last commanded step)."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from msgs_pkg.msg import RotorThrust
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from ros_processes import spin_until
+
+    from sim_pkg.model.quadrotor_model import QuadrotorParams
+    hover = QuadrotorParams().hover_thrust
+    cmd_pub = ros_node.create_publisher(RotorThrust, 'rotor_thrusts', 10)
+    statuses = []
+    status_sub = ros_node.create_subscription(
+        DiagnosticStatus, '/bag_record/recording', statuses.append,
+        QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    answered: set[int] = set()
+    armed = [False]
+
+    def answer(msg: Odometry) -> None:
+        stamp = stamp_ns(msg.header)
+        if armed[0] and stamp not in answered and len(answered) < steps:
+            answered.add(stamp)
+            cmd = RotorThrust(thrust=[hover] * 4)
+            cmd.header.stamp = msg.header.stamp
+            cmd.header.frame_id = 'base_link'
+            cmd_pub.publish(cmd)
+    odom_sub = ros_node.create_subscription(Odometry, 'odom', answer, 1000)
+
+    rec = bag_procs('bag_record', [out, 'odom', 'sim_status', 'rotor_thrusts', '/clock'],
+                    params={'use_sim_time': True})
+    sim = procs('sim_pkg', 'quadrotor_sim', params=LOCKSTEP_SIM)
+
+    def ready() -> bool:
+        counts = recorder_counts(statuses[-1]) if statuses else {}
+        return (all(counts.get(t, 0) >= 1 for t in ('/clock', '/odom', '/sim_status'))
+                and '/rotor_thrusts' in counts)
+    assert spin_until(ros_node, ready, 60.0), rec.output() + sim.output()
+    assert 'subscribed to topic' in rec.output()
+    # the simulator's (best-effort) command subscription is matched too
+    assert spin_until(ros_node, lambda: cmd_pub.get_subscription_count() >= 2, 30.0)
+    armed[0] = True
+    first = RotorThrust(thrust=[hover] * 4)       # answers step 0 (stamp 0)
+    answered.add(0)
+    cmd_pub.publish(first)
+    # best effort may lose this one command: send it again while the simulator is still at
+    # step 0 (it re-announces step 0 every lockstep_timeout until it gets a command)
+    while not spin_until(ros_node, lambda: len(answered) > 1, 5.0):
+        assert sim.proc.poll() is None, sim.output()
+        cmd_pub.publish(first)
+    assert spin_until(ros_node, lambda: len(answered) >= steps, 120.0), sim.output()
+    armed[0] = False                              # the command node stops
+    spin_until(ros_node, lambda: False, 0.3)
+    code, _ = rec.stop()
+    assert code == 0, rec.output()
+    sim.stop()
+    for entity in (odom_sub, status_sub):
+        ros_node.destroy_subscription(entity)
+    ros_node.destroy_publisher(cmd_pub)
+    return rec.output(), max(answered) // STEP_NS
+
+
+def test_lockstep_flights_under_cpu_load_are_recorded_from_step_0_without_gaps(
+        ros_node, procs, bag_procs, tmp_path):
+    """Issue items 15 and 16: with use_sim_time the recording starts at sim time 0 (not at the
+    first non-zero /clock), and no step of any per-step topic is lost, with a CPU hog beside."""
+    import subprocess
+    import sys
+
+    from rclpy.serialization import deserialize_message
+
+    from sim_pkg.bag.reader import BagReader
+    from sim_pkg.bag.ros import import_message_type
+    hog = subprocess.Popen([sys.executable, '-c', 'while 1: pass'])
+    try:
+        results = []
+        for run in range(3):
+            out = tmp_path / f'flight{run}'
+            results.append((out, *fly_lockstep(ros_node, procs, bag_procs, out, steps=200)))
+    finally:
+        hog.kill()
+        hog.wait()
+    for out, log, last_cmd in results:
+        assert 'gaps in the recording' not in log, log
+        with BagReader(out) as reader:
+            types = {t.name: t.type for t in reader.topics()}
+            stamps = {t: set() for t in types}
+            for m in reader.messages():
+                msg = deserialize_message(m.data, import_message_type(types[m.topic]))
+                stamp = msg.clock if m.topic == '/clock' else msg.header.stamp
+                stamps[m.topic].add(stamp.sec * 1_000_000_000 + stamp.nanosec)
+            custom = reader.bag_metadata.custom_data
+        assert set(stamps) == {'/clock', '/odom', '/sim_status', '/rotor_thrusts'}
+        for topic, got in stamps.items():
+            assert all(s % STEP_NS == 0 for s in got), topic
+            last = max(got) // STEP_NS
+            missing = sorted(set(range(last + 1)) - {s // STEP_NS for s in got})
+            assert missing == [], (topic, missing[:20], log)
+            assert last >= (199 if topic == '/rotor_thrusts' else 200), (topic, last)
+            assert custom[f'bag_record.missing_steps.{topic}'] == '0'
+            assert int(custom[f'bag_record.received.{topic}']) >= last + 1
+        assert last_cmd == 199
+
+
+def test_sigint_right_after_a_burst_keeps_every_message(ros_node, bag_procs, tmp_path):
+    """Issue item 16: what has arrived when SIGINT comes is drained into the bag, and a burst
+    the recorder cannot take at once waits in its deep queue (the old recorder, depth 10 and no
+    drain, lost the tail)."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from ros_processes import spin_until
+    from std_msgs.msg import Header
+
+    from sim_pkg.bag.reader import BagReader
+    out = tmp_path / 'burst'
+    pub = ros_node.create_publisher(Header, '/burst', QoSProfile(
+        depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    rec = bag_procs('bag_record', [out, '/burst'], params={'step_period': 0.05})
+    assert spin_until(ros_node, lambda: pub.get_subscription_count() >= 1, 30.0), rec.output()
+    n = 900
+    for k in range(n):
+        msg = Header(frame_id='burst')
+        msg.stamp.sec, msg.stamp.nanosec = k // 20, (k % 20) * STEP_NS
+        pub.publish(msg)
+    assert pub.wait_for_all_acked(rclpy_duration(30.0))      # all in the recorder's queue
+    code, _ = rec.stop()
+    assert code == 0, rec.output()
+    with BagReader(out) as reader:
+        assert reader.message_count == n, rec.output()
+    assert '/burst: 900 received, 900 stamps 0.000 .. 44.950 s, 0 missing steps' in rec.output()
+
+
+def rclpy_duration(seconds: float):
+    from rclpy.duration import Duration
+    return Duration(nanoseconds=int(seconds * 1e9))
