@@ -17,8 +17,10 @@ def paper_dynamics(x, f):
     c, s = np.cos, np.sin
     r = np.array([
         [c(th) * c(psi), c(th) * s(psi), -s(th)],
-        [s(th) * c(psi) * s(phi) - s(psi) * c(phi), s(th) * s(psi) * s(phi) + c(psi) * c(phi), c(th) * s(phi)],
-        [s(th) * c(psi) * c(phi) + s(psi) * s(phi), s(th) * s(psi) * c(phi) - c(psi) * s(phi), c(th) * c(phi)]])
+        [s(th) * c(psi) * s(phi) - s(psi) * c(phi), s(th) * s(psi) * s(phi) + c(psi) * c(phi),
+         c(th) * s(phi)],
+        [s(th) * c(psi) * c(phi) + s(psi) * s(phi), s(th) * s(psi) * c(phi) - c(psi) * s(phi),
+         c(th) * c(phi)]])
     wmat = np.array([[1, s(phi) * np.tan(th), c(phi) * np.tan(th)],
                      [0, c(phi), -s(phi)],
                      [0, s(phi) / c(th), c(phi) / c(th)]])
@@ -50,6 +52,7 @@ def test_sim_process_matches_independent_rk4(ros_node, procs):
     from msgs_pkg.msg import RotorThrust
     from nav_msgs.msg import Odometry
     from ros_processes import spin_until
+    from std_msgs.msg import Header
 
     sim = procs('sim_pkg', 'quadrotor_sim', params={
         'world': 'empty', 'clock_mode': 'lockstep', 'start_from_world': False,
@@ -62,7 +65,8 @@ def test_sim_process_matches_independent_rk4(ros_node, procs):
         if odoms and k <= odoms[-1][0]:
             return   # lockstep re-announces step 0 until the first command
         odoms.append((k, msg))
-        pub.publish(RotorThrust(header=msg.header, thrust=thrust_schedule(k).tolist()))
+        pub.publish(RotorThrust(header=Header(stamp=msg.header.stamp, frame_id='base_link'),
+                                thrust=thrust_schedule(k).tolist()))
 
     ros_node.create_subscription(Odometry, 'odom', on_odom, 10)
     assert spin_until(ros_node, lambda: len(odoms) > 40, timeout=30.0), sim.output()
@@ -108,6 +112,7 @@ def test_sim_process_clouds_status_and_bad_commands(ros_node, procs):
     from sensor_msgs.msg import PointCloud2
     from sim_pkg.ros_io.point_cloud import cloud_to_xyz
     from sim_pkg.sim.worlds import load_world
+    from std_msgs.msg import Header
 
     sim = procs('sim_pkg', 'quadrotor_sim', params={
         'world': 'paper_obstacles', 'clock_mode': 'real_time', 'r_det': 10.0,
@@ -153,6 +158,19 @@ def test_sim_process_clouds_status_and_bad_commands(ros_node, procs):
     assert status[-1].applied_thrust == pytest.approx([M * G / 4] * 4)
     assert 'rejected non-finite rotor_thrusts' in sim.output()
 
+    # A finite command in another frame than base_link is rejected too (old code applied it).
+    for _ in range(3):
+        pub.publish(RotorThrust(header=Header(frame_id='map'), thrust=[1.0, 1.0, 1.0, 1.0]))
+        spin_until(ros_node, lambda: False, timeout=0.1)
+    assert spin_until(ros_node, lambda: status[-1].rejected_commands >= 6, timeout=5.0)
+    assert status[-1].applied_thrust == pytest.approx([M * G / 4] * 4)
+    assert "rejected rotor_thrusts in frame 'map'" in sim.output()
+    # sim_status names the newest cloud published so far
+    stamps = {(c.header.stamp.sec, c.header.stamp.nanosec) for c in clouds}
+    named = (status[-1].obstacles_stamp.sec, status[-1].obstacles_stamp.nanosec)
+    assert spin_until(ros_node, lambda: named in {(c.header.stamp.sec, c.header.stamp.nanosec)
+                                                  for c in clouds}, timeout=5.0), (named, stamps)
+
 
 def test_lockstep_holds_the_last_command_after_a_timeout(ros_node, procs):
     from msgs_pkg.msg import RotorThrust, SimStatus
@@ -193,3 +211,261 @@ def test_sim_flies_a_moving_ai_voxel_map(ros_node, procs, warframe_dir):
     assert len(pts) > 0
     # Simple.3dmap's blocked voxels sit at indices 50..; at 0.5 m they are near (25, 25, 25) m.
     assert np.all(np.linalg.norm(pts - [22.0, 26.0, 24.0], axis=1) <= 10.05)
+
+
+# --- parameters, pause, failure behaviour ---------------------------------------------------
+
+def set_parameters(node, values: dict, node_name: str = '/quadrotor_sim'):
+    """Call NODE/set_parameters (what `ros2 param set` does); returns the results in order."""
+    import rclpy
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    client = node.create_client(SetParameters, f'{node_name}/set_parameters')
+    assert client.wait_for_service(timeout_sec=10.0)
+    request = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg()
+                                                for k, v in values.items()])
+    future = client.call_async(request)
+    rclpy.spin_until_future_complete(node, future, timeout_sec=10.0)
+    node.destroy_client(client)
+    return future.result().results
+
+
+def stamp_of(msg):
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+@pytest.mark.parametrize('name, value, reason', [
+    ('lockstep_timeout', -1.0, 'lockstep_timeout must be > 0'),   # was an RCLError traceback
+    ('obstacles_rate', -1.0, 'obstacles_rate'),                  # silently turned the sensor off
+    ('clock_mode', 'warp', 'clock_mode must be one of real_time, lockstep'),
+    ('mass', -1.0, 'mass must be > 0'),
+])
+def test_bad_start_parameter_gives_one_fatal_line_and_exit_1(procs, name, value, reason):
+    sim = procs('sim_pkg', 'quadrotor_sim', params={'world': 'empty', name: value})
+    assert sim.wait(timeout=20.0) == 1, sim.output()
+    out = sim.output()
+    assert [line for line in out.splitlines() if line.strip()] == \
+        [line for line in out.splitlines() if '[FATAL]' in line], out
+    assert out.count('[FATAL]') == 1 and reason in out and 'Traceback' not in out
+
+
+def test_pause_and_set_parameters_in_lockstep(ros_node, procs):
+    """Interfaces 1 and 2: paused re-announces step 0 and holds the command answering it until
+    unpaused; SetParameters refuses read-only and bad values with a reason and applies live
+    obstacles_rate; sim_status names the newest cloud (obstacles_stamp)."""
+    from msgs_pkg.msg import RotorThrust, SimStatus
+    from nav_msgs.msg import Odometry
+    from ros_processes import spin_until
+    from sensor_msgs.msg import PointCloud2
+    from std_msgs.msg import Header
+
+    sim = procs('sim_pkg', 'quadrotor_sim', params={
+        'world': 'paper_obstacles', 'clock_mode': 'lockstep', 'paused': True,
+        'lockstep_timeout': 0.2, 'obstacles_rate': 5.0, 'obstacles_spacing': 1.0})
+    status, clouds = [], []
+    ros_node.create_subscription(SimStatus, 'sim_status', status.append, 10)
+    ros_node.create_subscription(PointCloud2, 'obstacles', clouds.append, 10)
+    pub = ros_node.create_publisher(RotorThrust, 'rotor_thrusts', 10)
+    assert spin_until(ros_node, lambda: len(status) >= 3, timeout=20.0), sim.output()
+    assert {s.step for s in status} == {0}                       # re-announced, same stamp
+    assert spin_until(ros_node, lambda: pub.get_subscription_count() > 0, timeout=10.0)
+
+    mass, dt, rate = set_parameters(ros_node, {'mass': -1.0, 'dt': -0.05,
+                                               'obstacles_rate': -1.0})
+    assert not mass.successful and 'read-only' in mass.reason
+    assert not dt.successful and 'dt' in dt.reason
+    assert not rate.successful and 'obstacles_rate' in rate.reason
+
+    held = [2.1, 2.0, 2.1, 2.0]
+    pub.publish(RotorThrust(header=Header(frame_id='base_link'), thrust=held))   # answers step 0
+    spin_until(ros_node, lambda: False, timeout=1.0)
+    assert status[-1].step == 0                                   # paused: not stepped
+    assert set_parameters(ros_node, {'paused': False})[0].successful
+    assert spin_until(ros_node, lambda: status[-1].step >= 1, timeout=10.0), sim.output()
+    first = next(s for s in status if s.step == 1)
+    assert first.applied_thrust == pytest.approx(held)           # the held command drove step 1
+
+    # A controller answering every step; a cloud every 4 steps (5 Hz at dt 0.05 s).
+    def answer(msg):
+        pub.publish(RotorThrust(header=Header(stamp=msg.header.stamp, frame_id='base_link'),
+                                thrust=[M * G / 4] * 4))
+    ros_node.create_subscription(Odometry, 'odom', answer, 10)
+    assert spin_until(ros_node, lambda: status[-1].step >= 20, timeout=20.0), sim.output()
+    for s in status:
+        assert stamp_of(s) == s.step * 50_000_000
+        newest = (s.step // 4) * 4 * 50_000_000
+        got = s.obstacles_stamp.sec * 1_000_000_000 + s.obstacles_stamp.nanosec
+        assert got == newest, (s.step, got)
+    assert set_parameters(ros_node, {'obstacles_rate': 0.0})[0].successful
+    off_at = status[-1].step
+    assert spin_until(ros_node, lambda: status[-1].step >= off_at + 16, timeout=20.0)
+    frozen = {(s.obstacles_stamp.sec, s.obstacles_stamp.nanosec) for s in status
+              if s.step > off_at + 8}
+    assert len(frozen) == 1                                      # the sensor really stopped
+    assert max(stamp_of(c) for c in clouds) <= (off_at + 8) * 50_000_000
+
+
+def test_lockstep_second_publisher_cannot_drive_the_clock(ros_node, procs):
+    """Fault 12: a second node floods 0 N commands (unstamped and stale) at several hundred Hz.
+    Old code: they were applied and stepped the clock. Now exactly one command per step, the
+    one stamped with that step, drives it; the rest are ignored and counted."""
+    import rclpy
+    from msgs_pkg.msg import RotorThrust, SimStatus
+    from nav_msgs.msg import Odometry
+    from ros_processes import spin_until
+    from std_msgs.msg import Header
+
+    sim = procs('sim_pkg', 'quadrotor_sim', params={
+        'world': 'empty', 'clock_mode': 'lockstep', 'lockstep_timeout': 5.0,
+        'obstacles_rate': 0.0, 'start_from_world': False, 'initial_position': [0.0, 0.0, 5.0]})
+    rogue = rclpy.create_node('rogue_commander')
+    try:
+        rogue_pub = rogue.create_publisher(RotorThrust, 'rotor_thrusts', 10)
+        pub = ros_node.create_publisher(RotorThrust, 'rotor_thrusts', 10)
+        status, last_stamp = [], [None]
+        command = [2.0, 2.0, 2.0, 2.0]
+        ros_node.create_subscription(SimStatus, 'sim_status', status.append, 10)
+
+        def answer(msg):
+            last_stamp[0] = msg.header.stamp
+            if round(stamp_of(msg) / 50_000_000) < 30:
+                pub.publish(RotorThrust(header=Header(stamp=msg.header.stamp,
+                                                      frame_id='base_link'), thrust=command))
+        ros_node.create_subscription(Odometry, 'odom', answer, 10)
+
+        sent = [0]
+
+        def flood():
+            stale = Header(frame_id='base_link')            # unstamped, or one step old
+            if last_stamp[0] is not None and sent[0] % 2:
+                old = last_stamp[0].sec * 1_000_000_000 + last_stamp[0].nanosec - 50_000_000
+                if old >= 0:
+                    stale.stamp.sec, stale.stamp.nanosec = divmod(old, 1_000_000_000)
+            rogue_pub.publish(RotorThrust(header=stale, thrust=[0.0] * 4))
+            sent[0] += 1
+            return False
+
+        def spin_flooding(condition, timeout):
+            return spin_until(ros_node, lambda: flood() or condition(), timeout)
+
+        # (a zero stamp is step 0's stamp: the flood starts once step 0 is answered)
+        assert spin_until(ros_node, lambda: status and status[-1].command_publishers == 2 and
+                          status[-1].step >= 1, timeout=20.0), sim.output()
+        assert spin_flooding(lambda: status[-1].step >= 30, timeout=30.0), sim.output()
+        spin_flooding(lambda: False, timeout=1.5)
+    finally:
+        rogue.destroy_node()
+    assert sent[0] > 100
+    assert status[-1].step == 30                # only the 30 answers stepped the clock
+    assert all(s.applied_thrust == pytest.approx(command) for s in status if s.step > 0)
+    assert status[-1].ignored_commands > 50 and status[-1].lockstep_timeouts == 0
+    assert '2 publishers on rotor_thrusts' in sim.output()
+
+
+def test_command_source_refuses_other_nodes(ros_node, procs):
+    """Fault 12 with command_source: while another node publishes on rotor_thrusts nothing is
+    applied (counted, logged; the failsafe holds the vehicle); when it leaves, the source's
+    commands drive again."""
+    import rclpy
+    from msgs_pkg.msg import RotorThrust, SimStatus
+    from nav_msgs.msg import Odometry
+    from ros_processes import spin_until
+    from std_msgs.msg import Header
+
+    sim = procs('sim_pkg', 'quadrotor_sim', params={
+        'world': 'empty', 'clock_mode': 'real_time', 'command_source': 'cmd_ok',
+        'start_from_world': False, 'initial_position': [0.0, 0.0, 5.0], 'obstacles_rate': 0.0})
+    good = rclpy.create_node('cmd_ok')
+    good_pub = good.create_publisher(RotorThrust, 'rotor_thrusts', 10)
+    status, odom = [], []
+    ros_node.create_subscription(SimStatus, 'sim_status', status.append, 10)
+    ros_node.create_subscription(
+        Odometry, 'odom', lambda m: (odom.append(m), good_pub.publish(RotorThrust(
+            header=Header(stamp=m.header.stamp, frame_id='base_link'),
+            thrust=[M * G / 4 + 0.01] * 4))), 10)
+    applied_ok = [M * G / 4 + 0.01] * 4
+    try:
+        assert spin_until(ros_node, lambda: status and status[-1].applied_thrust ==
+                          pytest.approx(applied_ok), timeout=20.0), sim.output()
+        assert status[-1].foreign_commands == 0
+        rogue = rclpy.create_node('rogue')
+        rogue_pub = rogue.create_publisher(RotorThrust, 'rotor_thrusts', 10)
+
+        def flood():
+            rogue_pub.publish(RotorThrust(header=Header(frame_id='base_link'), thrust=[0.0] * 4))
+            return False
+        assert spin_until(ros_node, lambda: flood() or status[-1].command_lost, timeout=20.0), \
+            sim.output()
+        assert status[-1].foreign_commands > 0 and status[-1].command_publishers == 2
+        assert not any(s.applied_thrust == pytest.approx([0.0] * 4) for s in status)
+        rogue.destroy_node()
+        assert spin_until(ros_node, lambda: not status[-1].command_lost and
+                          status[-1].applied_thrust == pytest.approx(applied_ok), timeout=20.0)
+    finally:
+        good.destroy_node()
+    assert min(o.pose.pose.position.z for o in odom) > 4.5      # never fell
+    assert "not from command_source 'cmd_ok'" in sim.output() and '/rogue' in sim.output()
+
+
+def test_real_time_command_loss_engages_the_failsafe(ros_node, procs):
+    """Fault 13: commands stop after a pitch command. Old code held it forever (the vehicle
+    flipped and fell away). Now after command_timeout the failsafe levels, brakes and holds the
+    altitude; commands coming back take over again."""
+    from msgs_pkg.msg import RotorThrust, SimStatus
+    from nav_msgs.msg import Odometry
+    from ros_processes import spin_until
+    from std_msgs.msg import Header
+
+    sim = procs('sim_pkg', 'quadrotor_sim', params={
+        'world': 'empty', 'clock_mode': 'real_time', 'command_timeout': 0.5,
+        'start_from_world': False, 'initial_position': [0.0, 0.0, 10.0], 'obstacles_rate': 0.0})
+    status, odom = [], []
+    ros_node.create_subscription(SimStatus, 'sim_status', status.append, 10)
+    ros_node.create_subscription(Odometry, 'odom', odom.append, 10)
+    pub = ros_node.create_publisher(RotorThrust, 'rotor_thrusts', 10)
+    assert spin_until(ros_node, lambda: status and pub.get_subscription_count() > 0,
+                      timeout=20.0), sim.output()
+    hover = M * G / 4
+    pitch = [hover + 0.15, hover, hover - 0.15, hover]
+    for _ in range(6):
+        pub.publish(RotorThrust(header=Header(frame_id='base_link'), thrust=pitch))
+        spin_until(ros_node, lambda: False, timeout=0.05)
+    assert spin_until(ros_node, lambda: status[-1].command_lost, timeout=10.0), sim.output()
+    lost_at = len(odom)
+
+    def level_and_still():
+        o = odom[-1]
+        q = o.pose.pose.orientation
+        tilt = 2.0 * math.asin(min(1.0, math.hypot(q.x, q.y)))
+        v = o.twist.twist.linear
+        return tilt < 0.01 and math.sqrt(v.x ** 2 + v.y ** 2 + v.z ** 2) < 0.02
+    assert spin_until(ros_node, level_and_still, timeout=30.0), sim.output()
+    tilt_at_loss = max(2.0 * math.asin(min(1.0, math.hypot(o.pose.pose.orientation.x,
+                                                           o.pose.pose.orientation.y)))
+                       for o in odom[:lost_at])
+    p = odom[-1].pose.pose.position
+    print(f'failsafe: largest tilt before loss {tilt_at_loss:.3f} rad; level and still at '
+          f'({p.x:.2f}, {p.y:.2f}, {p.z:.2f}) m')
+    assert tilt_at_loss > 0.05                 # the pitch command really tilted the vehicle
+    assert abs(p.z - 10.0) < 1.0 and math.hypot(p.x, p.y) < 5.0
+    assert status[-1].command_losses == 1
+    assert 'failsafe (level, brake, hold altitude' in sim.output()
+    for _ in range(3):
+        pub.publish(RotorThrust(header=Header(frame_id='base_link'), thrust=[hover] * 4))
+        spin_until(ros_node, lambda: False, timeout=0.05)
+    assert spin_until(ros_node, lambda: not status[-1].command_lost, timeout=10.0)
+    assert 'rotor_thrusts back' in sim.output()
+
+
+def test_start_in_collision_logs_one_error(ros_node, procs):
+    from msgs_pkg.msg import SimStatus
+    from ros_processes import spin_until
+
+    sim = procs('sim_pkg', 'quadrotor_sim', params={
+        'world': 'paper_obstacles', 'clock_mode': 'real_time', 'start_from_world': False,
+        'initial_position': [5.0, 3.75, 3.0], 'obstacles_rate': 0.0})    # the sphere's centre
+    status = []
+    ros_node.create_subscription(SimStatus, 'sim_status', status.append, 10)
+    assert spin_until(ros_node, lambda: len(status) >= 10, timeout=20.0), sim.output()
+    assert status[-1].in_collision and status[-1].clearance < 0.0
+    assert sim.output().count('is in collision') == 1, sim.output()

@@ -8,7 +8,17 @@ float64 clearance                # distance from the vehicle centre to the neare
                                  # exact against the true world geometry [m]; +inf if the world has none
 bool in_collision                # clearance < vehicle_radius at this step
 uint32 collision_count           # steps so far with in_collision true [-]
-uint32 rejected_commands         # RotorThrust messages rejected so far (NaN/inf or malformed) [-]
+uint32 rejected_commands         # RotorThrust messages rejected so far: NaN/inf, wrong size, or a
+                                 # frame_id other than base_link (or empty) [-]
 uint32 clamped_commands          # commands so far with at least one thrust clamped to [0, F_max] [-]
+uint32 ignored_commands          # lockstep: commands whose stamp does not answer the current step
+                                 # (stale, duplicate, future); never applied [-]
+uint32 foreign_commands          # commands refused because a node other than command_source
+                                 # publishes on rotor_thrusts [-]
+uint32 command_publishers        # publishers on rotor_thrusts now (more than 1 is warned about) [-]
+bool command_lost                # real time: no valid command for command_timeout; the failsafe
+                                 # (level, brake, hold altitude) flies the vehicle
+uint32 command_losses            # real time: times the command was lost so far [-]
 uint32 lockstep_timeouts         # lockstep steps advanced with the held command after a timeout [-]
 float64[4] applied_thrust        # rotor thrusts F1..F4 applied during the step that ended here [N]
+builtin_interfaces/Time obstacles_stamp

@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 
+from sim_pkg.model.state import EULER, POSITION, RATES, VELOCITY
+
 # Change-of-basis matrices; each is symmetric and its own inverse.
 ENU_FROM_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 FLU_FROM_FRD = np.diag([1.0, -1.0, -1.0])
@@ -102,8 +104,8 @@ def model_state_to_ros(x) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     """Model state (12, NED/FRD) to (position ENU, quaternion base_link in map,
     linear velocity FLU, angular velocity FLU) -- what nav_msgs/Odometry carries."""
     x = np.asarray(x, dtype=float)
-    return (ned_to_enu(x[0:3]), euler_ned_frd_to_quaternion_enu_flu(*x[6:9]),
-            frd_to_flu(x[3:6]), frd_to_flu(x[9:12]))
+    return (ned_to_enu(x[POSITION]), euler_ned_frd_to_quaternion_enu_flu(*x[EULER]),
+            frd_to_flu(x[VELOCITY]), frd_to_flu(x[RATES]))
 
 
 def ros_to_model_state(position_enu, quaternion_enu_flu, linear_flu, angular_flu) -> np.ndarray:

@@ -1,0 +1,64 @@
+"""Parameters of the node ``quadrotor_sim``, written once (rclpy-free schema, see
+``sim_pkg.ros_io.schema``): the README table, the ROS descriptors, the start-up and run-time
+checks and config/quadrotor_sim.yaml all follow from this class.
+
+Frames: positions in ``map`` (REP-103 ENU) [m], yaw about map z [rad], 0 = facing east.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sim_pkg.ros_io.schema import ModelParameters, param
+
+CLOCK_MODES = ('real_time', 'lockstep')
+
+
+@dataclass(frozen=True)
+class SimParameters(ModelParameters):
+    """Table 1 (inherited) plus the world, the clock, the sensor and the command handling."""
+
+    world: str = param('paper_obstacles', 'built-in world (empty, paper_obstacles, forest, '
+                       'city) or a path to a .yaml world file or a .3dmap voxel map')
+    world_resolution: float = param(1.0, 'voxel edge of a .3dmap world', 'm', low=0.0,
+                                    low_open=True)
+    seed: int = param(-1, "seed of the random world generators; -1 keeps the world file's seed",
+                      low=-1)
+    clock_mode: str = param('real_time', 'real_time: a wall timer steps the model; lockstep: '
+                            'the simulator publishes /clock and each step waits for the '
+                            'command answering it', choices=CLOCK_MODES)
+    dt: float = param(0.05, 'integration step = control period', 's', low=0.0, low_open=True)
+    substeps: int = param(10, 'RK4 substeps per step', low=1)
+    duration: float = param(0.0, 'stop after this much simulated time; 0 = until shutdown', 's',
+                            low=0.0, live=True)
+    paused: bool = param(False, 'do not step; lockstep re-announces the current step every '
+                         'lockstep_timeout and holds the command answering it until unpaused',
+                         live=True)
+    lockstep_timeout: float = param(0.5, 'lockstep: wall time to wait for the command of a step '
+                                    'before stepping with the held one (counted); also the '
+                                    're-announce period while waiting or paused', 's', low=0.0,
+                                    low_open=True)
+    lockstep_wait_first_command: bool = param(True, 'lockstep: do not advance before the first '
+                                              'command arrives (deterministic start)')
+    command_timeout: float = param(0.5, 'real_time: wall time without a valid command after '
+                                   'which the failsafe flies (level, brake, hold altitude)', 's',
+                                   low=0.0, low_open=True, live=True)
+    command_source: str = param('', "the only node whose rotor_thrusts are accepted, as "
+                                "'name' or '/namespace/name'; '' = any node", live=True)
+    vehicle_radius: float = param(0.25, 'collision when the clearance is below this', 'm',
+                                  low=0.0, live=True)
+    ground_is_obstacle: bool = param(True, 'the ground plane z = 0 counts in the clearance and '
+                                     'the collision flag')
+    start_from_world: bool = param(True, "start at the world file's start position if it has "
+                                   'one')
+    initial_position: tuple = param((0.0, 0.0, 1.0), 'start position in map (ENU)', 'm', size=3)
+    initial_yaw: float = param(0.0, 'start heading about map z, 0 = facing east', 'rad')
+    r_det: float = param(10.0, 'detection radius of the obstacle sensor', 'm', low=0.0,
+                         low_open=True, live=True)
+    obstacles_rate: float = param(5.0, 'obstacle cloud rate in simulated time; 0 = off', 'Hz',
+                                  low=0.0, live=True)
+    obstacles_spacing: float = param(0.25, 'spacing of the obstacle surface points', 'm', low=0.0,
+                                     low_open=True, live=True)
+    map_cloud_spacing: float = param(0.25, 'spacing of the points of the whole-map cloud', 'm',
+                                     low=0.0, low_open=True)
+    frame_id: str = param('map', 'world frame of odometry and clouds (ENU)')
+    child_frame_id: str = param('base_link', 'body frame of the odometry twist (FLU)')
