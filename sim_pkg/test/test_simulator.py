@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from sim_pkg.model.quadrotor_model import QuadrotorParams
+from sim_pkg.model.state import PHI, PSI
 from sim_pkg.sim.simulator import QuadrotorSimulator, wrap_angle
-from sim_pkg.sim.worlds import load_world
+from sim_pkg.sim.worlds import builtin_world_names, load_world
 
 P = QuadrotorParams()
 
@@ -48,14 +49,15 @@ def test_commands_are_clamped_to_zero_and_fmax():
 
 
 def test_extreme_commands_never_give_nan():
-    """Full differential thrust flips the vehicle through the Euler singularity: state stays finite."""
+    """Full differential thrust flips the vehicle through the Euler singularity: the state stays
+    finite."""
     sim = make_sim()
     rng = np.random.default_rng(0)
     for _ in range(400):
         sim.set_command(rng.choice([0.0, 1e6], size=4))
         sim.step()
         assert np.all(np.isfinite(sim.state))
-        assert -math.pi <= sim.state[8] < math.pi and -math.pi <= sim.state[6] < math.pi
+        assert -math.pi <= sim.state[PSI] < math.pi and -math.pi <= sim.state[PHI] < math.pi
 
 
 def test_clearance_and_collision_against_true_geometry():
@@ -68,8 +70,33 @@ def test_clearance_and_collision_against_true_geometry():
     assert sim.in_collision
     sim.step()
     assert sim.counters.collisions == 1
-    free = make_sim('paper_obstacles', position_ned=(0.0, 0.0, -100.0))   # far above everything
-    assert free.clearance > 50.0 and not free.in_collision
+    free = make_sim('paper_obstacles', position_ned=(-12.0, -12.0, -14.0))   # far from all
+    assert free.clearance > 10.0 and not free.in_collision
+
+
+def test_the_ground_is_an_obstacle_by_default():
+    low = make_sim('empty', position_ned=(0.0, 0.0, -0.2))           # 0.2 m above ground
+    assert low.clearance == pytest.approx(0.2) and low.in_collision
+    above = make_sim('paper_obstacles', position_ned=(-5.0, -5.0, -1.0))
+    assert above.clearance == pytest.approx(1.0)                     # ground nearer than obstacles
+    x0 = np.zeros(12)
+    x0[0:3] = (0.0, 0.0, -0.2)
+    off = QuadrotorSimulator(P, load_world('empty'), x0, ground_is_obstacle=False)
+    assert off.clearance == float('inf') and not off.in_collision
+    low.set_command([0.0] * 4)                                       # falls through the ground
+    for _ in range(10):
+        low.step()
+    assert low.clearance < 0.0 and low.counters.collisions == 10
+
+
+@pytest.mark.parametrize('name', builtin_world_names())
+def test_builtin_world_starts_are_above_ground_and_free(name):
+    world = load_world(name)
+    start = world.start
+    x0 = np.zeros(12)
+    x0[0:3] = [start[1], start[0], -start[2]]
+    sim = QuadrotorSimulator(P, world, x0)
+    assert start[2] >= 1.0 and not sim.in_collision and sim.clearance >= 1.0
 
 
 def test_wrap_angle():

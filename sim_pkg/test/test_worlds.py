@@ -544,7 +544,8 @@ def test_aabb_is_the_tight_bounding_box(solid):
     lo, hi = solid.aabb()
     pts = solid.surface_points(0.02)
     assert np.all(pts >= lo - 1e-9) and np.all(pts <= hi + 1e-9)
-    assert np.allclose(pts.min(axis=0), lo, atol=0.02) and np.allclose(pts.max(axis=0), hi, atol=0.02)
+    assert np.allclose(pts.min(axis=0), lo, atol=0.02)
+    assert np.allclose(pts.max(axis=0), hi, atol=0.02)
 
 
 def test_voxel_set_aabb_bounds_the_occupied_voxels():
