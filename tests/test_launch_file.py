@@ -146,8 +146,16 @@ def test_launch_file_overrides_are_declared_parameters(monkeypatch):
                'nmpc_controller': 'mpc_pkg.nmpc_node'}
     for _package, name, _files, params, _ns in nodes:
         source = Path(importlib.util.find_spec(sources[name]).origin).read_text()
-        declared = {node.value for node in ast.walk(ast.parse(source))
+        tree = ast.parse(source)
+        declared = {node.value for node in ast.walk(tree)
                     if isinstance(node, ast.Constant) and isinstance(node.value, str)}
+        # parameters declared from a schema (sim_pkg.ros_io.schema) in a *_params module
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module.endswith('_params'):
+                module = importlib.import_module(node.module)
+                for alias in node.names:
+                    declared |= set(getattr(getattr(module, alias.name), '__dataclass_fields__',
+                                            ()))
         for key in params:
             assert key == 'use_sim_time' or key in declared, f'{name}: {key} is not declared'
 
