@@ -1,7 +1,8 @@
 """World: a flight volume with obstacles (primitives and voxel sets), vectorised geometry queries
 and the obstacle sensor's query.
 
-Frame: map (ENU), metres. The ground plane z = 0 is *not* an obstacle here; ``bounds_min`` /
+Frame: map (ENU), metres. The ground plane z = 0 is *not* an obstacle here (the simulator adds
+it to the clearance: ``QuadrotorSimulator(ground_is_obstacle=True)``); ``bounds_min`` /
 ``bounds_max`` delimit the flight volume. Pure numpy (no rclpy).
 """
 from __future__ import annotations
