@@ -7,8 +7,9 @@ uint8 NO_PATH = 2                # start and goal are not connected in the infla
 uint8 START_INVALID = 3          # start outside the bounds or inside an inflated obstacle
 uint8 GOAL_INVALID = 4           # goal outside the bounds or inside an inflated obstacle
 uint8 INVALID_INPUT = 5          # NaN/inf coordinates or a goal in a wrong frame
-uint8 EMPTY_MAP = 6              # no map received yet
+uint8 EMPTY_MAP = 6              # the planning grid has no cells or every cell is blocked
 uint8 PATH_BLOCKED = 7           # the current path is blocked by newly sensed obstacles; replanning
+uint8 WAITING_FOR_MAP = 8        # a goal is known but no map_cloud yet; planned once a map arrives
 
 # stamp: time the plan was made; frame_id: map.
 std_msgs/Header header
@@ -22,3 +23,6 @@ uint64 expansions                # node expansions over all levels [-]
 uint64 line_of_sight_checks      # line-of-sight checks over all levels [-]
 float64 path_length              # length of the published path [m]
 uint32 waypoint_count            # number of poses in the published path [-]
+uint32 path_count                # planned_path messages published so far by this planner process [-]
+bool step_ack                    # true: lockstep acknowledgement of the step header.stamp (may repeat
+                                 # the last result code); false: an ordinary result report

@@ -1,21 +1,29 @@
 # Parameters of planner_pkg/hlt_planner (ros2 run planner_pkg hlt_planner --ros-args --params-file this).
-# Frame: map (REP-103 ENU), metres.
+# Exactly the defaults of planner_pkg/planner_params.py (checked by test/test_planner_params.py);
+# meanings, units and ranges in planner_pkg/README.md. Frame: map (REP-103 ENU), metres.
 /**/hlt_planner:
   ros__parameters:
-    algorithm: hlt_star           # hlt_star | lazy_theta_star | a_star
-    resolution: 0.25              # [m] planning voxel
-    d_safe: 1.0                   # [m] Euclidean inflation of obstacles
-    levels: 3                     # HLT* abstraction levels above the finest
-    cluster_size: 2               # HLT* cells per axis merged per level
-    snap_radius: 1.5              # [m] snap start/goal out of inflated obstacles (reported); 0 = never
-    time_limit: 3.0               # [s] planning gives up (NO_PATH) after this
-    bounds_min: [0.0, 0.0, 0.0]   # [m] planning volume; min == max = automatic from what is known
+    algorithm: hlt_star
+    resolution: 0.25
+    d_safe: 1.0
+    levels: 3
+    cluster_size: 2
+    snap_radius: 1.5
+    time_limit: 3.0
+    bounds_min: [0.0, 0.0, 0.0]
     bounds_max: [0.0, 0.0, 0.0]
-    bounds_margin: 5.0            # [m]
-    ground_z: 0.0                 # [m]
-    unknown_is_occupied: false    # sensor-built maps: never-sensed space blocked (true) or free (false)
-    r_det: 10.0                   # [m] sensor range (marks observed space)
+    bounds_margin: 5.0
+    max_extent: 2000.0
+    max_cells: 40000000
+    ground_z: 0.0
+    ground_is_obstacle: true
+    min_altitude: 0.0
+    plan_without_map: false
+    unknown_is_occupied: false
+    r_det: 10.0
     replan_on_obstacles: true
-    use_goal_param: false         # plan to 'goal' once odometry is known (scripted runs)
-    goal: [0.0, 0.0, 0.0]         # [m] map
+    use_goal_param: false
+    goal: [0.0, 0.0, 0.0]
     frame_id: map
+    lockstep_sync: true
+    ack_timeout: 0.5

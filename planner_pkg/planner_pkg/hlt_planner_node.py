@@ -1,10 +1,10 @@
 """ROS 2 node `hlt_planner`: plans collision-free any-angle paths with HLT* (or the flat
 Lazy Theta* / A* baselines) on the inflated voxel map, from the vehicle to the goal.
 
-Thin by design: the map is ``occupancy_map.ObstacleMap``, the search ``planner.plan``; the node
-converts messages (map frame = ENU), holds parameters and decides when to replan: on a new goal,
-and when newly sensed obstacles block the remaining path. It never publishes a path that the
-current inflated map says is blocked.
+Thin by design: the map upkeep and the replanning policy are ``replanner.Replanner``; the node
+converts messages (map frame = ENU), holds the parameters (``planner_params``) and publishes.
+With use_sim_time and ``lockstep_sync`` it feeds the Replanner in simulated-time order, one step
+per ``sim_status`` (CONTRACT interface 3), and acknowledges every step on ``planner_status``.
 """
 from __future__ import annotations
 
@@ -13,238 +13,249 @@ from typing import Optional
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
-from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
-from msgs_pkg.msg import PlannerStatus
-from planner_pkg import errors
+from msgs_pkg.msg import PlannerStatus, SimStatus
 from planner_pkg.line_of_sight import BACKEND as LOS_BACKEND
-from planner_pkg.occupancy_map import ObstacleMap, auto_bounds
-from planner_pkg.planner import ALGORITHMS, plan
-from planner_pkg.segment_check import nearest_segment
+from planner_pkg.planner_params import PlannerParameters
+from planner_pkg.replanner import Code, Outcome, Replanner
 from sim_pkg.ros_io.node_main import run_node
+from sim_pkg.ros_io.odometry import OdometryError, odometry_state, stamp_ns
+from sim_pkg.ros_io.parameters import NodeParameters
 from sim_pkg.ros_io.path_msg import path_from_points
 from sim_pkg.ros_io.point_cloud import read_cloud
 
-_DEFAULTS = {
-    'algorithm': ('hlt_star', 'hlt_star, lazy_theta_star or a_star'),
-    'resolution': (0.25, 'voxel edge of the planning grid [m]'),
-    'd_safe': (1.0, 'obstacles are inflated by this Euclidean margin [m]'),
-    'levels': (3, 'HLT*: number of abstraction levels above the finest [-]'),
-    'cluster_size': (2, 'HLT*: cells per axis merged into one cell of the next level [-]'),
-    'snap_radius': (1.5, 'start/goal inside an inflated obstacle are moved to the nearest free '
-                         'voxel within this radius (and it is reported); 0 = never [m]'),
-    'time_limit': (3.0, 'give up planning after this long (reported as NO_PATH) [s]'),
-    'bounds_min': ([0.0, 0.0, 0.0], 'planning volume min corner in map [m]; min == max = automatic'),
-    'bounds_max': ([0.0, 0.0, 0.0], 'planning volume max corner in map [m]'),
-    'bounds_margin': (5.0, 'automatic bounds: obstacle/start/goal box grown by this [m]'),
-    'ground_z': (0.0, 'automatic bounds never go below this height [m]'),
-    'unknown_is_occupied': (False, 'maps from the obstacle sensor: plan through never-sensed '
-                                   'space (false) or treat it as blocked (true)'),
-    'r_det': (10.0, 'sensor range: cells within it of the vehicle count as observed [m]'),
-    'replan_on_obstacles': (True, 'replan when newly sensed obstacles block the path'),
-    'use_goal_param': (False, "plan to the 'goal' parameter once odometry is known"),
-    'goal': ([0.0, 0.0, 0.0], 'scripted goal in map [m]'),
-    'frame_id': ('map', 'the map frame (ENU) of inputs and outputs'),
-}
-
-
-def _result_code(exc: errors.PlanningError, start_in_bounds: bool) -> int:
-    """PlannerStatus result code of a planning error."""
-    if isinstance(exc, (errors.NoPathError, errors.PlanningTimeoutError)):
-        return PlannerStatus.NO_PATH
-    if isinstance(exc, errors.StartOccupiedError):
-        return PlannerStatus.START_INVALID
-    if isinstance(exc, errors.GoalOccupiedError):
-        return PlannerStatus.GOAL_INVALID
-    if isinstance(exc, errors.EmptyMapError):
-        return PlannerStatus.EMPTY_MAP
-    if isinstance(exc, errors.OutOfBoundsError):
-        return PlannerStatus.GOAL_INVALID if start_in_bounds else PlannerStatus.START_INVALID
-    return PlannerStatus.INVALID_INPUT
+_HISTORY = 400          # lockstep: odometry / cloud stamps kept for steps not processed yet
 
 
 class HltPlannerNode(Node):
-    """Parameters are documented in planner_pkg/README.md and config/hlt_planner.yaml."""
+    """Parameters: planner_params.PlannerParameters (planner_pkg/README.md)."""
 
     def __init__(self) -> None:
         super().__init__('hlt_planner')
-        self.p = {name: self.declare_parameter(name, value, ParameterDescriptor(description=doc)).value
-                  for name, (value, doc) in _DEFAULTS.items()}
-        if self.p['algorithm'] not in ALGORITHMS:
-            raise ValueError(f"algorithm must be one of {ALGORITHMS}, got {self.p['algorithm']!r}")
-        self.frame_id = self.p['frame_id']
-        self.map: Optional[ObstacleMap] = None
-        self.pending_points = np.zeros((0, 3))    # points received before the map has bounds
-        self.position: Optional[np.ndarray] = None
-        self.goal: Optional[np.ndarray] = None
-        self.path: Optional[np.ndarray] = None
+        self.params = NodeParameters(self, PlannerParameters, on_change=self._on_params)
+        p = self.params.values
+        self.frame_id = p.frame_id
+        self.replanner = Replanner(p, log=lambda text: self.get_logger().info(
+            text, throttle_duration_sec=5.0))
+        self.lockstep = bool(self.get_parameter('use_sim_time').value) and p.lockstep_sync
+        self.path_count = 0
+        self.last_code: Optional[Code] = None
+        self.own_goal = False            # a goal_pose (or the goal parameter) was received
+        # lockstep buffers, keyed by stamp [ns]
+        self.odom: dict[int, np.ndarray] = {}
+        self.clouds: dict[int, np.ndarray] = {}
+        self.steps: dict[int, int] = {}          # sim_status stamp -> obstacles_stamp
+        self.goals: list[tuple[int, np.ndarray]] = []
+        self.done_ns = -1                        # last step processed
+        self.applied_cloud_ns = 0                # newest obstacles cloud handed to the map
 
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.path_pub = self.create_publisher(Path, 'planned_path', latched)
-        self.status_pub = self.create_publisher(PlannerStatus, 'planner_status',
-                                                QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        self.status_pub = self.create_publisher(PlannerStatus, 'planner_status', reliable)
         self.create_subscription(PointCloud2, 'map_cloud', self._on_map_cloud, latched)
-        self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles, qos_profile_sensor_data)
+        self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles,
+                                 qos_profile_sensor_data)
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, qos_profile_sensor_data)
-
-        explicit = np.asarray(self.p['bounds_max']) > np.asarray(self.p['bounds_min'])
-        if self.map is None and np.all(explicit):
-            self.map = self._new_map(self.p['bounds_min'], self.p['bounds_max'])
-        if self.p['use_goal_param']:
-            self.goal = np.asarray(self.p['goal'], dtype=float)
+        self.create_subscription(PoseStamped, 'active_goal', self._on_active_goal, latched)
+        if self.lockstep:
+            self.create_subscription(SimStatus, 'sim_status', self._on_sim_status, reliable)
+        if p.use_goal_param:
+            self.own_goal = True
+            self._take_goal(0, np.asarray(p.goal, dtype=float))
         self.get_logger().info(
-            f"{self.p['algorithm']} at {self.p['resolution']} m, d_safe {self.p['d_safe']} m; map "
-            f"from map_cloud/obstacles; "
-            f"line of sight: {LOS_BACKEND}")
+            f'{p.algorithm} at {p.resolution} m, d_safe {p.d_safe} m; map from map_cloud/'
+            f"obstacles; {'lockstep (sim_status steps)' if self.lockstep else 'real time'}; "
+            f'line of sight: {LOS_BACKEND}')
 
-    # --- map ---------------------------------------------------------------------------------
-    def _new_map(self, lo, hi) -> ObstacleMap:
-        return ObstacleMap(lo, hi, self.p['resolution'], self.p['d_safe'],
-                           unknown_is_occupied=self.p['unknown_is_occupied'])
+    # --- parameters --------------------------------------------------------------------------
+    def _on_params(self, old: PlannerParameters, new: PlannerParameters, names: set) -> None:
+        self.replanner.set_params(new)
+        if not self.lockstep:
+            self._run()
 
-    def _cloud(self, msg: PointCloud2, topic: str) -> Optional[np.ndarray]:
-        return read_cloud(msg, self.frame_id, topic, self.get_logger())
-
-    def _ensure_map(self, extra: np.ndarray) -> bool:
-        """Create the map with automatic bounds around what is known, once there is something."""
-        if self.map is not None:
-            return True
-        pts = [self.pending_points, extra.reshape(-1, 3)]
-        pts += [p[None] for p in (self.position, self.goal) if p is not None and np.all(np.isfinite(p))]
-        pts = np.vstack(pts)
-        if len(pts) == 0:
-            return False
-        lo, hi = auto_bounds(pts, self.p['bounds_margin'], self.p['ground_z'])
-        self.map = self._new_map(lo, hi)
-        self.map.add_points(self.pending_points)
-        self.get_logger().info(f'map bounds {np.round(lo, 2).tolist()} .. {np.round(hi, 2).tolist()} '
-                               f'at {self.p["resolution"]} m ({np.prod(self.map.shape)} cells)')
-        return True
-
+    # --- inputs ------------------------------------------------------------------------------
     def _on_map_cloud(self, msg: PointCloud2) -> None:
-        pts = self._cloud(msg, 'map_cloud')
+        pts = read_cloud(msg, self.frame_id, 'map_cloud', self.get_logger())
         if pts is None:
             return
-        if not self._ensure_map(pts):
-            return
-        added = self.map.add_points(pts)
+        added = self.replanner.add_map_points(pts)
         self.get_logger().info(f'map_cloud: {len(pts)} points, {added} new occupied voxels')
-        self._after_map_change(added)
+        if not self.lockstep:
+            self._run()
 
     def _on_obstacles(self, msg: PointCloud2) -> None:
-        pts = self._cloud(msg, 'obstacles')
+        pts = read_cloud(msg, self.frame_id, 'obstacles', self.get_logger())
         if pts is None:
             return
-        if self.map is None:
-            self.pending_points = np.vstack([self.pending_points, pts])
+        if self.lockstep:
+            self.clouds[stamp_ns(msg.header.stamp)] = pts
+            self._trim(self.clouds)
+            self._advance()
             return
-        added = self.map.add_points(pts, sensor_origin=self.position, sensor_range=self.p['r_det'])
-        self._after_map_change(added)
+        self.replanner.add_sensed_points(pts, self.replanner.position)
+        self._run()
 
-    def _after_map_change(self, added: int) -> None:
-        if self.path is None or added == 0 or not self.p['replan_on_obstacles']:
-            return
-        if not self._remaining_path_free():
-            self._status(PlannerStatus.PATH_BLOCKED, 'newly sensed obstacles block the path; replanning')
-            self._plan()
-
-    def _remaining_path_free(self) -> bool:
-        path = self.path
-        if self.position is not None and len(path) > 1:
-            k, foot = nearest_segment(self.position, path)
-            path = np.vstack([foot, path[k + 1:]])
-        return self.map.path_free(path)
-
-    # --- requests ----------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
-        p = msg.pose.pose.position
-        position = np.array([p.x, p.y, p.z])
-        if msg.header.frame_id != self.frame_id or not np.all(np.isfinite(position)):
-            self.get_logger().error(f"odom in frame '{msg.header.frame_id}' or non-finite; ignored",
-                                    throttle_duration_sec=5.0)
+        try:
+            state = odometry_state(msg, self.frame_id)
+        except OdometryError as exc:
+            self.get_logger().error(f'{exc}; ignored', throttle_duration_sec=5.0)
             return
-        first = self.position is None
-        self.position = position
-        if first and self.goal is not None and self.path is None:
-            self._plan()
+        if self.lockstep:
+            self.odom[state.stamp_ns] = state.position
+            self._trim(self.odom)
+            self._advance()
+            return
+        self.replanner.set_position(state.position)
+        self._run()
 
-    def _on_goal(self, msg: PoseStamped) -> None:
+    def _goal_of(self, msg: PoseStamped, topic: str) -> Optional[np.ndarray]:
         p = msg.pose.position
         goal = np.array([p.x, p.y, p.z])
         if msg.header.frame_id != self.frame_id:
-            self._status(PlannerStatus.INVALID_INPUT,
-                         f"goal in frame '{msg.header.frame_id}', expected '{self.frame_id}'")
-            return
+            self._status(Outcome(Code.INVALID_INPUT, f"{topic} in frame '{msg.header.frame_id}'"
+                                                     f", expected '{self.frame_id}'"))
+            return None
         if not np.all(np.isfinite(goal)):
-            self._status(PlannerStatus.INVALID_INPUT, f'goal has non-finite coordinates {goal.tolist()}')
+            self._status(Outcome(Code.INVALID_INPUT,
+                                 f'{topic} has non-finite coordinates {goal.tolist()}'))
+            return None
+        return goal
+
+    def _on_goal(self, msg: PoseStamped) -> None:
+        goal = self._goal_of(msg, 'goal_pose')
+        if goal is not None:
+            self.own_goal = True
+            self.get_logger().info(f'goal {np.round(goal, 3).tolist()}')
+            self._take_goal(stamp_ns(msg.header.stamp), goal)
+
+    def _on_active_goal(self, msg: PoseStamped) -> None:
+        """CONTRACT interface 5: a (re)started planner adopts the controller's goal."""
+        if self.own_goal:
             return
-        self.goal = goal
-        self.get_logger().info(f'goal {np.round(goal, 3).tolist()}')
-        if self.position is None:
+        goal = self._goal_of(msg, 'active_goal')
+        if goal is not None:
+            self.own_goal = True
+            self.get_logger().info(f'adopting the controller\'s active_goal '
+                                   f'{np.round(goal, 3).tolist()}; planning from the odometry')
+            self._take_goal(stamp_ns(msg.header.stamp), goal)
+
+    def _take_goal(self, stamp: int, goal: np.ndarray) -> None:
+        if self.lockstep:
+            self.goals.append((stamp, goal))
+            self._advance()
+            return
+        refused = self.replanner.set_goal(goal)
+        if refused is not None:
+            self._status(refused)
+            return
+        if self.replanner.position is None:
             self.get_logger().info('waiting for odometry to plan from')
-            return
-        self._plan()
+        self._run()
 
-    def _plan(self) -> None:
-        if self.goal is None or self.position is None:
-            return
-        if not np.all(np.isfinite(self.goal)):
-            self._status(PlannerStatus.INVALID_INPUT, 'goal has non-finite coordinates')
-            return
-        if not self._ensure_map(np.zeros((0, 3))):
-            self._status(PlannerStatus.EMPTY_MAP, 'no map yet')
-            return
-        grid = self.map.inflated()
-        hlt = ({'levels': self.p['levels'], 'cluster_size': self.p['cluster_size']}
-               if self.p['algorithm'] == 'hlt_star' else {})
-        try:
-            result = plan(grid, self.position, self.goal, algorithm=self.p['algorithm'],
-                          snap_radius=self.p['snap_radius'], time_limit=self.p['time_limit'], **hlt)
-        except errors.PlanningError as exc:
-            self._status(_result_code(exc, bool(grid.contains_points(self.position[None])[0])), str(exc))
-            return
-        waypoints = np.asarray(result.waypoints, dtype=float)
-        if not self.map.path_free(waypoints):
-            self._status(PlannerStatus.NO_PATH, 'planned path fails the exact segment check on the '
-                                                'current map; not published')
-            return
-        self.path = waypoints
-        stamp = self.get_clock().now().to_msg()
-        header = Header(stamp=stamp, frame_id=self.frame_id)
-        self.path_pub.publish(path_from_points(waypoints, header))
-        snapped = result.start_snapped or result.goal_snapped
-        text = (f'{len(waypoints)} waypoints, {result.length:.2f} m, '
-                f'{1e3 * result.planning_time:.1f} ms, {result.expansions} expansions, '
-                f'{result.los_checks} line-of-sight checks')
-        if snapped:
-            text += ' (snapped ' + ' and '.join(w for w, s in (('start', result.start_snapped),
-                                                            ('goal', result.goal_snapped)) if s) + ')'
-        self._status(PlannerStatus.SUCCESS_SNAPPED if snapped else PlannerStatus.SUCCESS, text,
-                     result, len(waypoints))
+    # --- lockstep ----------------------------------------------------------------------------
+    def _on_sim_status(self, msg: SimStatus) -> None:
+        stamp = stamp_ns(msg.header.stamp)
+        if stamp <= self.done_ns or stamp in self.steps:
+            return                          # a re-announced step (paused simulator)
+        self.steps[stamp] = stamp_ns(msg.obstacles_stamp)
+        self._advance()
 
-    def _status(self, code: int, message: str, result=None, count: int = 0) -> None:
-        if code in (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED):
-            self.get_logger().info(message)
+    def _complete(self, stamp: int) -> bool:
+        cloud = self.steps[stamp]
+        return stamp in self.odom and (cloud == 0 or cloud in self.clouds
+                                       or cloud <= self.applied_cloud_ns)
+
+    def _advance(self) -> None:
+        """Process every step whose inputs are all there, in simulated-time order."""
+        while self.steps:
+            order = sorted(self.steps)
+            head = order[0]
+            if not self._complete(head):
+                if any(self._complete(s) for s in order[1:]):
+                    self.get_logger().warn(f'lockstep: step at {head} ns lacks its odometry or '
+                                           'cloud while a later one is complete; skipped')
+                    del self.steps[head]
+                    continue
+                return
+            self._process(head, self.steps.pop(head))
+
+    def _process(self, stamp: int, cloud_stamp: int) -> None:
+        for t in sorted(c for c in self.clouds if c <= cloud_stamp):
+            origin = self.odom.get(t, self.odom.get(stamp))
+            self.replanner.add_sensed_points(self.clouds.pop(t), origin)
+            self.applied_cloud_ns = max(self.applied_cloud_ns, t)
+        self.replanner.set_position(self.odom[stamp])
+        due = [g for g in self.goals if g[0] <= stamp]
+        self.goals = [g for g in self.goals if g[0] > stamp]
+        for _t, goal in due:
+            refused = self.replanner.set_goal(goal)
+            if refused is not None:
+                self._status(refused, stamp)
+        self._run(stamp)
+        self.done_ns = stamp
+        for t in [t for t in self.odom if t < stamp]:
+            del self.odom[t]
+        ack = PlannerStatus(header=self._header(stamp), step_ack=True,
+                            algorithm=self.params.values.algorithm, path_count=self.path_count,
+                            result=int(self.last_code if self.last_code is not None
+                                       else Code.WAITING_FOR_MAP),
+                            message='step processed')
+        self.status_pub.publish(ack)
+
+    @staticmethod
+    def _trim(buffer: dict) -> None:
+        while len(buffer) > _HISTORY:
+            del buffer[min(buffer)]
+
+    # --- outputs -----------------------------------------------------------------------------
+    def _header(self, stamp: Optional[int]) -> Header:
+        if stamp is None:
+            return Header(stamp=self.get_clock().now().to_msg(), frame_id=self.frame_id)
+        header = Header(frame_id=self.frame_id)
+        header.stamp.sec, header.stamp.nanosec = divmod(stamp, 1_000_000_000)
+        return header
+
+    def _run(self, stamp: Optional[int] = None) -> None:
+        for outcome in self.replanner.step():
+            if outcome.waypoints is not None:
+                self.path_pub.publish(path_from_points(outcome.waypoints, self._header(stamp)))
+                self.path_count += 1
+                timeout = self.params.values.ack_timeout
+                if timeout > 0 and not self.path_pub.wait_for_all_acked(
+                        Duration(nanoseconds=int(timeout * 1e9))):
+                    self.get_logger().warn(f'planned_path not acknowledged by every reliable '
+                                           f'subscriber within {timeout} s')
+            self._status(outcome, stamp)
+
+    def _status(self, outcome: Outcome, stamp: Optional[int] = None) -> None:
+        if outcome.ok:
+            self.get_logger().info(outcome.message)
         else:
-            self.get_logger().warn(message)
-        msg = PlannerStatus(header=Header(stamp=self.get_clock().now().to_msg(), frame_id=self.frame_id),
-                            result=code, message=message, algorithm=self.p['algorithm'])
-        if result is not None:
-            msg.planning_time_ms = 1e3 * float(result.planning_time)
-            msg.expansions = int(result.expansions)
-            msg.line_of_sight_checks = int(result.los_checks)
-            msg.path_length = float(result.length)
-            msg.waypoint_count = count
+            self.get_logger().warn(outcome.message)
+        self.last_code = outcome.code
+        msg = PlannerStatus(header=self._header(stamp), result=int(outcome.code),
+                            message=outcome.message, algorithm=self.params.values.algorithm,
+                            path_count=self.path_count, step_ack=False)
+        r = outcome.result
+        if r is not None:
+            msg.planning_time_ms = 1e3 * float(r.planning_time)
+            msg.expansions = int(r.expansions)
+            msg.line_of_sight_checks = int(r.los_checks)
+            msg.path_length = float(r.length)
+            msg.waypoint_count = len(outcome.waypoints)
         self.status_pub.publish(msg)
 
 
-def main(args=None) -> None:
+def main(args: Optional[list] = None) -> None:
     run_node(HltPlannerNode, args)
 
 

@@ -9,6 +9,10 @@ obstacle sensor reported from (the simulator's sensor is omnidirectional and see
 obstacles, so everything within r_det is observed). With `unknown_is_occupied` the planner
 treats never-observed cells as obstacles (conservative); otherwise as free (optimistic,
 replanning when obstacles appear).
+
+The ground: with a `floor` [m, map z], every cell whose bottom face lies below it is blocked in
+the inflated grid (the planner passes ground_z + d_safe), so no point of a path that passes the
+segment checks lies lower than the floor.
 """
 from __future__ import annotations
 
@@ -21,7 +25,8 @@ from planner_pkg.grid import OccupancyGrid
 from planner_pkg.segment_check import path_free, segment_free
 
 
-def auto_bounds(points, margin: float, ground_z: float) -> tuple[np.ndarray, np.ndarray]:
+def auto_bounds(points: np.ndarray, margin: float,
+                ground_z: float) -> tuple[np.ndarray, np.ndarray]:
     """Map bounds around what is known (obstacle points, start, goal; (N, 3) m): their box
     grown by `margin` (at least 0.5 m), never below `ground_z`, at least 2 margins high."""
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
@@ -35,8 +40,9 @@ def auto_bounds(points, margin: float, ground_z: float) -> tuple[np.ndarray, np.
 class ObstacleMap:
     """Occupancy over fixed bounds at a fixed resolution; inflated by d_safe on demand (cached)."""
 
-    def __init__(self, bounds_min, bounds_max, resolution: float, d_safe: float,
-                 unknown_is_occupied: bool = False) -> None:
+    def __init__(self, bounds_min: np.ndarray, bounds_max: np.ndarray, resolution: float,
+                 d_safe: float, unknown_is_occupied: bool = False,
+                 floor: Optional[float] = None) -> None:
         empty = OccupancyGrid.from_points(np.zeros((0, 3)), bounds_min, bounds_max, resolution)
         self.origin, self.resolution, self.shape = empty.origin, empty.resolution, empty.shape
         if not np.isfinite(d_safe) or d_safe < 0.0:
@@ -47,7 +53,7 @@ class ObstacleMap:
         self._known: Optional[np.ndarray] = (np.zeros(self.shape, dtype=bool)
                                              if unknown_is_occupied else None)
         self._inflated: Optional[OccupancyGrid] = None
-        self.version = 0            # grows whenever the occupancy changes
+        self.floor = None if floor is None else float(floor)
 
     @classmethod
     def from_grid(cls, grid: OccupancyGrid, d_safe: float) -> 'ObstacleMap':
@@ -64,7 +70,13 @@ class ObstacleMap:
     def bounds_max(self) -> np.ndarray:
         return self.origin + np.array(self.shape) * self.resolution
 
-    def add_points(self, points, sensor_origin=None, sensor_range: float = 0.0) -> int:
+    @property
+    def cell_count(self) -> int:
+        """Number of voxels of the map (memory: about 10 bytes each while inflating)."""
+        return int(np.prod(self.shape))
+
+    def add_points(self, points: np.ndarray, sensor_origin: Optional[np.ndarray] = None,
+                   sensor_range: float = 0.0) -> int:
         """Mark the cells holding `points` (N, 3) as occupied; with a sensor origin, also mark the
         cells within `sensor_range` [m] of it as known. Returns how many cells became occupied."""
         pts = np.asarray(points, dtype=float).reshape(-1, 3)
@@ -100,7 +112,6 @@ class ObstacleMap:
 
     def _changed(self) -> None:
         self._inflated = None
-        self.version += 1
 
     def raw_grid(self) -> OccupancyGrid:
         """The sensed occupancy (not inflated)."""
@@ -111,14 +122,24 @@ class ObstacleMap:
         """Obstacles (and unknown cells, if they count as occupied) grown by d_safe: a cell is
         blocked iff its centre is within d_safe of a blocked cell's centre (Euclidean ball)."""
         if self._inflated is None:
-            self._inflated = self.raw_grid().inflate(self.d_safe)
+            grid = self.raw_grid().inflate(self.d_safe)
+            if self.floor is not None:
+                bottoms = self.origin[2] + np.arange(self.shape[2]) * self.resolution
+                low = bottoms < self.floor - 1e-9
+                if np.any(low):
+                    blocked = np.array(grid.occupied)
+                    blocked[:, :, low] = True
+                    grid = OccupancyGrid(blocked, self.origin, self.resolution, known=grid.known,
+                                         unknown_is_occupied=grid.unknown_is_occupied)
+            self._inflated = grid
         return self._inflated
 
-    def segment_free(self, a, b) -> bool:
+    def segment_free(self, a: np.ndarray, b: np.ndarray) -> bool:
         """Exact test of the segment a-b [m] against the inflated map (outside = blocked)."""
         return segment_free(self.inflated(), a, b)
 
-    def path_free(self, waypoints) -> bool:
+    def path_free(self, waypoints: np.ndarray) -> bool:
+        """Every segment of the polyline `waypoints` (N, 3) [m] is free on the inflated map."""
         return path_free(self.inflated(), waypoints)
 
     @property

@@ -14,7 +14,8 @@ Checks, in this order, each with its own error (all subclass ``PlanningError``):
 ``StartOccupiedError`` / ``GoalOccupiedError`` (the point's cell is blocked on the
 inflated grid and no free cell lies within ``snap_radius`` m; with ``snap_radius > 0``
 the nearest free cell centre within that radius is used instead and ``start_snapped`` /
-``goal_snapped`` are set in the result), ``NoPathError``, ``PlanningTimeoutError``.
+``goal_snapped`` are set in the result), ``NoPathError`` (also at once, before searching,
+when a flood fill shows an endpoint walled in), ``PlanningTimeoutError``.
 
 Exact endpoints (choice): the searches run between cell centres.  The returned path
 begins at the exact requested start point when the segment from it to the second
@@ -27,11 +28,15 @@ arbitrary-point test ``segment_check.segment_free``; all others with the exact c
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
 from planner_pkg.a_star import a_star
-from planner_pkg.errors import EmptyMapError, GoalOccupiedError, InvalidInputError, NoPathError, OutOfBoundsError, PlanningTimeoutError, StartOccupiedError
+from planner_pkg.connectivity import DEFAULT_BUDGET, separated
+from planner_pkg.errors import (EmptyMapError, GoalOccupiedError, InvalidInputError, NoPathError,
+                                OutOfBoundsError, PlanningTimeoutError, StartOccupiedError)
+from planner_pkg.grid import OccupancyGrid
 from planner_pkg.hierarchy import get_hierarchy
 from planner_pkg.hlt_star import HLTParams, get_fine_grid, hlt_star
 from planner_pkg.lazy_theta_star import lazy_theta_star
@@ -77,7 +82,8 @@ def _as_point(p, name):
     return a
 
 
-def nearest_free_cell(grid, point_m, radius_m):
+def nearest_free_cell(grid: OccupancyGrid, point_m: np.ndarray,
+                      radius_m: float) -> Optional[tuple]:
     """Free cell (tuple) whose centre is nearest to ``point_m`` within ``radius_m`` m, or None."""
     res = grid.resolution
     c = grid.world_to_cell(point_m[None])[0]
@@ -148,9 +154,14 @@ def _search(grid, algorithm, s, g, time_limit, params):
     return cells, r
 
 
-def plan(grid, start_m, goal_m, algorithm='hlt_star', *, d_safe=0.0, snap_radius=0.0,
-         time_limit=None, verify=True, **params):
+def plan(grid: OccupancyGrid, start_m: np.ndarray, goal_m: np.ndarray,
+         algorithm: str = 'hlt_star', *, d_safe: float = 0.0, snap_radius: float = 0.0,
+         time_limit: Optional[float] = None, verify: bool = True,
+         component_budget: int = DEFAULT_BUDGET, **params) -> PlanResult:
     """Plan a collision-free path on ``grid`` (see the module docstring). Returns PlanResult.
+
+    ``component_budget`` bounds the flood fill (``connectivity.separated``) that reports an
+    endpoint walled in by obstacles as ``NoPathError`` before searching; 0 = no such check.
 
     ``params`` go to the algorithm: HLT* takes the fields of ``HLTParams``; Lazy Theta*
     takes ``heuristic_weight``; A* none.  ``verify`` re-checks every returned segment.
@@ -185,6 +196,11 @@ def plan(grid, start_m, goal_m, algorithm='hlt_star', *, d_safe=0.0, snap_radius
                                    f'{grid.bounds_min.tolist()} .. {grid.bounds_max.tolist()}')
     s, s_snap = _endpoint_cell(grid, start, snap_radius, StartOccupiedError, 'start')
     g, g_snap = _endpoint_cell(grid, goal, snap_radius, GoalOccupiedError, 'goal')
+    if component_budget > 0 and s != g:
+        walled = separated(grid, s, g, component_budget)
+        if walled is not None:
+            raise NoPathError(f'no collision-free path from cell {s} to cell {g}: the {walled} '
+                              'lies in a closed pocket of free space (flood fill)')
 
     # one-time per-map structures (timed separately so the benchmark reports both); HLT*
     # levels are built on first use, inside the search: their build time is moved too

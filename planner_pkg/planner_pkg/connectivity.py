@@ -1,0 +1,90 @@
+"""Is the goal (or the start) walled in? A bounded flood fill, so that an enclosed endpoint is
+reported as NO_PATH at once instead of after the search's time limit.
+
+Sound, not complete: the fill runs over 26-neighbours on a copy of the grid coarsened by 2 per
+axis, where a coarse cell is free when any of its 8 fine cells is free. Every path the planners
+can return moves through free fine cells that are 26-neighbours of each other, so it also moves
+through free coarse cells that are 26-neighbours; if the coarse component of one endpoint is
+finite (the fill ends within `budget` cells) and does not hold the other endpoint, no path
+exists. A fill that exceeds the budget proves nothing and the search runs as before. Results are
+cached on the grid (grids are immutable: one cache per map version).
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from planner_pkg.grid import OccupancyGrid
+
+#: coarse cells a fill may visit before it gives up (about 160 000 fine cells)
+DEFAULT_BUDGET = 20_000
+
+_OFFSETS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
+                     if (i, j, k) != (0, 0, 0)])
+
+
+class _Coarse:
+    """The coarsened free space of one grid, padded by a blocked border, flat indexed."""
+
+    def __init__(self, grid: OccupancyGrid) -> None:
+        free = ~np.asarray(grid.blocked)
+        pad = [(0, s % 2) for s in free.shape]
+        free = np.pad(free, pad, constant_values=False)
+        nx, ny, nz = (s // 2 for s in free.shape)
+        coarse = free.reshape(nx, 2, ny, 2, nz, 2).any(axis=(1, 3, 5))
+        self.free = np.pad(coarse, 1, constant_values=False).ravel()
+        self.dims = np.array(coarse.shape) + 2
+        strides = np.array([self.dims[1] * self.dims[2], self.dims[2], 1])
+        self.strides = strides
+        self.offsets = _OFFSETS @ strides
+        self.components: list[np.ndarray] = []     # finite components found so far (sorted)
+        self.unbounded = np.zeros(self.free.shape, dtype=bool)   # cells of budget-exceeding fills
+
+    def index(self, cell: tuple) -> int:
+        return int(((np.asarray(cell) // 2 + 1) * self.strides).sum())
+
+    def component(self, start: int, budget: int) -> Optional[np.ndarray]:
+        """Sorted flat indices of the component of `start`, or None if it exceeds `budget`."""
+        for comp in self.components:
+            i = np.searchsorted(comp, start)
+            if i < len(comp) and comp[i] == start:
+                return comp
+        if self.unbounded[start]:
+            return None
+        frontier = np.array([start])
+        visited = [frontier]
+        count = 1
+        mark = np.zeros(self.free.shape, dtype=bool)
+        mark[start] = True
+        while len(frontier):
+            nb = (frontier[:, None] + self.offsets[None, :]).ravel()
+            nb = np.unique(nb[self.free[nb] & ~mark[nb]])
+            mark[nb] = True
+            visited.append(nb)
+            count += len(nb)
+            if count > budget:
+                self.unbounded[np.concatenate(visited)] = True
+                return None
+            frontier = nb
+        comp = np.sort(np.concatenate(visited))
+        self.components.append(comp)
+        return comp
+
+
+def separated(grid: OccupancyGrid, start_cell: tuple, goal_cell: tuple,
+              budget: int = DEFAULT_BUDGET) -> Optional[str]:
+    """Which endpoint ('goal' or 'start') is provably walled off from the other on `grid`
+    (free fine cells `start_cell`, `goal_cell`), or None when no proof was found."""
+    coarse = grid.cache.get('coarse_components')
+    if coarse is None:
+        coarse = grid.cache['coarse_components'] = _Coarse(grid)
+    s, g = coarse.index(start_cell), coarse.index(goal_cell)
+    for name, here, there in (('goal', g, s), ('start', s, g)):
+        comp = coarse.component(here, budget)
+        if comp is not None:
+            i = np.searchsorted(comp, there)
+            if i >= len(comp) or comp[i] != there:
+                return name
+            return None         # a finite component holding both: connected
+    return None

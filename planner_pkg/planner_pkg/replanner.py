@@ -1,0 +1,355 @@
+"""What the planner node decides, without ROS: map upkeep and the replanning policy.
+
+``Replanner(params)`` takes inputs (``add_map_points`` for map_cloud, ``add_sensed_points`` for
+the obstacles clouds, ``set_position`` for odometry, ``set_goal``) and ``step()`` returns what
+happened as ``Outcome``s (a new path to publish and/or a result code), in this order of rules:
+
+- no goal or no position yet: nothing;
+- no map yet (no map_cloud; ``plan_without_map`` false): WAITING_FOR_MAP once, plan when it
+  arrives (an empty map_cloud is a map: empty space);
+- a new goal (or a live change of d_safe / algorithm with a goal active): plan from the
+  position; every result is validated against the current inflated map before it is returned;
+- sensed obstacles that block the rest of the path: PATH_BLOCKED, then a replan.
+
+The map: obstacle points are kept once per voxel (a lattice anchored at the map origin, so the
+voxels do not depend on the bounds); the dense grid (``ObstacleMap``) is built when a plan or a
+check needs it, over the box that holds the points, the position and the goal (plus
+``bounds_margin``, aligned to the coarsest HLT* lattice), and re-built larger when one of them
+lies outside; the result therefore does not depend on the order in which map, odometry and goal
+arrived. Points with a coordinate beyond ``max_extent`` are dropped; the grid never has more than
+``max_cells`` cells (the box shrinks towards start and goal; points outside are not used).
+Frame: map (ENU), metres.
+
+For a one-off plan (benchmarks, the NMPC benchmark's paper_obstacles flight) use
+``plan_on_cloud(points, start, goal)``: exactly the node's map and plan with its defaults.
+"""
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, replace
+from typing import Callable, Optional
+
+import numpy as np
+
+from planner_pkg import errors
+from planner_pkg.grid import OccupancyGrid
+from planner_pkg.occupancy_map import ObstacleMap, auto_bounds
+from planner_pkg.planner import PlanResult, plan
+from planner_pkg.planner_params import PlannerParameters
+from planner_pkg.segment_check import nearest_segment
+
+_KEY_OFFSET = 1 << 20          # voxel keys: 21 bits per axis in one int64
+
+
+class Code(enum.IntEnum):
+    """Result codes; the same numbers as the constants of msgs_pkg/msg/PlannerStatus.msg."""
+
+    SUCCESS = 0
+    SUCCESS_SNAPPED = 1
+    NO_PATH = 2
+    START_INVALID = 3
+    GOAL_INVALID = 4
+    INVALID_INPUT = 5
+    EMPTY_MAP = 6
+    PATH_BLOCKED = 7
+    WAITING_FOR_MAP = 8
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One report of the planner: a code, its message and, for a new path, the path."""
+
+    code: Code
+    message: str
+    waypoints: Optional[np.ndarray] = None       # (N, 3) m, map; set iff a path is to be sent
+    result: Optional[PlanResult] = None          # the planner's statistics of that path
+    grid: Optional[OccupancyGrid] = None         # the inflated grid the path was checked on
+
+    @property
+    def ok(self) -> bool:
+        return self.code in (Code.SUCCESS, Code.SUCCESS_SNAPPED)
+
+
+def _error_code(exc: errors.PlanningError, start_in_bounds: bool) -> Code:
+    if isinstance(exc, (errors.NoPathError, errors.PlanningTimeoutError)):
+        return Code.NO_PATH
+    if isinstance(exc, errors.StartOccupiedError):
+        return Code.START_INVALID
+    if isinstance(exc, errors.GoalOccupiedError):
+        return Code.GOAL_INVALID
+    if isinstance(exc, errors.EmptyMapError):
+        return Code.EMPTY_MAP
+    if isinstance(exc, errors.OutOfBoundsError):
+        return Code.GOAL_INVALID if start_in_bounds else Code.START_INVALID
+    return Code.INVALID_INPUT
+
+
+def _point(p: np.ndarray) -> Optional[np.ndarray]:
+    a = np.asarray(p, dtype=float).reshape(-1)
+    return a if a.shape == (3,) and np.all(np.isfinite(a)) else None
+
+
+class Replanner:
+    """Map upkeep and replanning policy of the planner node (module docstring)."""
+
+    def __init__(self, params: PlannerParameters = PlannerParameters(),
+                 log: Optional[Callable[[str], None]] = None) -> None:
+        self.params = params
+        self._log = log or (lambda text: None)
+        self._keys = np.zeros(0, dtype=np.int64)      # sorted unique voxel keys of obstacles
+        self._origins: list[np.ndarray] = []          # sensing positions (unknown_is_occupied)
+        self.map: Optional[ObstacleMap] = None
+        self.map_received = False                     # a map_cloud (even an empty one) arrived
+        self.position: Optional[np.ndarray] = None
+        self.goal: Optional[np.ndarray] = None
+        self.path: Optional[np.ndarray] = None
+        self.dropped_points = 0                       # beyond max_extent, or outside max_cells
+        self._plan_pending = False
+        self._map_dirty = False
+        self._waiting_reported = False
+
+    # --- inputs ------------------------------------------------------------------------------
+    def add_map_points(self, points: np.ndarray) -> int:
+        """The known map (map_cloud, (N, 3) m); returns the number of new obstacle voxels."""
+        self.map_received = True
+        return self._add(points, None)
+
+    def add_sensed_points(self, points: np.ndarray,
+                          origin: Optional[np.ndarray] = None) -> int:
+        """Obstacle points sensed from `origin` (the vehicle position) [m]; returns the number
+        of new obstacle voxels (a check of the remaining path follows at the next step)."""
+        return self._add(points, origin)
+
+    def set_position(self, position: np.ndarray) -> None:
+        """The vehicle's position [m, map]: the start of every plan."""
+        p = _point(position)
+        if p is not None:
+            self.position = p
+
+    def set_goal(self, goal: np.ndarray) -> Optional[Outcome]:
+        """A new goal [m, map], planned at the next step; an Outcome if it is refused."""
+        g = np.asarray(goal, dtype=float).reshape(-1)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            return Outcome(Code.INVALID_INPUT, f'goal has non-finite coordinates {g.tolist()}')
+        if np.any(np.abs(g) > self.params.max_extent):
+            return Outcome(Code.GOAL_INVALID, f'goal {g.tolist()} is farther than max_extent '
+                                              f'{self.params.max_extent} m from the map origin')
+        self.goal = g
+        self._plan_pending = True
+        self._waiting_reported = False
+        return None
+
+    def set_params(self, params: PlannerParameters) -> None:
+        """Apply new parameter values; d_safe, algorithm and the map limits replan an active
+        goal at the next step (d_safe re-inflates the map)."""
+        old, self.params = self.params, params
+        if (old.d_safe, old.ground_is_obstacle, old.min_altitude) != (
+                params.d_safe, params.ground_is_obstacle, params.min_altitude):
+            self.map = None                 # re-inflated (and the floor moved) on next use
+        if self.goal is not None and (old.d_safe != params.d_safe
+                                      or old.algorithm != params.algorithm):
+            self._plan_pending = True
+
+    # --- policy ------------------------------------------------------------------------------
+    def step(self) -> list[Outcome]:
+        """Decide on what arrived since the last step (module docstring)."""
+        if self.goal is None or self.position is None:
+            return []
+        if not (self.map_received or self.params.plan_without_map):
+            if self._waiting_reported:
+                return []
+            self._waiting_reported = True
+            return [Outcome(Code.WAITING_FOR_MAP, 'no map_cloud yet: the goal is planned once a '
+                                                  'map arrives (plan_without_map: false)')]
+        if self._plan_pending:
+            self._plan_pending = self._map_dirty = False
+            return [self._plan()]
+        if self._map_dirty:
+            self._map_dirty = False
+            if (self.path is not None and self.params.replan_on_obstacles
+                    and not self._remaining_path_free()):
+                blocked = Outcome(Code.PATH_BLOCKED,
+                                  'newly sensed obstacles block the path; replanning')
+                return [blocked, self._plan()]
+        return []
+
+    def inflated(self) -> OccupancyGrid:
+        """The inflated grid over the current box (built / grown as needed)."""
+        return self._ensure_map().inflated()
+
+    # --- map upkeep --------------------------------------------------------------------------
+    def _add(self, points: np.ndarray, origin: Optional[np.ndarray]) -> int:
+        pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        far = np.any(np.abs(pts) > self.params.max_extent, axis=1)
+        if np.any(far):
+            self.dropped_points += int(far.sum())
+            self._log(f'{int(far.sum())} obstacle points farther than max_extent '
+                      f'{self.params.max_extent} m from the map origin dropped')
+            pts = pts[~far]
+        if origin is not None and self.params.unknown_is_occupied:
+            o = _point(origin)
+            last = self._origins[-1] if self._origins else None
+            if o is not None and (last is None
+                                  or np.linalg.norm(o - last) >= self.params.resolution):
+                self._origins.append(o)
+                if self.map is not None:
+                    self.map.add_points(np.zeros((0, 3)), o, self.params.r_det)
+                    self._map_dirty = True
+        keys = np.unique(self._encode(pts))
+        new = keys[~np.isin(keys, self._keys, assume_unique=True)]
+        if not len(new):
+            return 0
+        self._keys = np.union1d(self._keys, new)
+        if self.map is not None:
+            centres = self._decode(new)
+            inside = self.map.raw_grid().contains_points(centres)
+            if not np.all(inside) and self.params.bounds_min == self.params.bounds_max:
+                self.map = None             # the box must grow: rebuilt at the next use
+            else:
+                self.map.add_points(centres[inside])
+        self._map_dirty = True
+        return int(len(new))
+
+    def _encode(self, pts: np.ndarray) -> np.ndarray:
+        idx = np.floor(pts / self.params.resolution).astype(np.int64) + _KEY_OFFSET
+        return (idx[:, 0] << 42) | (idx[:, 1] << 21) | idx[:, 2]
+
+    def _decode(self, keys: np.ndarray) -> np.ndarray:
+        mask = (1 << 21) - 1
+        idx = np.stack([(keys >> 42) & mask, (keys >> 21) & mask, keys & mask], axis=1)
+        return (idx - _KEY_OFFSET + 0.5) * self.params.resolution
+
+    def _floor(self) -> Optional[float]:
+        p = self.params
+        clearance = max(p.d_safe if p.ground_is_obstacle else 0.0, p.min_altitude)
+        return p.ground_z + clearance if (p.ground_is_obstacle or p.min_altitude > 0) else None
+
+    def _anchors(self) -> np.ndarray:
+        return np.array([a for a in (self.position, self.goal) if a is not None]).reshape(-1, 3)
+
+    def _box(self) -> tuple[np.ndarray, np.ndarray]:
+        """The automatic bounds (module docstring), at most max_cells cells."""
+        p = self.params
+        step = p.resolution * p.cluster_size ** p.levels
+
+        def aligned(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            base = np.array([0.0, 0.0, p.ground_z])
+            lo = base + np.floor((lo - base) / step - 1e-9) * step
+            hi = base + np.ceil((hi - base) / step + 1e-9) * step
+            lo[2] = max(lo[2], p.ground_z)
+            return lo, hi
+
+        def cells(lo: np.ndarray, hi: np.ndarray) -> float:
+            return float(np.prod(np.ceil((hi - lo) / p.resolution - 1e-9)))
+
+        anchors = self._anchors()
+        points = self._decode(self._keys)
+        a_lo, a_hi = aligned(*auto_bounds(anchors, p.bounds_margin, p.ground_z))
+        if self.map is not None:            # grow, never shrink, a box in use
+            a_lo, a_hi = np.minimum(a_lo, self.map.bounds_min), np.maximum(a_hi,
+                                                                           self.map.bounds_max)
+        if cells(a_lo, a_hi) > p.max_cells:
+            a_lo, a_hi = aligned(*auto_bounds(anchors, p.bounds_margin, p.ground_z))
+        if cells(a_lo, a_hi) > p.max_cells:
+            raise errors.OutOfBoundsError(
+                f'start and goal are too far apart: their box needs {cells(a_lo, a_hi):.3g} cells'
+                f' > max_cells {p.max_cells}')
+        if not len(points):
+            return a_lo, a_hi
+        t_lo, t_hi = auto_bounds(np.vstack([points, anchors]), p.bounds_margin, p.ground_z)
+        t_lo, t_hi = aligned(np.minimum(t_lo, a_lo), np.maximum(t_hi, a_hi))
+        if cells(t_lo, t_hi) <= p.max_cells:
+            return t_lo, t_hi
+        lo_s, hi_s = 0.0, 1.0                # shrink towards the anchors' box
+        for _ in range(40):
+            mid = 0.5 * (lo_s + hi_s)
+            box = aligned(a_lo + mid * (t_lo - a_lo), a_hi + mid * (t_hi - a_hi))
+            lo_s, hi_s = (mid, hi_s) if cells(*box) <= p.max_cells else (lo_s, mid)
+        return aligned(a_lo + lo_s * (t_lo - a_lo), a_hi + lo_s * (t_hi - a_hi))
+
+    def _ensure_map(self) -> ObstacleMap:
+        p = self.params
+        if p.bounds_min != p.bounds_max:
+            if self.map is not None:
+                return self.map
+            lo, hi = np.array(p.bounds_min), np.array(p.bounds_max)
+        else:
+            lo, hi = self._box()
+            if self.map is not None and np.all(self.map.bounds_min <= lo + 1e-9) and np.all(
+                    self.map.bounds_max >= hi - 1e-9):
+                return self.map
+        self.map = ObstacleMap(lo, hi, p.resolution, p.d_safe,
+                               unknown_is_occupied=p.unknown_is_occupied, floor=self._floor())
+        centres = self._decode(self._keys)
+        inside = self.map.raw_grid().contains_points(centres)
+        if not np.all(inside):
+            outside = int((~inside).sum())
+            self.dropped_points += outside
+            self._log(f'{outside} obstacle voxels lie outside the largest map that max_cells '
+                      f'{p.max_cells} allows; not used')
+        self.map.add_points(centres[inside])
+        for origin in self._origins:
+            self.map.add_points(np.zeros((0, 3)), origin, p.r_det)
+        self._log(f'map bounds {np.round(lo, 2).tolist()} .. {np.round(hi, 2).tolist()} at '
+                  f'{p.resolution} m ({self.map.cell_count} cells)')
+        return self.map
+
+    def _remaining_path_free(self) -> bool:
+        path = self.path
+        if self.position is not None and len(path) > 1:
+            k, foot = nearest_segment(self.position, path)
+            path = np.vstack([foot, path[k + 1:]])
+        return self._ensure_map().path_free(path)
+
+    # --- planning ----------------------------------------------------------------------------
+    def _plan(self) -> Outcome:
+        p = self.params
+        if np.any(np.abs(self.position) > p.max_extent):
+            return Outcome(Code.START_INVALID, f'start {self.position.tolist()} is farther than '
+                                               f'max_extent {p.max_extent} m from the map origin')
+        try:
+            obstacle_map = self._ensure_map()
+        except errors.PlanningError as exc:
+            return Outcome(Code.GOAL_INVALID, str(exc))
+        grid = obstacle_map.inflated()
+        hlt = ({'levels': p.levels, 'cluster_size': p.cluster_size}
+               if p.algorithm == 'hlt_star' else {})
+        try:
+            result = plan(grid, self.position, self.goal, algorithm=p.algorithm,
+                          snap_radius=p.snap_radius, time_limit=p.time_limit, **hlt)
+        except errors.PlanningError as exc:
+            inside = bool(grid.contains_points(self.position[None])[0])
+            return Outcome(_error_code(exc, inside), str(exc))
+        waypoints = np.asarray(result.waypoints, dtype=float)
+        if not obstacle_map.path_free(waypoints):
+            return Outcome(Code.NO_PATH, 'planned path fails the exact segment check on the '
+                                         'current map; not published')
+        self.path = waypoints
+        snapped = [w for w, s in (('start', result.start_snapped),
+                                  ('goal', result.goal_snapped)) if s]
+        text = (f'{len(waypoints)} waypoints, {result.length:.2f} m, '
+                f'{1e3 * result.planning_time:.1f} ms, {result.expansions} expansions, '
+                f'{result.los_checks} line-of-sight checks')
+        if snapped:
+            text += ' (snapped ' + ' and '.join(snapped) + ')'
+        code = Code.SUCCESS_SNAPPED if snapped else Code.SUCCESS
+        return Outcome(code, text, waypoints, result, grid)
+
+
+def plan_on_cloud(points: np.ndarray, start: np.ndarray, goal: np.ndarray,
+                  params: PlannerParameters = PlannerParameters(), **overrides) -> Outcome:
+    """Plan once from `start` to `goal` [m, map] on the obstacle cloud `points` ((N, 3) m, e.g.
+    a simulator's map_cloud) exactly as the node does with `params` (its defaults unless given;
+    `overrides` replace single fields, e.g. d_safe=1.5). ``outcome.waypoints`` is the path (None
+    on failure: see ``outcome.code``), ``outcome.grid`` the inflated grid it was checked on."""
+    replanner = Replanner(replace(params, **overrides) if overrides else params)
+    replanner.add_map_points(points)
+    replanner.set_position(start)
+    refused = replanner.set_goal(goal)
+    if refused is not None:
+        return refused
+    if replanner.position is None:
+        return Outcome(Code.INVALID_INPUT, f'start has non-finite coordinates {start}')
+    return replanner.step()[0]
+
