@@ -71,7 +71,7 @@ def test_bad_goals_give_a_status_not_a_crash(ros_node, procs):
     from ros_processes import spin_until
     sim, planner, paths, status = start_stack(ros_node, procs, {'snap_radius': 0.0})
     cases = [([5.0, 3.75, 5.5], 'map', PlannerStatus.GOAL_INVALID),       # within d_safe of the sphere
-             ([500.0, 0.0, 3.0], 'map', PlannerStatus.GOAL_INVALID),      # outside the bounds
+             ([5000.0, 0.0, 3.0], 'map', PlannerStatus.GOAL_INVALID),     # beyond max_extent
              ([float('nan'), 0.0, 3.0], 'map', PlannerStatus.INVALID_INPUT),
              ([10.0, 0.0, 3.0], 'base_link', PlannerStatus.INVALID_INPUT)]
     for goal, frame, expected in cases:

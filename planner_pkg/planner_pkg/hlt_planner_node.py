@@ -204,11 +204,13 @@ class HltPlannerNode(Node):
         self.done_ns = stamp
         for t in [t for t in self.odom if t < stamp]:
             del self.odom[t]
+        code = self.last_code
+        if code is None:
+            code = Code.SUCCESS if self.replanner.map_received else Code.WAITING_FOR_MAP
         ack = PlannerStatus(header=self._header(stamp), step_ack=True,
                             algorithm=self.params.values.algorithm, path_count=self.path_count,
-                            result=int(self.last_code if self.last_code is not None
-                                       else Code.WAITING_FOR_MAP),
-                            message='step processed')
+                            result=int(code), message=('step processed' if self.last_code
+                                                       is not None else 'no plan yet'))
         self.status_pub.publish(ack)
 
     @staticmethod

@@ -1,0 +1,260 @@
+"""hlt_planner as a real process, off the happy path: bad parameters through SetParameters and a
+live d_safe, no map_cloud, a planner killed and restarted mid-flight (active_goal), and lockstep
+runs whose result does not depend on the order in which the inputs arrive."""
+import signal
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+
+START = (0.0, 0.0, 2.0)
+
+
+def latched():
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def listen(ros_node):
+    from msgs_pkg.msg import PlannerStatus
+    from nav_msgs.msg import Path
+    paths, status = [], []
+    ros_node.create_subscription(Path, 'planned_path', paths.append, latched())
+    ros_node.create_subscription(PlannerStatus, 'planner_status', status.append, 100)
+    return paths, status
+
+
+def points_of(path):
+    return np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
+                     for p in path.poses])
+
+
+def stamp(ns):
+    from builtin_interfaces.msg import Time
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def header(ns=0):
+    from std_msgs.msg import Header
+    return Header(stamp=stamp(ns), frame_id='map')
+
+
+def odom(position, ns=0):
+    from sim_pkg.ros_io.odometry import odometry_msg
+    from sim_pkg.model import frames
+    x = frames.ros_to_model_state(position, [0.0, 0.0, 0.0, 1.0], np.zeros(3), np.zeros(3))
+    return odometry_msg(x, stamp(ns))
+
+
+def pose(xyz, ns=0):
+    from geometry_msgs.msg import PoseStamped
+    msg = PoseStamped(header=header(ns))
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in xyz)
+    msg.pose.orientation.w = 1.0
+    return msg
+
+
+def paper_cloud():
+    from sim_pkg.ros_io.point_cloud import xyz_to_cloud
+    from sim_pkg.sim.worlds import load_world
+    return xyz_to_cloud(load_world('paper_obstacles').surface_points(0.25), header())
+
+
+def wait_matched(ros_node, pubs, timeout=10.0):
+    from ros_processes import spin_until
+    assert spin_until(ros_node, lambda: all(p.get_subscription_count() > 0 for p in pubs),
+                      timeout), 'the planner did not subscribe'
+    spin_until(ros_node, lambda: False, timeout=0.3)
+
+
+def set_parameters(ros_node, values):
+    """SetParameters on /hlt_planner through an rclpy client: [(successful, reason)]."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    client = ros_node.create_client(SetParameters, '/hlt_planner/set_parameters')
+    assert client.wait_for_service(timeout_sec=10.0)
+    future = client.call_async(SetParameters.Request(
+        parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]))
+    import rclpy
+    rclpy.spin_until_future_complete(ros_node, future, timeout_sec=10.0)
+    return [(r.successful, r.reason) for r in future.result().results]
+
+
+def test_set_parameters_refuses_bad_values_and_applies_d_safe_live(ros_node, procs):
+    from geometry_msgs.msg import PoseStamped
+    from ros_processes import spin_until
+    from sim_pkg.sim.worlds import load_world
+    sim = procs('sim_pkg', 'quadrotor_sim', params={'world': 'paper_obstacles',
+                                                    'clock_mode': 'real_time'})
+    planner = procs('planner_pkg', 'hlt_planner')
+    paths, status = listen(ros_node)
+    assert spin_until(ros_node, lambda: 'map_cloud:' in planner.output(), 30.0), \
+        sim.output() + planner.output()
+    for values, reason in [({'d_safe': -1.0}, 'd_safe'),             # out of range
+                           ({'d_safe': float('nan')}, 'd_safe'),
+                           ({'algorithm': 'bogus'}, 'algorithm must be one of'),
+                           ({'time_limit': 0.0}, 'time_limit must be > 0'),
+                           ({'resolution': 0.0}, 'resolution'),       # read-only
+                           ({'bounds_min': [0.0, 0.0, 9.0]}, 'bounds_min')]:
+        [(ok, why)] = set_parameters(ros_node, values)
+        assert not ok and reason in why, (values, why)
+    goal_pub = ros_node.create_publisher(PoseStamped, 'goal_pose', 10)
+    wait_matched(ros_node, [goal_pub])
+    goal_pub.publish(pose([20.0, 15.0, 6.0]))
+    assert spin_until(ros_node, lambda: len(paths) == 1, 10.0), planner.output()
+    [(ok, why)] = set_parameters(ros_node, {'d_safe': 1.6})
+    assert ok, why
+    assert spin_until(ros_node, lambda: len(paths) == 2, 10.0), planner.output()
+    world = load_world('paper_obstacles')
+    clearance = []
+    for path in paths:
+        pts = points_of(path)
+        dense = np.vstack([a + np.linspace(0, 1, 200)[:, None] * (b - a)
+                           for a, b in zip(pts[:-1], pts[1:])])
+        clearance.append(world.signed_distance(dense).min())
+    assert clearance[1] > 1.6 - 0.25 * np.sqrt(3) > clearance[0], clearance
+    assert planner.proc.poll() is None
+
+
+def test_no_map_cloud_is_waiting_for_map_not_a_straight_line(ros_node, procs):
+    from geometry_msgs.msg import PoseStamped
+    from msgs_pkg.msg import PlannerStatus
+    from nav_msgs.msg import Odometry
+    from ros_processes import spin_until
+    from sensor_msgs.msg import PointCloud2
+    planner = procs('planner_pkg', 'hlt_planner')
+    paths, status = listen(ros_node)
+    odom_pub = ros_node.create_publisher(Odometry, 'odom', 10)
+    goal_pub = ros_node.create_publisher(PoseStamped, 'goal_pose', 10)
+    map_pub = ros_node.create_publisher(PointCloud2, 'map_cloud', latched())
+    wait_matched(ros_node, [odom_pub, goal_pub, map_pub])
+    odom_pub.publish(odom(START))
+    spin_until(ros_node, lambda: False, 0.3)
+    goal_pub.publish(pose([20.0, 15.0, 6.0]))
+    assert spin_until(ros_node, lambda: status, 10.0), planner.output()
+    assert status[-1].result == PlannerStatus.WAITING_FOR_MAP and not paths
+    spin_until(ros_node, lambda: False, 0.5)
+    assert not paths
+    map_pub.publish(paper_cloud())
+    assert spin_until(ros_node, lambda: paths and status[-1].result != 8, 10.0), planner.output()
+    assert status[-1].result == PlannerStatus.SUCCESS
+    pts = points_of(paths[-1])
+    assert len(pts) > 2                       # around the obstacles, not the straight line
+
+
+def test_restarted_planner_adopts_the_active_goal(ros_node, procs):
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from ros_processes import spin_until
+    from sensor_msgs.msg import PointCloud2
+    paths, status = listen(ros_node)
+    odom_pub = ros_node.create_publisher(Odometry, 'odom', 10)
+    map_pub = ros_node.create_publisher(PointCloud2, 'map_cloud', latched())
+    active_pub = ros_node.create_publisher(PoseStamped, 'active_goal', latched())
+    map_pub.publish(paper_cloud())
+    goal = [20.0, 15.0, 6.0]
+    active_pub.publish(pose(goal))               # the controller flies to this goal
+    position = (3.1, 0.6, 2.6)                   # mid-flight
+    for attempt in range(2):
+        planner = procs('planner_pkg', 'hlt_planner')
+        wait_matched(ros_node, [odom_pub, map_pub, active_pub])
+        n = len(paths)
+
+        def got_path():
+            odom_pub.publish(odom(position))
+            return len(paths) > n
+        assert spin_until(ros_node, got_path, 15.0), planner.output()
+        pts = points_of(paths[-1])
+        assert np.linalg.norm(pts[0] - position) < 0.05 and np.linalg.norm(pts[-1] - goal) < 0.2
+        assert 'active_goal' in planner.output()
+        planner.stop(signal.SIGKILL)               # killed right after publishing
+
+
+def fake_steps(k_steps, cloud_every=4):
+    """A simulator's lockstep publications: per step (stamp, cloud or None, position)."""
+    from sim_pkg.sim.worlds import load_world
+    world = load_world('paper_obstacles')
+    out = []
+    for k in range(k_steps):
+        position = np.array(START) + [0.3 * k, 0.2 * k, 0.0]
+        cloud = world.points_within(position, 10.0, 0.25) if k % cloud_every == 0 else None
+        out.append(((k + 1) * 50_000_000, cloud, position))
+    return out
+
+
+def run_lockstep(ros_node, procs, order):
+    """Feed the planner (use_sim_time, lockstep_sync) the same steps in another order: 'normal'
+    (cloud, odom, sim_status) or 'late_cloud' (odom, sim_status, then the cloud) or 'status_first'
+    (sim_status, odom, cloud). Returns [(stamp, points)] of the planned paths and the acks."""
+    from msgs_pkg.msg import SimStatus
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from ros_processes import spin_until
+    from sensor_msgs.msg import PointCloud2
+    from geometry_msgs.msg import PoseStamped
+    from sim_pkg.ros_io.point_cloud import xyz_to_cloud
+    planner = procs('planner_pkg', 'hlt_planner', params={'use_sim_time': True})
+    paths, status = listen(ros_node)
+    reliable = 100
+    clock_pub = ros_node.create_publisher(Clock, '/clock', reliable)
+    odom_pub = ros_node.create_publisher(Odometry, 'odom', reliable)
+    cloud_pub = ros_node.create_publisher(PointCloud2, 'obstacles', reliable)
+    status_pub = ros_node.create_publisher(SimStatus, 'sim_status', reliable)
+    map_pub = ros_node.create_publisher(PointCloud2, 'map_cloud', latched())
+    goal_pub = ros_node.create_publisher(PoseStamped, 'goal_pose', reliable)
+    wait_matched(ros_node, [odom_pub, cloud_pub, status_pub, map_pub, goal_pub])
+    map_pub.publish(xyz_to_cloud(np.zeros((0, 3)), header()))   # an empty known map: sensing finds all
+    assert spin_until(ros_node, lambda: 'map_cloud:' in planner.output(), 10.0)
+    steps = fake_steps(24)
+    goal_pub.publish(pose([20.0, 15.0, 6.0], ns=steps[2][0]))    # applied at step 3
+    newest_cloud = 0
+    for ns, cloud, position in steps:
+        clock_pub.publish(Clock(clock=stamp(ns)))
+        if cloud is not None:
+            newest_cloud = ns
+        msgs = {'odom': (odom_pub, odom(position, ns)),
+                'status': (status_pub, SimStatus(header=header(ns), obstacles_stamp=stamp(
+                    newest_cloud)))}
+        if cloud is not None:
+            msgs['cloud'] = (cloud_pub, xyz_to_cloud(cloud, header(ns)))
+        sequence = {'normal': ['cloud', 'odom', 'status'],
+                    'late_cloud': ['odom', 'status', 'cloud'],
+                    'status_first': ['status', 'cloud', 'odom']}[order]
+        for name in sequence:
+            if name in msgs:
+                pub, msg = msgs[name]
+                pub.publish(msg)
+                if order != 'normal':
+                    spin_until(ros_node, lambda: False, 0.05)
+
+        def acked(ns=ns):
+            return any(s.step_ack and s.header.stamp == stamp(ns) for s in status)
+        assert spin_until(ros_node, acked, 10.0), planner.output()
+    planner.stop()
+    acks = [s for s in status if s.step_ack]
+    assert [a.header.stamp.nanosec + a.header.stamp.sec * 10 ** 9 for a in acks] == \
+        [ns for ns, _c, _p in steps]
+    return [(p.header.stamp.sec * 10 ** 9 + p.header.stamp.nanosec, points_of(p).round(9))
+            for p in paths], [(a.path_count, a.result) for a in acks], status
+
+
+def test_lockstep_result_does_not_depend_on_message_order(ros_node, procs):
+    runs = {}
+    for order in ('normal', 'late_cloud', 'status_first'):
+        runs[order] = run_lockstep(ros_node, procs, order)
+    paths, acks, status = runs['normal']
+    assert len(paths) >= 2                     # the first plan and a replan on sensed obstacles
+    assert paths[0][0] == 3 * 50_000_000       # the goal is taken up at its stamp's step
+    # every path is announced (path_count) by the step_ack of the step it was planned at
+    for path_stamp, _pts in paths:
+        ack = [s for s in status if s.step_ack and s.header.stamp.sec * 10 ** 9 +
+               s.header.stamp.nanosec == path_stamp][0]
+        assert ack.path_count >= 1
+    for order in ('late_cloud', 'status_first'):
+        other_paths, other_acks, _status = runs[order]
+        assert len(other_paths) == len(paths), order
+        for (s1, p1), (s2, p2) in zip(paths, other_paths):
+            assert s1 == s2 and np.array_equal(p1, p2), order
+        assert other_acks == acks, order
