@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
 """Benchmark A*, Lazy Theta* and HLT* side by side on the simulator's worlds at 0.25 m.
 
-The worlds of sim_pkg are rasterised (2x2x2 samples per voxel) and inflated by d_safe = 1 m,
-as the planner node does; scenarios are seeded random pairs of free voxels at least
+The planning grid is built exactly as the planner node builds it: ``replanner.Replanner`` with
+the node's parameters (d_safe = 1 m, the ground an obstacle) fed the world's surface points at
+0.25 m spacing (the simulator's map_cloud); scenarios are seeded random pairs of free voxels at least
 `--min-distance` apart. There is no published optimum here, so lengths are reported against
 the straight line and against flat Lazy Theta*. Every returned path is re-checked with the
 exact segment test outside the timed region.
 
-    python3 planner_pkg/benchmarks/benchmark_sim_worlds.py --worlds paper_obstacles,forest --scenarios 50
+    python3 planner_pkg/benchmarks/benchmark_sim_worlds.py --worlds paper_obstacles,forest \
+        --scenarios 50
 """
 import argparse
 import json
@@ -27,11 +29,14 @@ from planner_pkg.errors import PlanningError, PlanningTimeoutError  # noqa: E402
 from planner_pkg.grid import OccupancyGrid  # noqa: E402
 from planner_pkg.line_of_sight import BACKEND  # noqa: E402
 from planner_pkg.planner import ALGORITHMS, plan  # noqa: E402
+from planner_pkg.planner_params import PlannerParameters  # noqa: E402
+from planner_pkg.replanner import Replanner  # noqa: E402
 from planner_pkg.segment_check import path_free  # noqa: E402
 from sim_pkg.sim.worlds import load_world  # noqa: E402
 
 
-def scenarios(grid, n, seed, min_distance):
+def scenarios(grid: OccupancyGrid, n: int, seed: int,
+              min_distance: float) -> list[tuple[np.ndarray, np.ndarray]]:
     rng = np.random.default_rng(seed)
     free = np.argwhere(~grid.blocked)
     out = []
@@ -42,8 +47,9 @@ def scenarios(grid, n, seed, min_distance):
     return out
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--worlds', default='paper_obstacles,forest,city')
     ap.add_argument('--resolution', type=float, default=0.25)
     ap.add_argument('--d-safe', type=float, default=1.0)
@@ -58,11 +64,12 @@ def main(argv=None):
     for name in args.worlds.split(','):
         world = load_world(name)
         t = time.perf_counter()
-        raw = OccupancyGrid.from_solids(world.obstacles, world.bounds_min, world.bounds_max,
-                                        args.resolution, subsamples=2)
-        grid = raw.inflate(args.d_safe)
+        replanner = Replanner(PlannerParameters(resolution=args.resolution, d_safe=args.d_safe))
+        replanner.add_map_points(world.surface_points(0.25))
+        grid = replanner.inflated()
         prep = time.perf_counter() - t
-        plan(grid, *scenarios(grid, 1, args.seed + 99, args.min_distance)[0], 'hlt_star')  # warm caches
+        warm = scenarios(grid, 1, args.seed + 99, args.min_distance)[0]
+        plan(grid, *warm, 'hlt_star')  # warm caches
         rows = {alg: [] for alg in ALGORITHMS}
         for start, goal in scenarios(grid, args.scenarios, args.seed, args.min_distance):
             for alg in ALGORITHMS:

@@ -39,13 +39,15 @@ class _Coarse:
         self.strides = strides
         self.offsets = _OFFSETS @ strides
         self.components: list[np.ndarray] = []     # finite components found so far (sorted)
-        self.unbounded = np.zeros(self.free.shape, dtype=bool)   # cells of budget-exceeding fills
+        self.unbounded = np.zeros(self.free.shape, dtype=bool)   # cells of unfinished fills
+        self._mark = np.zeros(self.free.shape, dtype=bool)
 
     def index(self, cell: tuple) -> int:
         return int(((np.asarray(cell) // 2 + 1) * self.strides).sum())
 
-    def component(self, start: int, budget: int) -> Optional[np.ndarray]:
-        """Sorted flat indices of the component of `start`, or None if it exceeds `budget`."""
+    def component(self, start: int, target: int, budget: int) -> Optional[np.ndarray]:
+        """Sorted flat indices of the finite component of `start`; None when the fill exceeds
+        `budget` cells or reaches `target` (then nothing is proven or they are connected)."""
         for comp in self.components:
             i = np.searchsorted(comp, start)
             if i < len(comp) and comp[i] == start:
@@ -55,21 +57,25 @@ class _Coarse:
         frontier = np.array([start])
         visited = [frontier]
         count = 1
-        mark = np.zeros(self.free.shape, dtype=bool)
-        mark[start] = True
+        self._mark[start] = True
+        found = None
         while len(frontier):
             nb = (frontier[:, None] + self.offsets[None, :]).ravel()
-            nb = np.unique(nb[self.free[nb] & ~mark[nb]])
-            mark[nb] = True
+            nb = np.unique(nb[self.free[nb] & ~self._mark[nb]])
+            self._mark[nb] = True
             visited.append(nb)
             count += len(nb)
-            if count > budget:
-                self.unbounded[np.concatenate(visited)] = True
-                return None
+            if count > budget or self._mark[target] or np.any(self.unbounded[nb]):
+                break
             frontier = nb
-        comp = np.sort(np.concatenate(visited))
-        self.components.append(comp)
-        return comp
+        else:
+            found = np.sort(np.concatenate(visited))
+            self.components.append(found)
+        cells = np.concatenate(visited)
+        self._mark[cells] = False
+        if found is None:
+            self.unbounded[cells] = True     # connected to a big component (or to target)
+        return found
 
 
 def separated(grid: OccupancyGrid, start_cell: tuple, goal_cell: tuple,
@@ -81,7 +87,7 @@ def separated(grid: OccupancyGrid, start_cell: tuple, goal_cell: tuple,
         coarse = grid.cache['coarse_components'] = _Coarse(grid)
     s, g = coarse.index(start_cell), coarse.index(goal_cell)
     for name, here, there in (('goal', g, s), ('start', s, g)):
-        comp = coarse.component(here, budget)
+        comp = coarse.component(here, there, budget)
         if comp is not None:
             i = np.searchsorted(comp, there)
             if i >= len(comp) or comp[i] != there:

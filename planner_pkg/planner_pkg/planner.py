@@ -196,7 +196,8 @@ def plan(grid: OccupancyGrid, start_m: np.ndarray, goal_m: np.ndarray,
                                    f'{grid.bounds_min.tolist()} .. {grid.bounds_max.tolist()}')
     s, s_snap = _endpoint_cell(grid, start, snap_radius, StartOccupiedError, 'start')
     g, g_snap = _endpoint_cell(grid, goal, snap_radius, GoalOccupiedError, 'goal')
-    if component_budget > 0 and s != g:
+    if component_budget > 0 and s != g and not visible(get_fine_grid(grid), *(
+            get_fine_grid(grid).node(c) for c in (s, g))):
         walled = separated(grid, s, g, component_budget)
         if walled is not None:
             raise NoPathError(f'no collision-free path from cell {s} to cell {g}: the {walled} '

@@ -245,6 +245,10 @@ class Replanner:
 
         anchors = self._anchors()
         points = self._decode(self._keys)
+        if not len(anchors):                # no start or goal yet: the box of the points
+            if not len(points):
+                raise errors.EmptyMapError('nothing known yet: no points, start or goal')
+            anchors = points
         a_lo, a_hi = aligned(*auto_bounds(anchors, p.bounds_margin, p.ground_z))
         if self.map is not None:            # grow, never shrink, a box in use
             a_lo, a_hi = np.minimum(a_lo, self.map.bounds_min), np.maximum(a_hi,
