@@ -205,7 +205,7 @@ def run_lockstep(ros_node, procs, order):
     map_pub = ros_node.create_publisher(PointCloud2, 'map_cloud', latched())
     goal_pub = ros_node.create_publisher(PoseStamped, 'goal_pose', reliable)
     wait_matched(ros_node, [odom_pub, cloud_pub, status_pub, map_pub, goal_pub])
-    map_pub.publish(xyz_to_cloud(np.zeros((0, 3)), header()))   # an empty known map: sensing finds all
+    map_pub.publish(xyz_to_cloud(np.zeros((0, 3)), header()))   # empty: the sensor finds all
     assert spin_until(ros_node, lambda: 'map_cloud:' in planner.output(), 10.0)
     steps = fake_steps(24)
     goal_pub.publish(pose([20.0, 15.0, 6.0], ns=steps[2][0]))    # applied at step 3

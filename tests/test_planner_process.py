@@ -56,7 +56,8 @@ def test_goal_gives_collision_free_path_within_2_s(ros_node, procs):
     assert np.linalg.norm(pts[-1] - [20.0, 15.0, 6.0]) < 0.2          # to the goal
     # collision-free against the TRUE geometry, densely sampled: clearance close to d_safe
     world = load_world('paper_obstacles')
-    dense = np.vstack([a + np.linspace(0, 1, 200)[:, None] * (b - a) for a, b in zip(pts[:-1], pts[1:])])
+    dense = np.vstack([a + np.linspace(0, 1, 200)[:, None] * (b - a)
+                       for a, b in zip(pts[:-1], pts[1:])])
     assert world.signed_distance(dense).min() > 1.0 - 0.25 * np.sqrt(3)
     straight = np.linalg.norm(pts[-1] - pts[0])
     length = np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1))
@@ -70,7 +71,8 @@ def test_bad_goals_give_a_status_not_a_crash(ros_node, procs):
     from msgs_pkg.msg import PlannerStatus
     from ros_processes import spin_until
     sim, planner, paths, status = start_stack(ros_node, procs, {'snap_radius': 0.0})
-    cases = [([5.0, 3.75, 5.5], 'map', PlannerStatus.GOAL_INVALID),       # within d_safe of the sphere
+    # within d_safe of the sphere; beyond max_extent; NaN; another frame
+    cases = [([5.0, 3.75, 5.5], 'map', PlannerStatus.GOAL_INVALID),
              ([5000.0, 0.0, 3.0], 'map', PlannerStatus.GOAL_INVALID),     # beyond max_extent
              ([float('nan'), 0.0, 3.0], 'map', PlannerStatus.INVALID_INPUT),
              ([10.0, 0.0, 3.0], 'base_link', PlannerStatus.INVALID_INPUT)]

@@ -61,8 +61,12 @@ def default_warframe_dir():
     return HERE.parents[1] / '..' / 'shared' / 'benchmarks' / 'warframe'  # <repo>/../shared/...
 
 
-def pct(values, q):
+def pct(values: list, q: float) -> float:
     return float(np.percentile(values, q)) if len(values) else float('nan')
+
+
+def mean(values: list) -> float:
+    return float(np.mean(values)) if len(values) else float('nan')
 
 
 def run_one(grid, alg, sc, time_limit, params):
@@ -94,10 +98,10 @@ def summarise(rows, alg):
         'time_median_s': pct(times, 50), 'time_p95_s': pct(times, 95),
         'expansions_median': pct([r['expansions'] for r in ok], 50),
         'los_checks_median': pct([r['los_checks'] for r in ok], 50),
-        'len_over_opt_mean': float(np.mean([r['len_over_opt'] for r in ok])) if ok else float('nan'),
+        'len_over_opt_mean': mean([r['len_over_opt'] for r in ok]),
         'len_over_opt_max': float(np.max([r['len_over_opt'] for r in ok])) if ok else float('nan'),
-        'frac_le_opt': float(np.mean([r['len_over_opt'] <= 1 + 1e-9 for r in ok])) if ok else float('nan'),
-        'len_over_straight_mean': float(np.mean([r['len_over_straight'] for r in ok])) if ok else float('nan'),
+        'frac_le_opt': mean([r['len_over_opt'] <= 1 + 1e-9 for r in ok]),
+        'len_over_straight_mean': mean([r['len_over_straight'] for r in ok]),
     }
     if alg == 'a_star':
         out['opt_mismatches'] = sum(abs(r['len_over_opt'] - 1) * r['opt'] > 1e-6 for r in ok)
@@ -119,7 +123,8 @@ def memory_pass(grid, scens, params, time_limit):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--warframe-dir', type=Path, default=default_warframe_dir())
     ap.add_argument('--maps', default='Complex,DA1,BC1')
     ap.add_argument('--scenarios', type=int, default=200)
@@ -167,7 +172,8 @@ def main(argv=None):
                 if o['status'] == 'found':
                     r = o['result']
                     row.update(expansions=r.expansions, los_checks=r.los_checks, length=r.length,
-                               len_over_opt=r.length / sc.length, len_over_straight=r.length / straight,
+                               len_over_opt=r.length / sc.length,
+                               len_over_straight=r.length / straight,
                                valid=valid_path(grid, [tuple(c) for c in r.cells.tolist()]),
                                levels='/'.join(map(str, r.levels_used)))
                 rows.append(row)
@@ -178,7 +184,8 @@ def main(argv=None):
             by_len = sorted(scens, key=lambda sc: sc.length)
             mid = len(by_len) // 2
             lo = max(0, mid - args.memory_scenarios // 2)
-            peaks = memory_pass(grid, by_len[lo:lo + args.memory_scenarios], params, args.time_limit)
+            peaks = memory_pass(grid, by_len[lo:lo + args.memory_scenarios], params,
+                                args.time_limit)
             for alg in algs:
                 ms[alg]['peak_traced_mb'] = peaks[alg]
         # length ratio HLT*/LT* on problems both solved
@@ -225,13 +232,17 @@ def main(argv=None):
 
 def print_table(name, ms, checks):
     hdr = (f"{'algorithm':16} {'med ms':>8} {'p95 ms':>8} {'exp':>8} {'LOS':>7} {'L/opt':>7} "
-           f"{'max':>6} {'<=opt':>6} {'L/str':>6} {'L/LT*':>6} {'peakMB':>7} {'fail':>4} {'t/o':>4} {'bad':>4}")
+           f"{'max':>6} {'<=opt':>6} {'L/str':>6} {'L/LT*':>6} {'peakMB':>7} {'fail':>4} "
+           f"{'t/o':>4} {'bad':>4}")
     print(f"\n{name}\n{hdr}\n{'-' * len(hdr)}")
     for alg, s in ms.items():
         print(f"{alg:16} {s['time_median_s'] * 1e3:8.1f} {s['time_p95_s'] * 1e3:8.1f} "
-              f"{s['expansions_median']:8.0f} {s['los_checks_median']:7.0f} {s['len_over_opt_mean']:7.4f} "
-              f"{s['len_over_opt_max']:6.3f} {s['frac_le_opt']:6.3f} {s['len_over_straight_mean']:6.3f} "
-              f"{s.get('len_over_lt_mean', float('nan')):6.3f} {s.get('peak_traced_mb', float('nan')):7.1f} "
+              f"{s['expansions_median']:8.0f} {s['los_checks_median']:7.0f} "
+              f"{s['len_over_opt_mean']:7.4f} "
+              f"{s['len_over_opt_max']:6.3f} {s['frac_le_opt']:6.3f} "
+              f"{s['len_over_straight_mean']:6.3f} "
+              f"{s.get('len_over_lt_mean', float('nan')):6.3f} "
+              f"{s.get('peak_traced_mb', float('nan')):7.1f} "
               f"{s['errors']:4d} {s['timeouts']:4d} {s['invalid_paths']:4d}")
     if 'a_star' in ms:
         print(f"A* length mismatches vs benchmark optimum: {ms['a_star']['opt_mismatches']}")

@@ -3,7 +3,8 @@
 
 The planning grid is built exactly as the planner node builds it: ``replanner.Replanner`` with
 the node's parameters (d_safe = 1 m, the ground an obstacle) fed the world's surface points at
-0.25 m spacing (the simulator's map_cloud); scenarios are seeded random pairs of free voxels at least
+0.25 m spacing (the simulator's map_cloud); scenarios are seeded random pairs of free voxels at
+least
 `--min-distance` apart. There is no published optimum here, so lengths are reported against
 the straight line and against flat Lazy Theta*. Every returned path is re-checked with the
 exact segment test outside the timed region.
@@ -86,7 +87,7 @@ def main(argv: list[str] | None = None) -> None:
                                   'expansions': r.expansions, 'los': r.los_checks,
                                   'valid': path_free(grid, r.waypoints)})
         lt = rows['lazy_theta_star']
-        print(f'\n{name}: grid {grid.shape} at {args.resolution} m, rasterise + inflate {prep:.2f} s, '
+        print(f'\n{name}: grid {grid.shape} at {args.resolution} m, map + inflate {prep:.2f} s, '
               f'{args.scenarios} scenarios')
         print(f'{"algorithm":18s} {"med ms":>8s} {"p95 ms":>8s} {"exp":>8s} {"LOS":>8s} '
               f'{"L/str":>7s} {"L/LT*":>7s} {"t/o":>4s} {"bad":>4s}')
@@ -107,7 +108,8 @@ def main(argv: list[str] | None = None) -> None:
                 'invalid_paths': sum(not r['valid'] for r in ok)}
             s = summary[alg]
             print(f'{alg:18s} {s["time_median_ms"]:8.1f} {s["time_p95_ms"]:8.1f} '
-                  f'{s["expansions_median"]:8.0f} {s["los_median"]:8.0f} {s["len_over_straight_mean"]:7.4f} '
+                  f'{s["expansions_median"]:8.0f} {s["los_median"]:8.0f} '
+                  f'{s["len_over_straight_mean"]:7.4f} '
                   f'{s["len_over_lt_mean"]:7.4f} {s["timeouts"]:4d} {s["invalid_paths"]:4d}')
         a, h = summary['a_star']['time_median_ms'], summary['hlt_star']['time_median_ms']
         print(f'HLT* speed-up: vs A* {a / h:.1f}x, vs Lazy Theta* '

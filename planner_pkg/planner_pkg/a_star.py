@@ -7,25 +7,29 @@ The octile-3D heuristic is the exact obstacle-free cost, hence consistent: the f
 expansion of the goal is optimal.  Ties on f go to the node with the larger g (smaller
 h), which keeps the search close to the goal direction in open space.
 """
+from __future__ import annotations
+
+from typing import Optional
 import heapq
 import math
 import time
 from itertools import compress
 
 from planner_pkg.search_common import SearchResult, reconstruct
-from planner_pkg.search_grid import SQRT2, SQRT3, allowed
+from planner_pkg.search_grid import SQRT2, SQRT3, SearchGrid, allowed
 
 _C2 = SQRT2 - 1.0
 _C3 = SQRT3 - SQRT2
 
 
-def octile(dx, dy, dz):
+def octile(dx: int, dy: int, dz: int) -> float:
     """Obstacle-free 26-neighbour distance (cells) for an offset (|dx|, |dy|, |dz|)."""
     a, b, c = sorted((abs(dx), abs(dy), abs(dz)), reverse=True)
     return a + _C2 * b + _C3 * c
 
 
-def a_star(grid, start, goal, time_limit=None):
+def a_star(grid: SearchGrid, start: int, goal: int,
+           time_limit: Optional[float] = None) -> SearchResult:
     """A* on a SearchGrid from flat node ``start`` to ``goal``; returns a SearchResult."""
     blk = grid.blk
     offs = grid.offsets

@@ -13,6 +13,9 @@ and rows are processed in chunks to bound the temporaries.
 Units: cells.  Values are squared distances between cell centres (integers, exact in
 float32 below 2**24).  ``grid.py`` converts to metres.
 """
+from __future__ import annotations
+
+from typing import Optional
 import numpy as np
 
 #: Stand-in for +inf that keeps the parabola-intersection arithmetic finite.
@@ -104,7 +107,7 @@ def _parabola_pass(cols, max_sq):
     return out
 
 
-def squared_edt(mask, max_sq=None):
+def squared_edt(mask: np.ndarray, max_sq: Optional[float] = None) -> np.ndarray:
     """Squared Euclidean distance (cells^2) from each cell centre to the nearest True cell centre.
 
     True cells get 0.  Without any True cell every value is BIG (treat ``>= BIG/2`` as

@@ -15,6 +15,9 @@ Conventions (used by every other module):
 Grids are treated as immutable (arrays are made read-only): derived data that planners
 cache on a grid (padded search arrays, the HLT* hierarchy) therefore stays valid.
 """
+from __future__ import annotations
+
+from typing import Callable, Iterable, Optional
 import numpy as np
 
 from planner_pkg.edt import BIG, squared_edt
@@ -63,8 +66,9 @@ def _sample_cells(fn, bmin, res, lo, hi, subsamples, chunk_points):
 class OccupancyGrid:
     """Boolean voxel grid with metric placement; see the module docstring for conventions."""
 
-    def __init__(self, occupied, origin=(0.0, 0.0, 0.0), resolution=1.0, known=None,
-                 unknown_is_occupied=False):
+    def __init__(self, occupied: np.ndarray, origin: tuple = (0.0, 0.0, 0.0),
+                 resolution: float = 1.0, known: Optional[np.ndarray] = None,
+                 unknown_is_occupied: bool = False) -> None:
         occ = np.array(occupied, dtype=bool, copy=True)
         if occ.ndim != 3:
             raise InvalidInputError(f'occupied must be 3D, got shape {occ.shape}')
@@ -98,16 +102,16 @@ class OccupancyGrid:
 
     # -- geometry ---------------------------------------------------------------------
     @property
-    def bounds_min(self):
+    def bounds_min(self) -> np.ndarray:
         """Minimum corner of the grid box (m, map frame)."""
         return self.origin.copy()
 
     @property
-    def bounds_max(self):
+    def bounds_max(self) -> np.ndarray:
         """Maximum corner of the grid box (m, map frame)."""
         return self.origin + np.array(self.shape) * self.resolution
 
-    def world_to_cell(self, points):
+    def world_to_cell(self, points: np.ndarray) -> np.ndarray:
         """Cell indices (N, 3) int64 of points (N, 3) m; points on the max face go to the last cell.
 
         No bounds check: use ``contains_points`` first.
@@ -118,26 +122,24 @@ class OccupancyGrid:
         on_max = (idx == np.array(self.shape)) & (p <= self.bounds_max)
         return np.where(on_max, idx - 1, idx)
 
-    def cell_to_world(self, cells):
+    def cell_to_world(self, cells: np.ndarray) -> np.ndarray:
         """Centres (N, 3) m of cells (N, 3)."""
         return self.origin + (np.asarray(cells, dtype=np.float64) + 0.5) * self.resolution
 
-    def contains_points(self, points):
+    def contains_points(self, points: np.ndarray) -> np.ndarray:
         """True where a point (N, 3) m lies in the closed grid box."""
         p = np.asarray(points, dtype=np.float64)
         return np.all((p >= self.origin) & (p <= self.bounds_max), axis=-1)
 
-    def in_bounds(self, cells):
+    def in_bounds(self, cells: np.ndarray) -> np.ndarray:
         c = np.asarray(cells)
         return np.all((c >= 0) & (c < np.array(self.shape)), axis=-1)
 
-    def is_blocked_cell(self, cell):
-        return bool(self.blocked[tuple(int(c) for c in cell)])
-
     # -- constructors -----------------------------------------------------------------
     @classmethod
-    def from_points(cls, points, bounds_min, bounds_max, resolution, sensor_origin=None,
-                    unknown_is_occupied=False):
+    def from_points(cls, points: np.ndarray, bounds_min: np.ndarray, bounds_max: np.ndarray,
+                    resolution: float, sensor_origin: Optional[np.ndarray] = None,
+                    unknown_is_occupied: bool = False) -> OccupancyGrid:
         """Grid whose occupied cells are those containing at least one point.
 
         ``points`` (N, 3) m, map frame -- e.g. a PointCloud2 of obstacle surfaces; points
@@ -175,8 +177,9 @@ class OccupancyGrid:
         return cls(occ, bmin, res, known=known, unknown_is_occupied=unknown_is_occupied)
 
     @classmethod
-    def from_occupancy_fn(cls, fn, bounds_min, bounds_max, resolution, subsamples=1,
-                          chunk_points=1 << 20):
+    def from_occupancy_fn(cls, fn: Callable[[np.ndarray], np.ndarray], bounds_min: np.ndarray,
+                          bounds_max: np.ndarray, resolution: float, subsamples: int = 1,
+                          chunk_points: int = 1 << 20) -> OccupancyGrid:
         """Grid from ``fn(points (N, 3) m) -> bool (N,)`` (e.g. ``World.is_occupied``).
 
         Each cell is sampled at ``subsamples**3`` evenly spaced points (cell centres for
@@ -189,8 +192,9 @@ class OccupancyGrid:
         return cls(occ, bmin, res)
 
     @classmethod
-    def from_solids(cls, solids, bounds_min, bounds_max, resolution, subsamples=1,
-                    chunk_points=1 << 20):
+    def from_solids(cls, solids: Iterable, bounds_min: np.ndarray, bounds_max: np.ndarray,
+                    resolution: float, subsamples: int = 1,
+                    chunk_points: int = 1 << 20) -> OccupancyGrid:
         """The grid ``from_occupancy_fn`` gives for the union of ``solids``, sampling only the
         cells that overlap each solid's bounding box (a world's cells are mostly free).
 
@@ -212,20 +216,21 @@ class OccupancyGrid:
         return cls(occ, bmin, res)
 
     # -- derived grids ----------------------------------------------------------------
-    def squared_distance_cells(self, max_cells=None):
+    def squared_distance_cells(self, max_cells: Optional[float] = None) -> np.ndarray:
         """Squared distance (cells^2) from each cell centre to the nearest blocked cell centre."""
         max_sq = None if max_cells is None else float(max_cells) ** 2 + 1e-6
         return squared_edt(self.blocked, max_sq=max_sq)
 
-    def distance_to_obstacle(self):
+    def distance_to_obstacle(self) -> np.ndarray:
         """Distance (m) from each cell centre to the nearest blocked cell centre (inf if none)."""
         d2 = self.squared_distance_cells().astype(np.float64)
         d = np.sqrt(d2) * self.resolution
         d[d2 >= BIG / 2] = np.inf
         return d
 
-    def inflate(self, d_safe):
-        """New grid where a cell is blocked iff its centre is within ``d_safe`` m of a blocked cell's centre.
+    def inflate(self, d_safe: float) -> OccupancyGrid:
+        """New grid: a cell is blocked iff its centre is within ``d_safe`` m of a blocked cell's
+        centre.
 
         Precisely: cell c is blocked after inflation iff there is a blocked cell o with
         ``||centre(c) - centre(o)||_2 <= d_safe`` (1e-9 cell tolerance, so a radius of

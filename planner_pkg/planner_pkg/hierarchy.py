@@ -25,11 +25,14 @@ per node; fast scalar reads from Python).  Cost ~ 50 N / K**2 element operations
 N / K**3 * 4 bytes for N fine cells; built once per (grid, cluster_size, level), on first
 use, and cached on the grid.
 """
+from __future__ import annotations
+
 import time
 from array import array
 
 import numpy as np
 
+from planner_pkg.grid import OccupancyGrid
 from planner_pkg.line_of_sight import supercover
 from planner_pkg.search_grid import MOVES
 
@@ -101,18 +104,18 @@ class LatticeLevel:
                       for o, (dx, dy, dz) in zip(self.offsets, MOVES)]
         self.build_time = time.perf_counter() - t0
 
-    def node(self, c):
+    def node(self, c: tuple) -> int:
         """Node id of lattice cell c (level coordinates)."""
         return (int(c[0]) + 1) * self.sx + (int(c[1]) + 1) * self.sy + int(c[2]) + 1
 
-    def fine_of(self, n):
+    def fine_of(self, n: int) -> tuple:
         """Representative fine cell (tuple) of node n."""
         x, r = divmod(n, self.sx)
         y, z = divmod(r, self.sy)
         K = self.K
         return ((x - 1) * K, (y - 1) * K, (z - 1) * K)
 
-    def is_free(self, c):
+    def is_free(self, c: tuple) -> bool:
         return all(0 <= c[i] < self.shape[i] for i in range(3)) and bool(self.free[tuple(c)])
 
 
@@ -132,7 +135,7 @@ class Hierarchy:
         self._blocked = blocked
         self.lattice = {}  # level -> LatticeLevel, filled on demand
 
-    def level(self, lvl):
+    def level(self, lvl: int) -> LatticeLevel:
         lv = self.lattice.get(lvl)
         if lv is None:
             if not 1 <= lvl <= self.levels:
@@ -140,22 +143,23 @@ class Hierarchy:
             lv = self.lattice[lvl] = LatticeLevel(self._blocked, self.cluster_size ** lvl)
         return lv
 
-    def build_all(self):
+    def build_all(self) -> None:
         for lvl in range(1, self.levels + 1):
             self.level(lvl)
         return self
 
     @property
-    def build_time(self):
+    def build_time(self) -> float:
         """Seconds spent building the levels built so far."""
         return sum(lv.build_time for lv in self.lattice.values())
 
-    def spacing(self, lvl):
+    def spacing(self, lvl: int) -> int:
         return self.cluster_size ** lvl
 
 
-def get_hierarchy(grid, cluster_size=2, levels=3):
-    """The Hierarchy of ``grid.blocked`` for these parameters, created once and cached on the grid."""
+def get_hierarchy(grid: OccupancyGrid, cluster_size: int = 2, levels: int = 3) -> Hierarchy:
+    """The Hierarchy of ``grid.blocked`` for these parameters, created once and cached on the
+    grid."""
     key = ('hierarchy', int(cluster_size), int(levels))
     h = grid.cache.get(key)
     if h is None:

@@ -144,7 +144,7 @@ class HltPlannerNode(Node):
         goal = self._goal_of(msg, 'active_goal')
         if goal is not None:
             self.own_goal = True
-            self.get_logger().info(f'adopting the controller\'s active_goal '
+            self.get_logger().info(f"adopting the controller's active_goal "
                                    f'{np.round(goal, 3).tolist()}; planning from the odometry')
             self._take_goal(stamp_ns(msg.header.stamp), goal)
 

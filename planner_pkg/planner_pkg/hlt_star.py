@@ -28,9 +28,9 @@ Query (start s, goal g: fine cells)
 3. Optional refinement (``refine_levels``, off by default): Lazy Theta* again on finer
    levels (0 = fine grid), restricted to a corridor -- the coarser cells the current
    path passes through, dilated by ``corridor_radius``.  A refinement that fails or is
-   longer is discarded (the current path is valid), so no widening is needed.  Measured
-   on Complex and DA1 (refining level 1, 200 scenarios): mean length / Lazy Theta* 0.14 %
-   and 0.31 % lower for 75-140 % more median time, hence off by default.
+   longer is discarded (the current path is valid), so no widening is needed.  Off by
+   default: on the benchmark maps it shortens paths very little for much more time
+   (planner_pkg/README.md).
 4. Smoothing on the fine grid: ``prune`` (line-of-sight shortcuts over the waypoints,
    removes redundant ones), then ``tauten`` (moves every bend onto the obstacle it wraps:
    bisection towards the chord, then a 26-direction pattern search), accepting only
@@ -48,12 +48,16 @@ Guarantees
 - Near-optimal, not optimal: the route is chosen at a coarse level, and bends are placed
   on fine cell centres by local smoothing.  Measured: benchmarks/benchmark_planners.py.
 """
+from __future__ import annotations
+
+from typing import Optional
 import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from planner_pkg.grid import OccupancyGrid
 from planner_pkg.hierarchy import get_hierarchy
 from planner_pkg.lattice_search import escape_to_lattice, lattice_lazy_theta_star
 from planner_pkg.lazy_theta_star import lazy_theta_star
@@ -152,7 +156,7 @@ def _lattice_route(level, fine, start, goal, weight, time_limit, budget):
     return r, path
 
 
-def get_fine_grid(grid):
+def get_fine_grid(grid: OccupancyGrid) -> SearchGrid:
     """Padded fine SearchGrid of an OccupancyGrid's blocked mask (cached on the grid)."""
     sg = grid.cache.get('search_grid')
     if sg is None:
@@ -161,7 +165,8 @@ def get_fine_grid(grid):
     return sg
 
 
-def hlt_star(grid, start, goal, params=None, time_limit=None, **overrides):
+def hlt_star(grid: OccupancyGrid, start: tuple, goal: tuple, params: Optional[HLTParams] = None,
+             time_limit: Optional[float] = None, **overrides) -> SearchResult:
     """HLT* from fine cell ``start`` to ``goal`` (int 3-tuples) on an OccupancyGrid.
 
     Returns a SearchResult: ``path`` = fine cells (start, turning points, goal), ``cost``
@@ -214,7 +219,8 @@ def hlt_star(grid, start, goal, params=None, time_limit=None, **overrides):
             extra['flat_search'] = True
             r = lazy_theta_star(fine, fine.node(start), fine.node(goal), time_limit=remaining(),
                                 heuristic_weight=p.flat_weight,
-                                max_expansions=None if path is None else min(budget, p.max_flat_budget))
+                                max_expansions=(None if path is None
+                                                else min(budget, p.max_flat_budget)))
             new_path = None if r.path is None else [fine.cell(n) for n in r.path]
         expansions += r.expansions
         los_checks += r.los_checks
@@ -235,7 +241,8 @@ def hlt_star(grid, start, goal, params=None, time_limit=None, **overrides):
         # is one budgeted flat search (the last entry of ``levels``), not the next level.
         i = len(levels) - 1
     if path is None:
-        return SearchResult(status='no_path', expansions=expansions, los_checks=los_checks + los.checks,
+        return SearchResult(status='no_path', expansions=expansions,
+                            los_checks=los_checks + los.checks,
                             extra=extra)
     extra['top_level'] = top
     extra['levels_used'].append(top)
@@ -278,4 +285,5 @@ def hlt_star(grid, start, goal, params=None, time_limit=None, **overrides):
         path = tauten(los, path, passes=p.tauten_passes, steps=tuple(p.tauten_steps),
                       max_tries=p.tauten_tries)
     extra['t_smooth'] = time.perf_counter() - t_phase
-    return SearchResult(path, path_length(path), 'found', expansions, los_checks + los.checks, extra)
+    return SearchResult(path, path_length(path), 'found', expansions, los_checks + los.checks,
+                        extra)

@@ -13,13 +13,18 @@ refinement corridor); ``weight`` > 1 inflates the heuristic (fewer
 expansions, slightly longer paths); ``max_expansions`` bounds the work of a level that
 may fail (HLT* then drops to a finer level).
 """
+from __future__ import annotations
+
+from typing import Optional
 import heapq
 import math
 import time
 from itertools import compress
 
+from planner_pkg.hierarchy import LatticeLevel
 from planner_pkg.line_of_sight import make_visible_fn
 from planner_pkg.search_common import SearchResult
+from planner_pkg.search_grid import SearchGrid
 
 START = -1
 GOAL = -2
@@ -55,8 +60,10 @@ def _cube_points(level, p, ring=1):
     return out
 
 
-def lattice_lazy_theta_star(level, fine, start, goal, corridor=None, weight=1.0,
-                            time_limit=None, max_expansions=None):
+def lattice_lazy_theta_star(level: LatticeLevel, fine: SearchGrid, start: tuple, goal: tuple,
+                            corridor: Optional[set] = None, weight: float = 1.0,
+                            time_limit: Optional[float] = None,
+                            max_expansions: Optional[int] = None) -> SearchResult:
     """Lazy Theta* from fine cell ``start`` to fine cell ``goal`` (tuples) over ``level``.
 
     ``fine`` is the fine SearchGrid (offset 0).  ``corridor`` is ``(keys, size)``: a set
@@ -91,9 +98,10 @@ def lattice_lazy_theta_star(level, fine, start, goal, corridor=None, weight=1.0,
         out = {}
         for ring in (1, 2):
             for c in _cube_points(level, p, ring):
-                if corridor_only and corridor is not None and \
-                        ((((c[0] * K // ak) << 20) + c[1] * K // ak) << 20) + c[2] * K // ak not in cset:
-                    continue
+                if corridor_only and corridor is not None:
+                    key = ((((c[0] * K // ak) << 20) + c[1] * K // ak) << 20) + c[2] * K // ak
+                    if key not in cset:
+                        continue
                 f = (c[0] * K, c[1] * K, c[2] * K)
                 los_checks += 1
                 if fine_visible(p[0], p[1], p[2], f[0], f[1], f[2]):
@@ -118,7 +126,8 @@ def lattice_lazy_theta_star(level, fine, start, goal, corridor=None, weight=1.0,
         f = level.fine_of(n)
         g[n] = d
         parent[n] = START
-        heappush(heap, (d + w * sqrt((f[0] - gx) ** 2 + (f[1] - gy) ** 2 + (f[2] - gz) ** 2), -d, n))
+        h = sqrt((f[0] - gx) ** 2 + (f[1] - gy) ** 2 + (f[2] - gz) ** 2)
+        heappush(heap, (d + w * h, -d, n))
     expansions = 0
     while heap:
         _, _, u = heappop(heap)
@@ -194,7 +203,8 @@ def lattice_lazy_theta_star(level, fine, start, goal, corridor=None, weight=1.0,
             nz = z + dz
             ng = gp + sqrt((nx - px) ** 2 + (ny - py) ** 2 + (nz - pz) ** 2)
             if ng < g.get(n, inf):
-                if corridor is not None and ((((nx // ak) << 20) + ny // ak) << 20) + nz // ak not in cset:
+                if corridor is not None and (
+                        (((nx // ak) << 20) + ny // ak) << 20) + nz // ak not in cset:
                     continue
                 g[n] = ng
                 parent[n] = p
@@ -210,7 +220,8 @@ def lattice_lazy_theta_star(level, fine, start, goal, corridor=None, weight=1.0,
     return SearchResult(expansions=expansions, los_checks=los_checks)
 
 
-def escape_to_lattice(level, fine, p, max_expansions=2000):
+def escape_to_lattice(level: LatticeLevel, fine: SearchGrid, p: tuple,
+                      max_expansions: int = 2000) -> Optional[list]:
     """Fine path (list of fine cells, p first) to the nearest lattice point of ``level``
     that has at least one allowed lattice move, by Dijkstra on the fine grid (26
     neighbours, no corner cutting); None if none within ``max_expansions``.

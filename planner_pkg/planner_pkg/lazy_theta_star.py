@@ -13,6 +13,9 @@ test of ``line_of_sight`` (which makes the two rules identical for neighbours), 
 parent edge of the returned path is collision-free.  Costs and the heuristic are
 Euclidean (cells); the heuristic is consistent for any-angle paths.
 """
+from __future__ import annotations
+
+from typing import Optional
 import heapq
 import math
 import time
@@ -20,10 +23,12 @@ from itertools import compress
 
 from planner_pkg.line_of_sight import make_visible_fn
 from planner_pkg.search_common import SearchResult, reconstruct
-from planner_pkg.search_grid import allowed
+from planner_pkg.search_grid import SearchGrid, allowed
 
 
-def lazy_theta_star(grid, start, goal, time_limit=None, heuristic_weight=1.0, max_expansions=None):
+def lazy_theta_star(grid: SearchGrid, start: int, goal: int, time_limit: Optional[float] = None,
+                    heuristic_weight: float = 1.0,
+                    max_expansions: Optional[int] = None) -> SearchResult:
     """Lazy Theta* on a SearchGrid from flat node ``start`` to ``goal``; returns a SearchResult.
 
     ``path`` holds only the turning points (each consecutive pair has line of sight).

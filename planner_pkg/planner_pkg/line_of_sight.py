@@ -17,16 +17,21 @@ edge (corner), and the ones the walk skips are checked explicitly.
 Implementations of the same walk: a scalar integer stepper (fast for short segments,
 no numpy call overhead), a numpy one (argsort of the crossing keys + cumulative sum of
 flat-index steps; fast for long segments), and an optional compiled copy of the scalar
-stepper (``_los.c``, built as the extension ``planner_pkg._los``; 6-18x faster per call,
-for segments of up to 4-64 cells per axis on Complex, the gain growing with length).  All run
+stepper (``_los.c``, built as the extension ``planner_pkg._los``; faster per call, the
+gain growing with the segment length: planner_pkg/README.md).  All run
 on a ``SearchGrid`` (padded flat bytes), with flat node indices or padded coordinates.
 ``make_visible_fn`` returns the fastest one available; the pure-Python pair is the
 reference, and setting the environment variable ``PLANNER_PKG_PURE_PYTHON=1`` before the
 import disables the compiled kernel (for comparisons).
 """
+from __future__ import annotations
+
 import os
+from typing import Callable
 
 import numpy as np
+
+from planner_pkg.search_grid import SearchGrid
 
 try:  # optional compiled kernel (see module docstring)
     from planner_pkg._los import visible as _visible_c
@@ -177,7 +182,7 @@ def _visible_numpy(arr, sx, sy, x0, y0, z0, x1, y1, z1):
     return extra is None or not arr[extra].any()
 
 
-def make_visible_fn(grid, padded=True):
+def make_visible_fn(grid: SearchGrid, padded: bool = True) -> Callable[..., bool]:
     """Fastest available ``vis(x0, y0, z0, x1, y1, z1) -> bool`` bound to a SearchGrid.
 
     Coordinates are padded local ones (``padded=True``) or unpadded cells (adds 1).
@@ -200,7 +205,7 @@ def make_visible_fn(grid, padded=True):
     return vis
 
 
-def visible(grid, n0, n1):
+def visible(grid: SearchGrid, n0: int, n1: int) -> bool:
     """Line of sight between two flat nodes of a SearchGrid (for one-off checks; searches
     bind ``make_visible_fn`` once)."""
     sx = grid.sx
@@ -212,7 +217,7 @@ def visible(grid, n0, n1):
     return make_visible_fn(grid)(x0, y0, z0, x1, y1, z1)
 
 
-def supercover(c0, c1):
+def supercover(c0: tuple, c1: tuple) -> list:
     """All voxels (K, 3) int64 touched by the segment between the centres of cells c0 and c1.
 
     Same exact walk as the visibility test, on 3D integer coordinates; includes both end

@@ -13,13 +13,15 @@ change is applied only after the new segments were checked, so a valid path stay
 
 Points are fine cells as int tuples (unpadded), costs in cells.
 """
+from __future__ import annotations
+
 import math
 
 from planner_pkg.line_of_sight import make_visible_fn
 from planner_pkg.search_grid import MOVES
 
 
-def path_length(points):
+def path_length(points: list) -> float:
     """Sum of Euclidean segment lengths of a point sequence (same unit as the points)."""
     return sum(math.dist(a, b) for a, b in zip(points, points[1:]))
 
@@ -28,8 +30,7 @@ class FineLOS:
     """Line of sight and free tests on unpadded fine cells of a SearchGrid, counting checks.
 
     Results are memoised per segment for the lifetime of the object (one query): smoothing
-    re-asks over a third of its segments (37 % of the calls on Complex and DA1: later passes,
-    shared endpoints).
+    asks for many segments more than once (later passes, shared endpoints).
     """
 
     def __init__(self, fine):
@@ -38,7 +39,7 @@ class FineLOS:
         self._memo = {}
         self._vis = make_visible_fn(fine, padded=False)
 
-    def visible(self, a, b):
+    def visible(self, a: tuple, b: tuple) -> bool:
         key = (a, b)
         v = self._memo.get(key)
         if v is not None:
@@ -48,14 +49,14 @@ class FineLOS:
         self._memo[key] = self._memo[(b, a)] = v
         return v
 
-    def free(self, q):
+    def free(self, q: tuple) -> bool:
         f = self.fine
         if not (0 <= q[0] < f.shape[0] and 0 <= q[1] < f.shape[1] and 0 <= q[2] < f.shape[2]):
             return False
         return not f.blk[(q[0] + 1) * f.sx + (q[1] + 1) * f.sy + q[2] + 1]
 
 
-def prune(los, points):
+def prune(los: FineLOS, points: list) -> list:
     """Greedy farthest-visible shortcutting; keeps the first and last point."""
     pts = list(points)
     if len(pts) <= 2:
@@ -118,7 +119,8 @@ def _pattern(los, a, c, b, cost, steps, max_tries):
     return c, cost
 
 
-def tauten(los, points, passes=3, slide_iters=5, steps=(4, 2, 1), max_tries=8):
+def tauten(los: FineLOS, points: list, passes: int = 3, slide_iters: int = 5,
+           steps: tuple = (4, 2, 1), max_tries: int = 8) -> list:
     """Shorten a valid path by moving its turning points (see module docstring).
 
     A bend is revisited in a later pass only if it or a neighbour moved in the previous

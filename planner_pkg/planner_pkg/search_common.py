@@ -1,4 +1,6 @@
 """Small pieces shared by the grid searches (result record, path reconstruction)."""
+from __future__ import annotations
+
 from dataclasses import dataclass, field
 
 
@@ -17,11 +19,11 @@ class SearchResult:
     extra: dict = field(default_factory=dict)
 
     @property
-    def found(self):
+    def found(self) -> bool:
         return self.path is not None
 
 
-def reconstruct(parent, start, goal):
+def reconstruct(parent: dict, start: int, goal: int) -> list:
     """Follow parent pointers from goal back to start; returns the node list start..goal."""
     path = [goal]
     n = goal

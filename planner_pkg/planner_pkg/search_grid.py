@@ -8,6 +8,8 @@ coordinates* ``(x, y, z) = cell - offset + 1``; ``offset`` is the global cell in
 the grid's own level) of local cell (0, 0, 0), so sub-grids (corridors) and full grids
 share one code path.
 """
+from __future__ import annotations
+
 import numpy as np
 
 # 26-neighbourhood in a fixed order: 6 faces, 12 edges (2D diagonals), 8 corners (3D).
@@ -98,18 +100,18 @@ class SearchGrid:
         self.moves = [(o, c, d[0], d[1], d[2]) for o, c, d in zip(self.offsets, MOVE_COST, MOVES)]
 
     # -- index arithmetic (local padded coordinates) -------------------------------
-    def node(self, cell):
+    def node(self, cell: tuple) -> int:
         """Flat node of a *global* cell index (at this grid's level)."""
         return ((int(cell[0]) - self.offset[0] + 1) * self.sx
                 + (int(cell[1]) - self.offset[1] + 1) * self.sy
                 + (int(cell[2]) - self.offset[2] + 1))
 
-    def cell(self, n):
+    def cell(self, n: int) -> tuple:
         """Global cell index (tuple of ints) of a flat node."""
         x, r = divmod(n, self.sx)
         y, z = divmod(r, self.sy)
         return (x - 1 + self.offset[0], y - 1 + self.offset[1], z - 1 + self.offset[2])
 
-    def allowed_moves(self, n):
+    def allowed_moves(self, n: int) -> list:
         """The 26 booleans 'move i (see MOVES) from node n is allowed' (no corner cutting)."""
         return allowed(self.blk, n, self.offsets)

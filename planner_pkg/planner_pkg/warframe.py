@@ -1,4 +1,7 @@
 """Reader of Moving AI ``.3dscen`` scenario files (Warframe 3D voxel benchmark)."""
+from __future__ import annotations
+
+from pathlib import Path
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,7 +17,7 @@ class Scenario:
     ratio: float
 
 
-def load_scenarios(path):
+def load_scenarios(path: str | Path) -> list[Scenario]:
     """All scenarios of a ``.3dscen`` file, in file order (index = 0-based problem number)."""
     with open(path) as f:
         lines = f.read().split('\n')
@@ -24,12 +27,14 @@ def load_scenarios(path):
         if len(parts) < 8:
             continue
         v = [int(p) for p in parts[:6]]
-        out.append(Scenario(len(out), tuple(v[:3]), tuple(v[3:6]), float(parts[6]), float(parts[7])))
+        out.append(Scenario(len(out), tuple(v[:3]), tuple(v[3:6]), float(parts[6]),
+                            float(parts[7])))
     return out
 
 
-def sample_scenarios(scenarios, n, seed):
-    """``n`` distinct scenarios drawn uniformly with ``numpy.random.default_rng(seed)``, sorted by index."""
+def sample_scenarios(scenarios: list[Scenario], n: int, seed: int) -> list[Scenario]:
+    """``n`` distinct scenarios drawn uniformly with ``numpy.random.default_rng(seed)``, sorted
+    by index."""
     rng = np.random.default_rng(seed)
     idx = rng.choice(len(scenarios), size=min(n, len(scenarios)), replace=False)
     return [scenarios[i] for i in sorted(idx)]

@@ -60,7 +60,8 @@ def test_snapping(grid):
     assert r.start_snapped and not r.goal_snapped and not r.start_exact
     # the nearest free cell centres are just outside the face x = 4.0 m (4 ties in y, z)
     assert r.waypoints[0][0] == 3.75
-    assert np.linalg.norm(r.waypoints[0] - inside) == pytest.approx(np.sqrt(0.55 ** 2 + 2 * 0.25 ** 2))
+    expected = np.sqrt(0.55 ** 2 + 2 * 0.25 ** 2)
+    assert np.linalg.norm(r.waypoints[0] - inside) == pytest.approx(expected)
     with pytest.raises(StartOccupiedError):
         plan(grid, (5.0, 5.0, 2.0), (1, 1, 1), snap_radius=0.5)  # pillar centre: too far
     r = plan(grid, (1, 1, 1), (5.0, 5.0, 2.0), snap_radius=2.0)
