@@ -20,6 +20,7 @@ from mpc_pkg.nmpc import NmpcResult, aligned_yaw, nearest_points
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 from mpc_pkg.ocp import DIST_EPS, N_SOFT_BOX, NX, SLACK_MAX, Ocp
 from sim_pkg.model.quadrotor_model import QuadrotorParams, casadi_backend, rk4_step
+from sim_pkg.model.state import POSITION, PSI, RATES, VELOCITY
 
 IPOPT_QUIET = {'ipopt.print_level': 0, 'ipopt.sb': 'yes', 'print_time': False}
 
@@ -53,7 +54,7 @@ class IpoptBaseline:
         start = time.perf_counter()
         ocp, lay = self.ocp, self.ocp.layout
         x_ref = np.array(x_ref, dtype=float)
-        x_ref[:, 8] = aligned_yaw(x_ref[:, 8], x0[8])
+        x_ref[:, PSI] = aligned_yaw(x_ref[:, PSI], x0[PSI])
         p = lay.pack_parameters(x_ref, nearest_points(x0[:3], obstacles, self.config.n_obstacles))
         w0 = np.zeros(lay.size)
         w0[lay.x_index] = x0
@@ -116,13 +117,13 @@ class DoMpcBaseline:
         mpc.bounds['upper', '_u', 'du'] = c.du_max * np.ones((4, 1))
         mpc.bounds['lower', '_u', 's'] = np.zeros((ns, 1))
         mpc.bounds['upper', '_u', 's'] = SLACK_MAX * np.ones((ns, 1))
-        err = x_next[0:3] - x_ref_next[0:3]
+        err = x_next[POSITION] - x_ref_next[POSITION]
         for i, (name, value, bound) in enumerate((('err', err, c.tracking_error_max),
-                                                  ('v', x_next[3:6], c.v_max),
-                                                  ('w', x_next[9:12], c.omega_max))):
+                                                  ('v', x_next[VELOCITY], c.v_max),
+                                                  ('w', x_next[RATES], c.omega_max))):
             mpc.set_nl_cons(f'{name}_hi', value - s[3 * i:3 * i + 3], ub=bound)
             mpc.set_nl_cons(f'{name}_lo', -value - s[3 * i:3 * i + 3], ub=bound)
-        dist = ca.vertcat(*[ca.sqrt(ca.sumsqr(x_next[0:3] - obs[3 * j:3 * j + 3]) + DIST_EPS)
+        dist = ca.vertcat(*[ca.sqrt(ca.sumsqr(x_next[POSITION] - obs[3 * j:3 * j + 3]) + DIST_EPS)
                             for j in range(k)])
         mpc.set_nl_cons('obstacles', c.d_safe - dist - s[N_SOFT_BOX:], ub=0.0)
         self._tvp = mpc.get_tvp_template()
@@ -154,7 +155,7 @@ class DoMpcBaseline:
     def solve(self, x0, x_ref, obstacles) -> NmpcResult:
         start = time.perf_counter()
         x_ref = np.array(x_ref, dtype=float)
-        x_ref[:, 8] = aligned_yaw(x_ref[:, 8], x0[8])
+        x_ref[:, PSI] = aligned_yaw(x_ref[:, PSI], x0[PSI])
         self._fill_tvp(x_ref, nearest_points(x0[:3], obstacles, self.config.n_obstacles))
         if not self._started:
             self.mpc.x0 = x0

@@ -34,6 +34,7 @@ from baselines import DoMpcBaseline, IpoptBaseline  # noqa: E402
 import nmpc_scenarios as sc  # noqa: E402
 from mpc_pkg.nmpc import NmpcController  # noqa: E402
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus  # noqa: E402
+from sim_pkg.model.state import RATES, VELOCITY
 
 SETUPS = {
     # the default (NmpcConfig()): compiled, HPIPM driver with warm-started multipliers, up to
@@ -61,8 +62,8 @@ def violations(log) -> int:
     c = CONFIG
     x, e = log.x[1:], log.tracking_error[1:]
     bad = (np.any(np.abs(log.du) > c.du_max + TOL, axis=1)
-           | np.any(np.abs(x[:, 3:6]) > c.v_max + TOL, axis=1)
-           | np.any(np.abs(x[:, 9:12]) > c.omega_max + TOL, axis=1)
+           | np.any(np.abs(x[:, VELOCITY]) > c.v_max + TOL, axis=1)
+           | np.any(np.abs(x[:, RATES]) > c.omega_max + TOL, axis=1)
            | np.any(np.abs(e) > c.tracking_error_max + TOL, axis=1))
     return int(bad.sum())
 

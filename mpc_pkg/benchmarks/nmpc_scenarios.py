@@ -1,8 +1,13 @@
-"""Closed-loop scenarios for the NMPC without ROS: references, obstacle clouds and a loop with the
-model (sim_pkg.model.quadrotor_model.rk4_step, 10 substeps) in place of the simulator node.
+"""Closed-loop scenarios for the NMPC without ROS: references, obstacle worlds and the loop, with
+sim_pkg's simulator (``QuadrotorSimulator``, RK4 with 10 substeps, the same plant as the
+simulator node) as the plant.
 
-All in the model frames: NED [m], body FRD, ZYX Euler [rad]. Used by the tests and by
-mpc_pkg/benchmarks/benchmark_nmpc.py.
+``run_closed_loop`` drives a bare solve(x, x_ref, obstacles) (the NMPC or a baseline) along a
+time-indexed reference; ``run_control_loop`` drives the node's own step
+(``mpc_pkg.control_loop.ControlLoop``: reference manager, obstacle memory, NMPC, safety layer)
+with an optional fault on the estimate. Worlds and references are defined in map (ENU) with
+sim_pkg's primitives and ``mpc_pkg.reference``; the logs are in the model frames (NED/FRD).
+Used by the tests and by mpc_pkg/benchmarks/benchmark_nmpc.py.
 """
 from __future__ import annotations
 
@@ -12,50 +17,41 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from mpc_pkg.bezier import smooth_waypoints
-from mpc_pkg.reference import SpeedLimits, TimedPath, model_reference
+from mpc_pkg.control_loop import ControlLoop
+from mpc_pkg.reference import TimedPath, helix, model_reference
+from mpc_pkg.tracking import ReferenceManager
 from sim_pkg.model import frames
-from sim_pkg.model.quadrotor_model import QuadrotorParams, rk4_step, rotation_world_to_body
-from sim_pkg.sim.simulator import wrap_angle
+from sim_pkg.model.quadrotor_model import QuadrotorParams
+from sim_pkg.model.state import POSITION, STATE_SIZE, VELOCITY
+from sim_pkg.sim.simulator import QuadrotorSimulator
+from sim_pkg.sim.worlds import Sphere, World
 
 Reference = Callable[[np.ndarray], np.ndarray]   # times (n,) [s] -> model states (n, 12)
+NORTH = math.pi / 2.0       # ENU heading of the model's psi = 0 [rad]
 
 
-def level_states(positions: np.ndarray, velocities: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """(n, 12) reference states: level attitude with heading yaw [rad] (NED, 0 = north), the
-    NED velocity rotated into the body frame, zero rates."""
-    n = len(positions)
-    out = np.zeros((n, 12))
-    out[:, 0:3] = positions
-    out[:, 8] = yaw
-    for i in range(n):
-        r = np.array(rotation_world_to_body(0.0, 0.0, yaw[i]))
-        out[i, 3:6] = r @ velocities[i]
-    return out
+def _states(pos_enu: np.ndarray, vel_enu: np.ndarray) -> np.ndarray:
+    """Model reference states, heading north (psi = 0)."""
+    return model_reference(pos_enu, vel_enu, NORTH)
 
 
-def helix_reference(start=(0.0, 0.0, -2.0), radius: float = 4.0, speed: float = 2.0,
+def helix_reference(start=(0.0, 0.0, 2.0), radius: float = 4.0, speed: float = 2.0,
                     climb_rate: float = 0.5) -> Reference:
-    """The paper's Section 4.1 spiral: circle of `radius` [m] at `speed` [m/s] (horizontal),
-    climbing at `climb_rate` [m/s], starting at `start` (NED) moving north, yaw 0 (with
-    gamma = 2.17 mm the yaw authority is small: Q = I, R = I barely turns the nose)."""
-    start = np.asarray(start, dtype=float)
+    """The paper's Section 4.1 spiral (reference.helix): circle of `radius` [m] at `speed` [m/s]
+    (horizontal), climbing at `climb_rate` [m/s], starting at `start` (map) moving north,
+    clockwise seen from above, heading north (with gamma = 2.17 mm the yaw authority is small:
+    Q = I, R = I barely turns the nose)."""
+    center = np.asarray(start, dtype=float) + [radius, 0.0, 0.0]
     rate = speed / radius                      # angular speed about the helix axis [rad/s]
-    center = start + np.array([0.0, radius, 0.0])
 
     def reference(t: np.ndarray) -> np.ndarray:
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        a = rate * t - math.pi / 2.0           # start at the centre's -y side, moving north
-        pos = np.stack([center[0] + radius * np.cos(a), center[1] + radius * np.sin(a),
-                        center[2] - climb_rate * t], -1)
-        vel = np.stack([-speed * np.sin(a), speed * np.cos(a), np.full_like(t, -climb_rate)], -1)
-        return level_states(pos, vel, np.zeros_like(t))
+        return _states(*helix(t, center, radius, -rate, climb_rate, phase=math.pi))
     return reference
 
 
 def polyline_reference(waypoints, speed: float) -> Reference:
-    """Constant `speed` [m/s] along straight segments through `waypoints` (NED), yaw 0; holds the
-    last waypoint at the end."""
+    """Constant `speed` [m/s] along straight segments through `waypoints` (map), heading north;
+    holds the last waypoint at the end."""
     wp = np.asarray(waypoints, dtype=float)
     seg = np.diff(wp, axis=0)
     length = np.linalg.norm(seg, axis=1)
@@ -68,51 +64,51 @@ def polyline_reference(waypoints, speed: float) -> Reference:
         direction = seg[i] / length[i, None]
         pos = wp[i] + direction * (s - s_knots[i])[:, None]
         vel = np.where((speed * t < s_knots[-1])[:, None], speed * direction, 0.0)
-        return level_states(pos, vel, np.zeros_like(t))
+        return _states(pos, vel)
     return reference
 
 
-def sphere_points(center, radius: float, spacing: float = 0.25) -> np.ndarray:
-    """(M, 3) surface points of a sphere about `spacing` [m] apart (Fibonacci lattice)."""
-    n = max(12, math.ceil(4.0 * math.pi * radius ** 2 / spacing ** 2))
-    i = np.arange(n) + 0.5
-    z = 1.0 - 2.0 * i / n
-    rho = np.sqrt(1.0 - z * z)
-    phi = i * math.pi * (3.0 - math.sqrt(5.0))
-    return np.asarray(center, dtype=float) + radius * np.column_stack(
-        [rho * np.cos(phi), rho * np.sin(phi), z])
+def open_world(obstacles=(), name: str = 'open') -> World:
+    """A large flight volume (map) with the given sim_pkg primitives."""
+    return World(name, (-100.0, -100.0, -10.0), (100.0, 100.0, 100.0), tuple(obstacles))
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """A reference, a start state and an obstacle cloud (NED points, may be empty)."""
+    """A reference, a start state, the world the simulator flies in and its obstacle cloud
+    (NED points as the sensor reports them, may be empty)."""
 
     name: str
     reference: Reference
     x0: np.ndarray
     obstacles: np.ndarray
     duration: float                 # [s]
+    world: World = field(default_factory=open_world)
+
+
+def _hover_start(reference: Reference) -> np.ndarray:
+    x0 = reference(np.array([0.0]))[0]
+    x0[VELOCITY] = 0.0
+    return x0
 
 
 def spiral_scenario(duration: float = 20.0) -> Scenario:
     """Helix of radius 4 m at 2 m/s climbing 0.5 m/s, no obstacles; start hovering on it."""
     ref = helix_reference()
-    x0 = ref(np.array([0.0]))[0]
-    x0[3:6] = 0.0
-    return Scenario('spiral', ref, x0, np.empty((0, 3)), duration)
+    return Scenario('spiral', ref, _hover_start(ref), np.empty((0, 3)), duration)
 
 
 def obstacle_scenario(duration: float = 20.0) -> Scenario:
-    """After the paper's Fig. 5: a piecewise-linear path at 1.5 m/s with four sphere clouds on or
-    next to it (each passable within the 2.5 m tracking bound with 1 m clearance)."""
-    waypoints = [(0.0, 0.0, -2.0), (12.0, 0.0, -3.0), (20.0, 8.0, -4.0), (26.0, 8.0, -4.0)]
-    spheres = [((4.0, 0.4, -2.3), 0.8), ((8.5, -0.6, -2.7), 1.0),
-               ((15.0, 3.4, -3.4), 0.9), ((22.0, 7.6, -4.0), 0.8)]
-    cloud = np.vstack([sphere_points(c, r) for c, r in spheres])
+    """After the paper's Fig. 5: a piecewise-linear path at 1.5 m/s with four spheres on or next
+    to it (each passable within the 2.5 m tracking bound with 1 m clearance); the cloud is their
+    surface 0.25 m apart."""
+    waypoints = [(0.0, 0.0, 2.0), (0.0, 12.0, 3.0), (8.0, 20.0, 4.0), (8.0, 26.0, 4.0)]
+    world = open_world([Sphere((0.4, 4.0, 2.3), 0.8), Sphere((-0.6, 8.5, 2.7), 1.0),
+                        Sphere((3.4, 15.0, 3.4), 0.9), Sphere((7.6, 22.0, 4.0), 0.8)],
+                       'obstacle_course')
     ref = polyline_reference(waypoints, 1.5)
-    x0 = ref(np.array([0.0]))[0]
-    x0[3:6] = 0.0
-    return Scenario('obstacles', ref, x0, cloud, duration)
+    cloud = frames.enu_to_ned(world.surface_points(0.25))
+    return Scenario('obstacles', ref, _hover_start(ref), cloud, duration, world)
 
 
 @dataclass(frozen=True)
@@ -129,8 +125,9 @@ def paper_flight(d_safe: float = 1.0, resolution: float = 0.25) -> PaperFlight:
     """Section 4.2 without ROS, as the stack plans it: the world's surface points (the
     simulator's map_cloud, 0.25 m apart) on a map built like hlt_planner's (bounds: points,
     start and goal grown by 5 m, not below z = 0; inflated by d_safe), HLT* with the node's
-    defaults from the world's start to its goal, then the NMPC node's smoothing (corners checked
-    on the same inflated map) and speed profile (default SpeedLimits: 2 m/s cruise)."""
+    defaults from the world's start to its goal, then the NMPC node's smoothing
+    (ReferenceManager.prepare_path, corners checked on the same inflated map) and speed
+    profile (the node's defaults: 2 m/s cruise)."""
     from planner_pkg.occupancy_map import ObstacleMap, auto_bounds
     from planner_pkg.planner import plan
     from planner_pkg.segment_check import segment_free
@@ -143,10 +140,12 @@ def paper_flight(d_safe: float = 1.0, resolution: float = 0.25) -> PaperFlight:
     grid = obstacle_map.inflated()
     result = plan(grid, world.start, world.goal, algorithm='hlt_star', snap_radius=1.5,
                   levels=3, cluster_size=2)
-    path = smooth_waypoints(result.waypoints,
-                            segment_free=lambda a, b: segment_free(grid, a, b,
-                                                                   outside_blocked=False))
-    return PaperFlight(world, np.asarray(result.waypoints), TimedPath(path, SpeedLimits()), grid)
+    # the node's smoothing and timing (ReferenceManager with the node's defaults)
+    from mpc_pkg.nmpc_params import NmpcParameters
+    prepared = ReferenceManager(NmpcParameters(d_safe=d_safe)).prepare_path(
+        result.waypoints, world.start, np.zeros(3),
+        lambda a, b: segment_free(grid, a, b, outside_blocked=False))
+    return PaperFlight(world, np.asarray(result.waypoints), prepared.timed, grid)
 
 
 def paper_obstacles_scenario(duration: Optional[float] = None) -> Scenario:
@@ -162,7 +161,7 @@ def paper_obstacles_scenario(duration: Optional[float] = None) -> Scenario:
     x0 = reference(np.array([0.0]))[0]
     cloud = frames.enu_to_ned(flight.world.surface_points(0.25))
     return Scenario('paper_obstacles', reference, x0, cloud,
-                    duration if duration is not None else timed.duration + 2.0)
+                    duration if duration is not None else timed.duration + 2.0, flight.world)
 
 
 @dataclass
@@ -183,7 +182,7 @@ class ClosedLoopLog:
     @property
     def tracking_error(self) -> np.ndarray:
         """p - p_ref per state (steps+1, 3) [m]."""
-        return self.x[:, 0:3] - self.p_ref
+        return self.x[:, POSITION] - self.p_ref
 
 
 def run_closed_loop(solve: Callable, scenario: Scenario, steps: Optional[int] = None,
@@ -191,18 +190,18 @@ def run_closed_loop(solve: Callable, scenario: Scenario, steps: Optional[int] = 
                     params: QuadrotorParams = QuadrotorParams()) -> ClosedLoopLog:
     """Close the loop: each step solve(x, x_ref (N, 12), obstacles) -> result with .du,
     .status, .solve_time_ms, .sqp_iterations, .max_slack; the thrust u_eq + du is applied for dt
-    with RK4 (substeps), and phi, psi are wrapped to [-pi, pi) as the simulator does."""
+    by the simulator (QuadrotorSimulator in scenario.world, `substeps` RK4 steps)."""
     steps = int(round(scenario.duration / dt)) if steps is None else steps
-    x = scenario.x0.copy()
-    xs, dus, status, ms, its, slack = [x.copy()], [], [], [], [], []
+    sim = QuadrotorSimulator(params, scenario.world, scenario.x0, dt, substeps)
+    xs, dus, status, ms, its, slack = [sim.state.copy()], [], [], [], [], []
     for k in range(steps):
         t = k * dt
         x_ref = scenario.reference(t + dt * np.arange(1, horizon + 1))
-        res = solve(x, x_ref, scenario.obstacles)
+        res = solve(sim.state.copy(), x_ref, scenario.obstacles)
         du = np.asarray(res.du, dtype=float)
-        x = rk4_step(x, params.hover_thrust + du, dt, params, substeps)
-        x[6], x[8] = wrap_angle(x[6]), wrap_angle(x[8])
-        xs.append(x.copy())
+        sim.set_command(params.hover_thrust + du)
+        sim.step()
+        xs.append(sim.state.copy())
         dus.append(du)
         status.append(int(res.status))
         ms.append(res.solve_time_ms)
@@ -211,11 +210,67 @@ def run_closed_loop(solve: Callable, scenario: Scenario, steps: Optional[int] = 
     xs = np.array(xs)
     t = dt * np.arange(steps + 1)
     if len(scenario.obstacles):
-        diff = xs[:, None, 0:3] - scenario.obstacles[None, :, :]
+        diff = xs[:, None, POSITION] - scenario.obstacles[None, :, :]
         dist = np.sqrt(np.einsum('ijk,ijk->ij', diff, diff)).min(axis=1)
     else:
         dist = np.full(steps + 1, np.inf)
-    return ClosedLoopLog(t=t, x=xs, p_ref=scenario.reference(t)[:, 0:3], du=np.array(dus),
+    return ClosedLoopLog(t=t, x=xs, p_ref=scenario.reference(t)[:, POSITION], du=np.array(dus),
                          status=np.array(status), solve_ms=np.array(ms),
                          iterations=np.array(its), max_slack=np.array(slack),
                          obstacle_distance=dist)
+
+
+@dataclass
+class LoopLog:
+    """Per-step record of run_control_loop (k = 0..steps-1; x_true has steps + 1 rows)."""
+
+    x_true: np.ndarray              # the simulator's (true) states (steps+1, 12), NED/FRD
+    thrust: np.ndarray              # (steps, 4) commanded [N]
+    status: np.ndarray              # (steps,) NmpcStatus
+    p_ref: np.ndarray               # (steps, 3) reference position now, map [m]
+    events: list                    # (step, text) of the loop's warnings
+
+    @property
+    def altitude(self) -> np.ndarray:
+        """True height above the ground plane (map z) [m], per state."""
+        return frames.ned_to_enu(self.x_true[:, POSITION])[:, 2]
+
+
+def estimate(x: np.ndarray, offset_enu=(0.0, 0.0, 0.0)) -> tuple:
+    """(x, position, velocity, yaw) the node hands the loop for the true state x, shifted by
+    offset_enu [m] in map (a fake estimator error), as odometry_state() would give them."""
+    x = np.asarray(x, dtype=float).copy()
+    x[POSITION] = x[POSITION] + frames.enu_to_ned(np.asarray(offset_enu, dtype=float))
+    pos, quat, lin, _ = frames.model_state_to_ros(x)
+    velocity = frames.quaternion_to_matrix(quat) @ lin
+    r = frames.quaternion_to_matrix(quat)
+    return x, pos, velocity, math.atan2(r[1, 0], r[0, 0])
+
+
+def run_control_loop(loop: ControlLoop, sim: QuadrotorSimulator, steps: int,
+                     offset: Optional[Callable[[int], tuple]] = None,
+                     before_step: Optional[Callable[[int], None]] = None) -> LoopLog:
+    """The node's step in closed loop with the simulator: each step the estimate (true state
+    plus offset(k), map [m]) goes to loop.step, its thrust to the simulator for dt."""
+    xs, thrust, status, p_ref, events = [sim.state.copy()], [], [], [], []
+    for k in range(steps):
+        if before_step is not None:
+            before_step(k)
+        shift = (0.0, 0.0, 0.0) if offset is None else offset(k)
+        out = loop.step(*estimate(sim.state, shift))
+        if out.event:
+            events.append((k, out.event))
+        sim.set_command(out.thrust)
+        sim.step()
+        xs.append(sim.state.copy())
+        thrust.append(out.thrust)
+        status.append(out.status)
+        p_ref.append(out.reference_position)
+    return LoopLog(np.array(xs), np.array(thrust), np.array(status), np.array(p_ref), events)
+
+
+def hover_state(position_enu) -> np.ndarray:
+    """Model state hovering at position_enu (map) [m], heading north."""
+    x = np.zeros(STATE_SIZE)
+    x[POSITION] = frames.enu_to_ned(np.asarray(position_enu, dtype=float))
+    return x

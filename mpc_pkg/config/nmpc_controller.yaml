@@ -1,36 +1,48 @@
-# Parameters of mpc_pkg/nmpc_controller (ros2 run mpc_pkg nmpc_controller --ros-args --params-file this).
-# OCP values are the paper's Table 1; frames at the ROS interface: map = ENU, base_link = FLU.
+# Parameters of mpc_pkg/nmpc_controller: exactly the defaults of mpc_pkg/nmpc_params.py
+# (NmpcParameters; a test checks it). Meaning, ranges and live flags: mpc_pkg/README.md.
+# Frames at the ROS interface: map = ENU, base_link = FLU.
 /**/nmpc_controller:
   ros__parameters:
-    mode: path                    # path | spiral (Section 4.1 helix, no planner)
-    horizon: 25                   # N_p = N_c
-    dt: 0.05                      # [s]
-    q_diag: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]   # Q = I12
-    r_diag: [1.0, 1.0, 1.0, 1.0]  # R = I4
-    du_max: 1.96                  # [N]
-    v_max: 5.0                    # [m/s]
-    omega_max: 2.0                # [rad/s]
-    tracking_error_max: 2.5       # [m] per axis
-    euler_max: 1.2                # [rad] roll and pitch
-    d_safe: 1.0                   # [m]
-    n_obstacles: 6                # k nearest obstacle points
-    sqp_iterations: 2             # at most; 1 = real-time iteration
-    sqp_step_tolerance: 0.05      # no 2nd iteration once max |step| is below this
-    compiled: true                # compiled solver, cached under cache_dir
-    cache_dir: ''                 # '' = ~/.cache/quadrotor_nmpc
-    v_cruise: 2.0                 # [m/s]
-    a_max: 1.0                    # [m/s^2]
-    a_lat_max: 1.5                # [m/s^2]
-    corner_distance: 1.5          # [m]
-    max_lead: 1.5                 # [m]
-    smoothing_resolution: 0.25    # [m]
-    goal_tolerance: 0.3           # [m]
-    odom_timeout: 0.5             # [s] node clock (sim time with use_sim_time)
-    obstacle_spacing: 0.3         # [m]
-    spiral_radius: 3.0            # [m]
-    spiral_angular_speed: 0.4     # [rad/s]
-    spiral_climb_rate: 0.1        # [m/s]
-    spiral_duration: 60.0         # [s]
-    spiral_center: [0.0, 0.0, 0.0]
+    mass: 0.8                        # [kg]
+    gravity: 9.81                    # [m/s^2]
+    jx: 0.0244                       # [kg m^2]
+    jy: 0.0244                       # [kg m^2]
+    jz: 0.0436                       # [kg m^2]
+    arm_length: 0.162                # [m]
+    gamma: 0.00217                   # [m]
+    du_max: 1.96                     # [N]
+    mode: 'path'
+    horizon: 25
+    dt: 0.05                         # [s]
+    q_diag: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    r_diag: [1.0, 1.0, 1.0, 1.0]     # [1/N^2]
+    v_max: 5.0                       # [m/s] live
+    omega_max: 2.0                   # [rad/s]
+    tracking_error_max: 2.5          # [m]
+    euler_max: 1.2                   # [rad]
+    d_safe: 1.0                      # [m] live
+    n_obstacles: 6
+    sqp_iterations: 2
+    sqp_step_tolerance: 0.05
+    compiled: true
+    cache_dir: ''
+    v_cruise: 2.0                    # [m/s] live
+    a_max: 1.0                       # [m/s^2] live
+    a_lat_max: 1.5                   # [m/s^2] live
+    corner_distance: 1.5             # [m]
+    max_lead: 1.5                    # [m]
+    smoothing_resolution: 0.25       # [m]
+    goal_tolerance: 0.3              # [m] live
+    odom_timeout: 0.5                # [s]
+    obstacle_spacing: 0.3            # [m]
+    spiral_radius: 3.0               # [m]
+    spiral_angular_speed: 0.4        # [rad/s]
+    spiral_climb_rate: 0.1           # [m/s]
+    spiral_duration: 60.0            # [s]
+    spiral_center: [0.0, 0.0, 0.0]   # [m]
     spiral_center_from_start: true
-    frame_id: map
+    jump_distance: 1.0               # [m]
+    failsafe_after: 3
+    lockstep_sync: true
+    sync_timeout: 1.0                # [s]
+    frame_id: 'map'

@@ -73,17 +73,28 @@ def load_or_build(name: str, key: str, cache_dir: Path, build: Callable[[], ca.F
 
 
 def load_or_build_library(name: str, key: str, cache_dir: Path, source: Path,
-                          flags: tuple = ('-O2',)) -> tuple[ctypes.CDLL, bool]:
+                          flags: tuple = ('-O2',),
+                          headers: dict | None = None) -> tuple[ctypes.CDLL, bool]:
     """A hand-written C file linked against CasADi's hpipm/blasfeo, compiled once into the cache
-    (<cache_dir>/<name>_<key>.so; the key should cover the source) and loaded. A cached file
-    that does not load (e.g. truncated) is rebuilt. Returns (library, built_now)."""
+    (<cache_dir>/<name>_<key>.so; the key should cover the source and the headers) and loaded.
+    `headers` ({file name: text}) are generated headers written next to the source in the
+    build directory. A cached file that does not load (e.g. truncated) is rebuilt. Returns
+    (library, built_now)."""
     so_path = Path(cache_dir) / f'{name}_{key}.so'
     if so_path.is_file():
         try:
             return ctypes.CDLL(str(so_path)), False
         except OSError as exc:
             _log.warning('cached %s unusable (%s); rebuilding', so_path, exc)
-    _compile(so_path, lambda tmp: Path(source), flags, ('-lhpipm', '-lblasfeo', '-lm'))
+
+    def write(tmp: str) -> Path:
+        c_file = Path(tmp) / Path(source).name
+        c_file.write_text(Path(source).read_text())
+        for header, text in (headers or {}).items():
+            (Path(tmp) / header).write_text(text)
+        return c_file
+
+    _compile(so_path, write, flags, ('-lhpipm', '-lblasfeo', '-lm'))
     return ctypes.CDLL(str(so_path)), True
 
 

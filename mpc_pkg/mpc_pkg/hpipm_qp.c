@@ -22,16 +22,10 @@
 #include "hpipm_d_ocp_qp_ipm.h"
 #include "hpipm_d_ocp_qp_sol.h"
 
-#define NX 12
-#define NU 4
-#define NBX 11          /* boxed states: p, v, phi, theta, omega (not psi) */
-#define NSBX 9          /* of which soft: p, v, omega */
-#define MAX_OBS 64
-#define DIST_EPS 1.0e-6 /* as ocp.DIST_EPS [m^2] */
-#define BIG 1.0e4       /* as ocp.BIG: the obstacle rows' upper bound (masking it gives NaN
-                         * with soft rows in this HPIPM) */
-
-static const int IDXBX[NBX] = {0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11};
+/* NX, NU, NBX, NSBX, MAX_OBS, DIST_EPS, BIG, COST_SCALE, IDXBX, IDXBX_SOFT, IDX_*: generated
+ * from mpc_pkg/ocp.py at build time (ocp.layout_header), so the layout cannot drift. BIG is
+ * also the obstacle rows' upper bound (masking it gives NaN with soft rows in this HPIPM). */
+#include "nmpc_qp_layout.h"
 
 struct nmpc_qp {
     int n, nobs, ns;
@@ -87,16 +81,16 @@ static void set_constant_data(struct nmpc_qp *h, double w_lin, double w_quad)
     double zl[NSBX + MAX_OBS], zq[NSBX + MAX_OBS], ug[MAX_OBS];
     int idxbu[NU], idxs_rev[NU + NBX + MAX_OBS];
     for (int i = 0; i < NX; i++)
-        hq[i * NX + i] = 2.0 * h->q[i];       /* HPIPM's cost is 1/2 x'Qx: Q_hpipm = 2 Q */
+        hq[i * NX + i] = COST_SCALE * h->q[i];   /* HPIPM's cost is 1/2 x'Hx: H = 2 Q */
     for (int i = 0; i < NU; i++) {
-        hr[i * NU + i] = 2.0 * h->r[i];
+        hr[i * NU + i] = COST_SCALE * h->r[i];
         idxbu[i] = i;
     }
     for (int i = 0; i < (int)(sizeof(ones) / sizeof(ones[0])); i++)
         ones[i] = 1.0;
     for (int i = 0; i < h->ns; i++) {
         zl[i] = w_lin;
-        zq[i] = 2.0 * w_quad;
+        zq[i] = COST_SCALE * w_quad;
     }
     for (int j = 0; j < h->nobs; j++)
         ug[j] = BIG;
@@ -104,8 +98,8 @@ static void set_constant_data(struct nmpc_qp *h, double w_lin, double w_quad)
     for (int i = 0; i < NU + NBX + h->nobs; i++)
         idxs_rev[i] = -1;
     for (int i = 0, s_i = 0; i < NBX; i++)
-        if (IDXBX[i] != 6 && IDXBX[i] != 7)
-            idxs_rev[NU + i] = s_i++;          /* soft p, v, omega: slacks 0..8 */
+        if (IDXBX_SOFT[i])
+            idxs_rev[NU + i] = s_i++;          /* soft p, v, omega: slacks 0..NSBX-1 */
     for (int j = 0; j < h->nobs; j++)
         idxs_rev[NU + NBX + j] = NSBX + j;     /* soft obstacle rows: slacks 9.. */
     for (int k = 0; k <= h->n; k++) {
@@ -195,6 +189,13 @@ fail:
     return NULL;
 }
 
+/* Live bounds: v_max and d_safe (the rest of `bounds` as in nmpc_qp_create is ignored). */
+void nmpc_qp_set_bounds(struct nmpc_qp *h, double v_max, double d_safe)
+{
+    h->v_max = v_max;
+    h->d_safe = d_safe;
+}
+
 /* Forget the warm start (after a reset of the controller). */
 void nmpc_qp_forget(struct nmpc_qp *h)
 {
@@ -249,9 +250,12 @@ int nmpc_qp_solve(struct nmpc_qp *h, const double *x, const double *du, const do
     double gap[NX], grad[NX], lo[NBX], hi[NBX], vec[NU], vec2[NU];
     double c[MAX_OBS * NX], lg[MAX_OBS];
     double sl[NSBX + MAX_OBS], su[NSBX + MAX_OBS];
-    const double bound[NBX] = {h->e_max, h->e_max, h->e_max, h->v_max, h->v_max, h->v_max,
-                               h->euler_max, h->euler_max, h->omega_max, h->omega_max,
-                               h->omega_max};
+    double bound[NBX];
+    for (int i = 0; i < NBX; i++) {
+        int ix = IDXBX[i];
+        bound[i] = ix == IDX_PHI || ix == IDX_THETA ? h->euler_max
+                   : ix >= IDX_W0 ? h->omega_max : ix >= IDX_V0 ? h->v_max : h->e_max;
+    }
     for (int k = 0; k < n; k++) {
         const double *xk1 = x + (k + 1) * NX, *duk = du + k * NU;
         for (int i = 0; i < NX; i++)
@@ -261,7 +265,7 @@ int nmpc_qp_solve(struct nmpc_qp *h, const double *x, const double *du, const do
         if (k > 0)
             d_ocp_qp_set_A(k, (double *)a + k * NX * NX, &h->qp);
         for (int i = 0; i < NU; i++) {
-            grad[i] = 2.0 * h->r[i] * duk[i];
+            grad[i] = COST_SCALE * h->r[i] * duk[i];
             vec[i] = -h->du_max - duk[i];
             vec2[i] = h->du_max - duk[i];
         }
@@ -273,11 +277,11 @@ int nmpc_qp_solve(struct nmpc_qp *h, const double *x, const double *du, const do
     for (int k = 1; k <= n; k++) {
         const double *xk = x + k * NX, *ref = xref + (k - 1) * NX;
         for (int i = 0; i < NX; i++)
-            grad[i] = 2.0 * h->q[i] * (xk[i] - ref[i]);
+            grad[i] = COST_SCALE * h->q[i] * (xk[i] - ref[i]);
         d_ocp_qp_set_q(k, grad, &h->qp);
         for (int i = 0; i < NBX; i++) {
             int ix = IDXBX[i];
-            double centre = ix < 3 ? ref[ix] : 0.0;     /* p is bounded around p_ref */
+            double centre = ix < IDX_V0 ? ref[ix] : 0.0;   /* p is bounded around p_ref */
             lo[i] = centre - bound[i] - xk[ix];
             hi[i] = centre + bound[i] - xk[ix];
         }
@@ -286,10 +290,10 @@ int nmpc_qp_solve(struct nmpc_qp *h, const double *x, const double *du, const do
         for (int j = 0; j < nobs; j++) {
             double d[3], dist;
             for (int i = 0; i < 3; i++)
-                d[i] = xk[i] - obs[j * 3 + i];
+                d[i] = xk[IDX_P0 + i] - obs[j * 3 + i];
             dist = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + DIST_EPS);
             for (int i = 0; i < 3; i++)
-                c[j + nobs * i] = d[i] / dist;        /* C is nobs x 12, column-major */
+                c[j + nobs * (IDX_P0 + i)] = d[i] / dist;   /* C is nobs x NX, column-major */
             lg[j] = h->d_safe - dist;
         }
         if (nobs) {

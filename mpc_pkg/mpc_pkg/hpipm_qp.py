@@ -23,6 +23,7 @@ from mpc_pkg.ocp import NU, NX, Ocp, OcpLayout
 from sim_pkg.model import quadrotor_model
 
 SOURCE = Path(__file__).with_name('hpipm_qp.c')
+LAYOUT_HEADER = 'nmpc_qp_layout.h'     # generated from ocp.py next to SOURCE in the build dir
 _MODES = {'speed_abs': 0, 'speed': 1, 'balance': 2, 'robust': 3}   # enum hpipm_mode
 _STATUS = {1: 'maximum number of iterations', 2: 'minimum step length', 3: 'NaN in solution',
            4: 'inconsistent equality constraints'}
@@ -70,10 +71,13 @@ class HpipmSqpStep:
                                            lambda: build_stage_jacobians(ocp),
                                            config.compiler_flags)
         self.built_now |= built
-        lib_key = codegen.cache_key({'flags': config.compiler_flags}, [str(SOURCE)])
+        header = ocp_module.layout_header()
+        lib_key = codegen.cache_key({'flags': config.compiler_flags, LAYOUT_HEADER: header},
+                                    [str(SOURCE)])
         self._lib, built = codegen.load_or_build_library('nmpc_hpipm_qp', lib_key,
                                                          config.cache_path, SOURCE,
-                                                         config.compiler_flags)
+                                                         config.compiler_flags,
+                                                         {LAYOUT_HEADER: header})
         self.built_now |= built
         self._jac = BufferedCall(jac)
         self._extend = BufferedCall(ocp.dynamics)
@@ -87,6 +91,9 @@ class HpipmSqpStep:
         self._lib.nmpc_qp_solve.argtypes = [ctypes.c_void_p] * 12
         self._lib.nmpc_qp_free.argtypes = [ctypes.c_void_p]
         self._lib.nmpc_qp_free.restype = None
+        self._lib.nmpc_qp_set_bounds.argtypes = [ctypes.c_void_p, ctypes.c_double,
+                                                 ctypes.c_double]
+        self._lib.nmpc_qp_set_bounds.restype = None
         for name in ('nmpc_qp_forget', 'nmpc_qp_shift'):
             getattr(self._lib, name).argtypes = [ctypes.c_void_p]
             getattr(self._lib, name).restype = None
@@ -117,6 +124,11 @@ class HpipmSqpStep:
         self._n_ref = n * NX
         # of the last call, for diagnostics (benchmark breakdown): IPM iterations, wall times
         self.qp_iterations, self.jacobian_ms, self.qp_ms = 0, 0.0, 0.0
+
+    def set_bounds(self, config: NmpcConfig) -> None:
+        """Live bounds: the driver's v_max and d_safe (the others are read-only)."""
+        self._lib.nmpc_qp_set_bounds(ctypes.c_void_p(self._handle), config.v_max,
+                                     config.d_safe)
 
     def reset(self) -> None:
         """Drop the QP warm start (the multipliers of the last solve)."""

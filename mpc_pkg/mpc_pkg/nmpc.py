@@ -29,7 +29,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np
@@ -39,6 +39,7 @@ from mpc_pkg.buffered_call import BufferedCall
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 from mpc_pkg.ocp import NX, Ocp, OcpLayout
 from sim_pkg.model.quadrotor_model import QuadrotorParams
+from sim_pkg.model.state import POSITION, PSI
 
 _log = logging.getLogger(__name__)
 _TWO_PI = 2.0 * math.pi
@@ -72,14 +73,20 @@ class _ConicSqpStep:
     signature of hpipm_qp.HpipmSqpStep: (w, x0, p) -> (w_next, step_inf, cost, max_slack,
     x_extend), numpy arrays and floats the caller may keep."""
 
-    def __init__(self, function) -> None:
+    def __init__(self, function, ocp: Ocp) -> None:
         self._call = BufferedCall(function)
+        self._ocp = ocp
+        self._bounds = ocp.bounds()
 
     def reset(self) -> None:
         """Nothing to forget: CasADi's hpipm interface starts every QP cold."""
 
+    def set_bounds(self, config: NmpcConfig) -> None:
+        """The OCP's bounds for config (its v_max, d_safe ...): data of the step function."""
+        self._bounds = self._ocp.bounds(config)
+
     def __call__(self, w: np.ndarray, x0: np.ndarray, p: np.ndarray, first: bool = True):
-        w_next, step_inf, cost, max_slack, x_ext, _ = self._call(w, x0, p)
+        w_next, step_inf, cost, max_slack, x_ext, _ = self._call(w, x0, p, *self._bounds)
         return (w_next.copy(), float(step_inf[0]), float(cost[0]), float(max_slack[0]),
                 x_ext.copy())
 
@@ -123,12 +130,20 @@ class NmpcController:
                                           self._s_idx[1:].ravel()])
         self.u_eq = params.hover_thrust
         self.compiled_now = False     # True when this construction compiled C code
+        self.compiled = config.compiled   # False when compiled mode fell back (no gcc)
         ocp = Ocp(config, params)
+        self._step = None
         if config.compiled:
-            self._step = hpipm_qp.HpipmSqpStep(config, ocp)
-            self.compiled_now = self._step.built_now
-        else:
-            self._step = _ConicSqpStep(sqp_step_module.build_sqp_step(config, ocp))
+            try:
+                self._step = hpipm_qp.HpipmSqpStep(config, ocp)
+                self.compiled_now = self._step.built_now
+            except (RuntimeError, OSError) as exc:   # no gcc, gcc failed, library unusable
+                first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                _log.warning('compiled NMPC unavailable (%s): using the uncompiled solver '
+                             '(CasADi VM, a few times slower)', first)
+                self.compiled = False
+        if self._step is None:
+            self._step = _ConicSqpStep(sqp_step_module.build_sqp_step(config, ocp), ocp)
         self._plan: Optional[np.ndarray] = None   # w of the last successful solve (or shifted)
         self._x_extend = np.zeros(NX)             # F(x_N, du_N-1) of that plan
         self._failures = 0                        # consecutive fallbacks
@@ -138,6 +153,19 @@ class NmpcController:
         self._plan = None
         self._failures = 0
         self._step.reset()
+
+    @property
+    def failures(self) -> int:
+        """Consecutive failed solves (0 after a success)."""
+        return self._failures
+
+    def set_bounds(self, v_max: Optional[float] = None, d_safe: Optional[float] = None) -> None:
+        """Live change of the OCP's velocity bound and safe distance: new bound data for the
+        solver (no rebuild), effective from the next solve."""
+        changes = {k: float(v) for k, v in (('v_max', v_max), ('d_safe', d_safe))
+                   if v is not None}
+        self.config = replace(self.config, **changes)
+        self._step.set_bounds(self.config)
 
     def solve(self, x0, x_ref, obstacles=None) -> NmpcResult:
         """Plan from the measured state.
@@ -163,8 +191,8 @@ class NmpcController:
         for name, value in (('x0', x0), ('x_ref', x_ref)):
             if not np.all(np.isfinite(value)):
                 return self._fallback(guess, x0, start, f'non-finite {name}')
-        x_ref[:, 8] = aligned_yaw(x_ref[:, 8], x0[8])
-        near = nearest_points(x0[:3], pts, self.config.n_obstacles)
+        x_ref[:, PSI] = aligned_yaw(x_ref[:, PSI], x0[PSI])
+        near = nearest_points(x0[POSITION], pts, self.config.n_obstacles)
         p = self.layout.pack_parameters(x_ref, near)
         w = guess.copy() if guess is not None else self._hover_guess(x0)
         w[self._x_idx[0]] = x0      # linearise stage 0 at the measured state (exact)
@@ -201,8 +229,8 @@ class NmpcController:
         xi = self._x_idx
         w[self._shift_dst] = self._plan[self._shift_src]
         w[xi[-1]] = self._x_extend
-        if math.isfinite(x0[8]):
-            w[xi[:, 8]] += _TWO_PI * round((x0[8] - w[xi[0, 8]]) / _TWO_PI)
+        if math.isfinite(x0[PSI]):
+            w[xi[:, PSI]] += _TWO_PI * round((x0[PSI] - w[xi[0, PSI]]) / _TWO_PI)
         return w
 
     def _hover_guess(self, x0: np.ndarray) -> np.ndarray:

@@ -15,8 +15,8 @@ MAX_OBSTACLES = 64      # obstacle rows per stage the HPIPM driver is built for 
 
 
 class NmpcStatus(IntEnum):
-    """The codes of msgs_pkg/msg/MpcStatus.msg that the core itself can produce (0-2); the node
-    adds NO_REFERENCE, STALE_INPUT and GOAL_REACHED."""
+    """The codes of msgs_pkg/msg/MpcStatus.msg (a test checks they match). NmpcController
+    produces 0-2; the control loop (control_loop.py) the others, the node STALE_INPUT."""
 
     OK = 0                      # hard-constrained problem solved (all slacks below tolerance)
     SLACK_ACTIVE = 1            # solved with slack > slack_tolerance: some soft bound relaxed
@@ -24,6 +24,8 @@ class NmpcStatus(IntEnum):
     NO_REFERENCE = 3
     STALE_INPUT = 4
     GOAL_REACHED = 5
+    ODOM_JUMP = 6               # odometry moved further than any feasible motion: hold, cold start
+    FAILSAFE = 7                # consecutive solver failures: the hover/position-hold law flies
 
 
 def default_cache_dir() -> Path:

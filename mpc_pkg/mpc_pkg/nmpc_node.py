@@ -1,134 +1,87 @@
-"""ROS 2 node `nmpc_controller`: smooths the planned path (Bézier), tracks it with the NMPC and
-publishes the four rotor thrusts; or flies the paper's spiral (Section 4.1) with no planner.
+"""ROS 2 node `nmpc_controller`: tracks the smoothed planned path (or the paper's spiral) with the
+NMPC and publishes the four rotor thrusts.
 
-Thin by design: smoothing is ``bezier``, the time law ``reference``, the controller ``nmpc``;
-the node converts messages (REP-103 map/ENU, base_link/FLU <-> model NED/FRD through
-``sim_pkg.model.frames``), holds parameters and the watchdog. One command per odometry message:
-in lockstep with the simulator (use_sim_time) that is exactly one command per step.
+Thin by design: the step's policy is ``control_loop.ControlLoop`` (reference manager and
+obstacle memory of ``tracking``, the NMPC, the safety layer); this node converts messages
+(REP-103 map/ENU, base_link/FLU; ``sim_pkg.ros_io``), holds the parameters
+(``nmpc_params.NmpcParameters``) and decides when a step runs:
+
+- real time (no use_sim_time): a timer every dt on the node clock, one solve per period on
+  the latest odometry (a faster odometry does not run the reference faster);
+- use_sim_time with lockstep_sync (CONTRACT interface 4): step k is solved once odom k,
+  sim_status k, the cloud sim_status names and (once a planner acknowledges steps) the
+  planner's step_ack k and the path it counts are in; bounded by sync_timeout (wall time);
+- use_sim_time without lockstep_sync: one solve per new odometry stamp.
+A re-announced step (odometry of an already answered stamp) gets the same command again.
+Long paths are smoothed in a worker thread: the control step never waits for it in real time.
 """
 from __future__ import annotations
 
-import math
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Optional
 
 import numpy as np
-from geometry_msgs.msg import Vector3
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, Vector3
+from msgs_pkg.msg import MpcStatus, PlannerStatus, RotorThrust, SimStatus
 from nav_msgs.msg import Odometry, Path
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
-from mpc_pkg.bezier import join_from, smooth_waypoints
+from mpc_pkg.control_loop import ControlLoop, StepOutput
 from mpc_pkg.nmpc import NmpcController
-from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
-from mpc_pkg.reference import PathFollower, SpeedLimits, TimedPath, helix, model_reference
-from msgs_pkg.msg import MpcStatus, RotorThrust
-from planner_pkg.occupancy_map import ObstacleMap
-from planner_pkg.segment_check import segment_free
-from sim_pkg.model import frames
+from mpc_pkg.nmpc_params import NmpcParameters
+from mpc_pkg.tracking import PreparedPath
 from sim_pkg.ros_io.node_main import run_node
+from sim_pkg.ros_io.odometry import OdometryError, OdometryState, odometry_state, stamp_ns
+from sim_pkg.ros_io.parameters import NodeParameters
 from sim_pkg.ros_io.path_msg import path_from_points
 from sim_pkg.ros_io.point_cloud import read_cloud
-from sim_pkg.model.quadrotor_model import QuadrotorParams
-
-_CFG = NmpcConfig()     # the NMPC defaults live in NmpcConfig; the node only exposes them
-_DEFAULTS = {
-    'mode': ('path', 'path: track planned_path; spiral: fly the helix reference, no planner'),
-    'horizon': (_CFG.horizon, 'N_p = N_c [-]'), 'dt': (_CFG.dt, 'sample time [s]'),
-    'q_diag': (list(_CFG.q_diag), 'Q diagonal (p, v, euler, omega) [-]'),
-    'r_diag': (list(_CFG.r_diag), 'R diagonal on du [1/N^2]'),
-    'du_max': (_CFG.du_max, '|du| bound per rotor [N]'),
-    'v_max': (_CFG.v_max, '|v| bound [m/s]'),
-    'omega_max': (_CFG.omega_max, '|omega| bound [rad/s]'),
-    'tracking_error_max': (_CFG.tracking_error_max, '|p - p_ref| bound per axis [m]'),
-    'euler_max': (_CFG.euler_max, '|roll|, |pitch| bound [rad]'),
-    'd_safe': (_CFG.d_safe, 'safe distance to obstacle points [m]'),
-    'n_obstacles': (_CFG.n_obstacles, 'k nearest obstacle points in the OCP [-]'),
-    'sqp_iterations': (_CFG.sqp_iterations, 'SQP iterations per step at most; 1 = real-time '
-                       'iteration'),
-    'sqp_step_tolerance': (_CFG.sqp_step_tolerance, 'no further SQP iteration once the step '
-                           'max |dw| is below this'),
-    'compiled': (_CFG.compiled, 'use the compiled, disk-cached solver (gcc on first use)'),
-    'cache_dir': ('', 'compiled solver cache; empty = ~/.cache/quadrotor_nmpc'),
-    'v_cruise': (2.0, 'reference cruise speed [m/s]'),
-    'a_max': (1.0, 'reference tangential acceleration [m/s^2]'),
-    'a_lat_max': (1.5, 'reference lateral acceleration in corners [m/s^2]'),
-    'corner_distance': (1.5, 'Bezier corner size along each segment [m]'),
-    'max_lead': (1.5, 'the reference waits when this far ahead of the vehicle [m]'),
-    'smoothing_resolution': (0.25, 'voxel size of the map the smoothed path is checked on [m]'),
-    'goal_tolerance': (0.3, 'GOAL_REACHED within this distance of the path end [m]'),
-    'odom_timeout': (0.5, 'STALE_INPUT after this long without odometry [s, node clock]'),
-    'obstacle_spacing': (0.3, 'obstacle points are thinned to one per voxel of this size [m]'),
-    'spiral_radius': (3.0, 'helix radius [m]'), 'spiral_angular_speed': (0.4, 'helix rate [rad/s]'),
-    'spiral_climb_rate': (0.1, 'helix climb rate [m/s]'),
-    'spiral_duration': (60.0, 'helix length in time, then hover [s]'),
-    'spiral_center': ([0.0, 0.0, 0.0], 'helix centre in map [m] (used if not from start)'),
-    'spiral_center_from_start': (True, 'centre the helix so that it starts at the vehicle'),
-    'mass': (0.8, 'm [kg]'), 'gravity': (9.81, 'g [m/s^2]'), 'jx': (0.0244, 'J_x [kg m^2]'),
-    'jy': (0.0244, 'J_y [kg m^2]'), 'jz': (0.0436, 'J_z [kg m^2]'),
-    'arm_length': (0.162, 'L [m]'), 'gamma': (2.17e-3, 'gamma [m]'),
-    'frame_id': ('map', 'world frame (ENU) expected on inputs and used on outputs'),
-}
-
-
-def _stamp_ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
-def _thin(points: np.ndarray, spacing: float) -> np.ndarray:
-    """One point per voxel of `spacing` m: nearby surface samples say little more."""
-    if len(points) == 0 or spacing <= 0.0:
-        return points
-    _, first = np.unique(np.floor(points / spacing).astype(np.int64), axis=0, return_index=True)
-    return points[np.sort(first)]
 
 
 class NmpcNode(Node):
-    """Parameters are documented in mpc_pkg/README.md and config/nmpc_controller.yaml."""
+    """Parameters: mpc_pkg/README.md (generated from NmpcParameters)."""
 
     def __init__(self) -> None:
         super().__init__('nmpc_controller')
-        self.p = {name: self.declare_parameter(name, value, ParameterDescriptor(description=doc)).value
-                  for name, (value, doc) in _DEFAULTS.items()}
-        p = self.p
-        if p['mode'] not in ('path', 'spiral'):
-            raise ValueError(f"mode must be 'path' or 'spiral', got {p['mode']!r}")
-        self.params = QuadrotorParams.from_mapping(p)
-        self.config = NmpcConfig(
-            horizon=p['horizon'], dt=p['dt'], q_diag=tuple(p['q_diag']), r_diag=tuple(p['r_diag']),
-            du_max=p['du_max'], v_max=p['v_max'], omega_max=p['omega_max'],
-            tracking_error_max=p['tracking_error_max'], euler_max=p['euler_max'],
-            d_safe=p['d_safe'], n_obstacles=p['n_obstacles'], sqp_iterations=p['sqp_iterations'],
-            sqp_step_tolerance=p['sqp_step_tolerance'], compiled=p['compiled'],
-            cache_dir=p['cache_dir'])
-        self.limits = SpeedLimits(v_cruise=p['v_cruise'], v_max=p['v_max'], a_max=p['a_max'],
-                                  a_lat_max=p['a_lat_max'])
+        self.params = NodeParameters(self, NmpcParameters, on_change=self._on_params)
+        v = self.params.values
         t0 = time.monotonic()
-        self.nmpc = NmpcController(self.config, self.params)
+        nmpc = NmpcController(v.nmpc_config(), v.quadrotor())
+        self.loop = ControlLoop(v, nmpc)
+        self.frame_id = v.frame_id
+        self.lockstep = bool(self.get_parameter('use_sim_time').value) and v.lockstep_sync
         self.get_logger().info(
-            f"NMPC ready in {time.monotonic() - t0:.1f} s ({'compiled' if p['compiled'] else 'uncompiled'}"
-            f"{', built now' if self.nmpc.compiled_now else ''}); mode {p['mode']}, N = {p['horizon']}, "
-            f"dt = {p['dt']} s, k = {p['n_obstacles']} obstacle points, d_safe = {p['d_safe']} m")
-
-        self.frame_id = p['frame_id']
-        self.hover = np.full(4, self.params.hover_thrust)
-        self.follower: Optional[PathFollower] = None
-        self.goal: Optional[np.ndarray] = None
-        self.hold_position: Optional[np.ndarray] = None   # hover target when there is no path
-        self.spiral_t = 0.0
-        self.spiral_center: Optional[np.ndarray] = None
-        self.yaw_enu: Optional[float] = None               # heading held along the flight
-        self.obstacles_enu = np.zeros((0, 3))
-        self.known_points = np.zeros((0, 3))               # all obstacle points ever received
-        self.last_odom_ns: Optional[int] = None
-        self.last_command = self.hover.copy()
-        self.predicted: Optional[np.ndarray] = None
+            f"NMPC ready in {time.monotonic() - t0:.1f} s "
+            f"({'compiled' if nmpc.compiled else 'uncompiled'}"
+            f"{', built now' if nmpc.compiled_now else ''}); mode {v.mode}, N = {v.horizon}, "
+            f'dt = {v.dt} s, k = {v.n_obstacles} obstacle points, d_safe = {v.d_safe} m, '
+            f"{'lockstep sync' if self.lockstep else 'control timer'}")
+        self.odom: Optional[OdometryState] = None
+        self.odom_received_ns: Optional[int] = None      # node clock at the last odometry
+        self.solved_ns: Optional[int] = None              # stamp of the last answered step
+        self.last_command = self.loop.hover.copy()
         self.stale_reported = False
-        self.pending_path: Optional[np.ndarray] = None
+        self.waiting_reported = False
+        # paths: the newest waiting one, the worker's job, counters for the planner's ack
+        self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='smoothing')
+        self.waiting_path: Optional[np.ndarray] = None
+        self.job: Optional[Future] = None
+        self.paths_received = 0
+        self.paths_taken = 0          # received paths fully handled (adopted or superseded)
+        # lockstep inputs
+        self.sim_status_ns: Optional[int] = None
+        self.obstacles_stamp_ns = 0
+        self.cloud_ns = 0
+        self.planner_acks = False     # a planner acknowledges steps (until it misses one)
+        self.ack_ns: Optional[int] = None
+        self.ack_path_count = 0
+        self.wait_since: Optional[float] = None
+        self.sync_timeouts = 0
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -137,201 +90,261 @@ class NmpcNode(Node):
         self.status_pub = self.create_publisher(MpcStatus, 'mpc_status', reliable)
         self.reference_pub = self.create_publisher(Path, 'reference_path', latched)
         self.predicted_pub = self.create_publisher(Path, 'predicted_path', reliable)
-        # Creation order is the executor's order for messages ready together: inputs of a step
-        # (cloud, map, path) are taken before the odometry that triggers the step.
-        self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles, qos_profile_sensor_data)
+        self.goal_pub = self.create_publisher(PoseStamped, 'active_goal', latched)
+        self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles,
+                                 qos_profile_sensor_data)
         self.create_subscription(PointCloud2, 'map_cloud', self._on_map_cloud, latched)
         self.create_subscription(Path, 'planned_path', self._on_path, latched)
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
-        self.create_timer(0.1, self._watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if self.lockstep:
+            self.create_subscription(SimStatus, 'sim_status', self._on_sim_status, 50)
+            self.create_subscription(PlannerStatus, 'planner_status', self._on_planner_status,
+                                     50)
+        elif not self.get_parameter('use_sim_time').value:
+            self.create_timer(v.dt, self._on_control_timer)
+        self.create_timer(0.01, self._poll, clock=steady)
+        self.create_timer(0.1, self._watchdog, clock=steady)
 
-    # --- inputs ------------------------------------------------------------------------------
-    def _cloud_points(self, msg: PointCloud2, topic: str) -> Optional[np.ndarray]:
-        return read_cloud(msg, self.frame_id, topic, self.get_logger())
+    # --- parameters ----------------------------------------------------------------------------
+    def _on_params(self, old, new, names) -> None:
+        self.loop.set_values(new)
 
-    def _remember(self, pts: np.ndarray) -> None:
-        self.known_points = _thin(np.vstack([self.known_points, pts]), 0.5 * self.p['smoothing_resolution'])
-
+    # --- inputs --------------------------------------------------------------------------------
     def _on_obstacles(self, msg: PointCloud2) -> None:
-        pts = self._cloud_points(msg, 'obstacles')
+        pts = read_cloud(msg, self.frame_id, 'obstacles', self.get_logger())
         if pts is not None:
-            self.obstacles_enu = _thin(pts, self.p['obstacle_spacing'])
-            self._remember(pts)
+            self.loop.obstacles.add_sensed(pts)
+            self.cloud_ns = max(self.cloud_ns, stamp_ns(msg.header.stamp))
+            self._try_lockstep()
 
     def _on_map_cloud(self, msg: PointCloud2) -> None:
-        pts = self._cloud_points(msg, 'map_cloud')
+        pts = read_cloud(msg, self.frame_id, 'map_cloud', self.get_logger())
         if pts is not None:
-            self._remember(pts)
+            self.loop.obstacles.add_known(pts)
 
     def _on_path(self, msg: Path) -> None:
-        if self.p['mode'] != 'path':
+        if self.params.values.mode != 'path':
             return
+        self.paths_received += 1
         if msg.header.frame_id != self.frame_id:
             self.get_logger().error(f"planned_path in frame '{msg.header.frame_id}', expected "
                                     f"'{self.frame_id}'; ignored")
+            self.paths_taken += 1
             return
         pts = np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z]
                         for q in msg.poses], dtype=float).reshape(-1, 3)
         if len(pts) == 0 or not np.all(np.isfinite(pts)):
             self.get_logger().error(f'planned_path with {len(pts)} poses, or non-finite ones; '
-                                    'ignored (hovering)')
+                                    'ignored (the current reference is kept)')
+            self.paths_taken += 1
             return
-        if self.last_odom_ns is None:
-            self.pending_path = pts       # smoothed from the first odometry
-            return
-        self._start_path(pts)
+        if self.waiting_path is not None:
+            self.paths_taken += 1            # superseded before it was started
+        self.waiting_path = pts
+        self._start_job()
 
-    def _start_path(self, waypoints: np.ndarray) -> None:
-        """Re-smooth from where the vehicle is now, at its current speed, joining the path ahead
-        of the vehicle (not at waypoints it has already passed): no jump, no turning back."""
-        position, velocity = self.position_enu, self.velocity_enu
-        t0 = time.monotonic()
-        free = self._segment_test(np.vstack([position, waypoints]))
-        waypoints = join_from(position, waypoints, free)
-        path = smooth_waypoints(waypoints, corner_distance=self.p['corner_distance'], segment_free=free)
-        direction = path.tangent(0.0)[0] if path.length > 0 else np.zeros(3)
-        timed = TimedPath(path, self.limits, v_start=max(0.0, float(np.dot(velocity, direction))))
-        self.follower = PathFollower(timed, self.p['dt'], self.p['max_lead'])
-        self.goal = waypoints[-1]
-        self.hold_position = None
-        self.nmpc.reset()
-        self.reference_pub.publish(path_from_points(path.points[::4].tolist() + [path.points[-1].tolist()],
-                                          Header(stamp=self.last_stamp, frame_id=self.frame_id)))
+    def _start_job(self) -> None:
+        """Smooth the waiting path in the worker (one at a time; needs a position)."""
+        if self.job is not None or self.waiting_path is None or self.odom is None:
+            return
+        v, odom = self.params.values, self.odom
+        waypoints, self.waiting_path = self.waiting_path, None
+        memory, reference = self.loop.obstacles, self.loop.reference
+        limits = reference.limits
+
+        def job() -> PreparedPath:      # the map of the smoothing check is built here too
+            test = memory.segment_test(np.vstack([odom.position, waypoints]), v.d_safe,
+                                       v.corner_distance)
+            return reference.prepare_path(waypoints, odom.position, odom.velocity, test, limits)
+        self.job = self.worker.submit(job)
+
+    def _finish_job(self) -> None:
+        """Adopt a finished path (unless a newer one waits: that one is smoothed next)."""
+        if self.job is None or not self.job.done():
+            return
+        job, self.job = self.job, None
+        self.paths_taken += 1
+        try:
+            prepared: PreparedPath = job.result()
+        except Exception as exc:  # noqa: BLE001 - a bad path must not stop the controller
+            self.get_logger().error(f'smoothing the planned path failed: {exc}; ignored')
+            prepared = None
+        if prepared is not None and self.waiting_path is None:
+            self._adopt(prepared)
+        self._start_job()
+
+    def _adopt(self, prepared: PreparedPath) -> None:
+        self.loop.adopt(prepared)
+        header = Header(stamp=self._stamp(), frame_id=self.frame_id)
+        pts = prepared.path.points
+        self.reference_pub.publish(path_from_points(pts[::4].tolist() + [pts[-1].tolist()],
+                                                    header))
+        goal = PoseStamped(header=header)
+        last = prepared.waypoints[-1]
+        goal.pose.position.x, goal.pose.position.y, goal.pose.position.z = (float(c)
+                                                                            for c in last)
+        goal.pose.orientation.w = 1.0
+        self.goal_pub.publish(goal)
+        timed = prepared.timed
         self.get_logger().info(
-            f'new path: {len(waypoints)} waypoints, smoothed {path.length:.2f} m, '
-            f'{timed.duration:.1f} s at up to {self.limits.v_cruise} m/s '
-            f'(smoothing {1e3 * (time.monotonic() - t0):.0f} ms)')
+            f'new path: {len(prepared.waypoints)} waypoints, smoothed {prepared.path.length:.2f}'
+            f' m, {timed.duration:.1f} s at up to {self.loop.reference.limits.v_cruise} m/s '
+            f'(smoothing {prepared.smoothing_ms:.0f} ms, in the worker)')
 
-    def _segment_test(self, waypoints: np.ndarray):
-        """Exact segment test on the planner-style inflated map of all sensed points around the
-        path, so the smoothed corners stay free; None when nothing is known yet."""
-        if len(self.known_points) == 0:
-            return None
-        margin = self.p['d_safe'] + 2.0 * self.p['corner_distance']
-        lo, hi = waypoints.min(axis=0) - margin, waypoints.max(axis=0) + margin
-        obstacle_map = ObstacleMap(lo, hi, self.p['smoothing_resolution'], self.p['d_safe'])
-        obstacle_map.add_points(self.known_points)
-        grid = obstacle_map.inflated()
-        return lambda a, b: segment_free(grid, a, b, outside_blocked=False)
+    def _on_sim_status(self, msg: SimStatus) -> None:
+        self.sim_status_ns = stamp_ns(msg.header.stamp)
+        self.obstacles_stamp_ns = stamp_ns(msg.obstacles_stamp)
+        self._try_lockstep()
+
+    def _on_planner_status(self, msg: PlannerStatus) -> None:
+        if not msg.step_ack:
+            return
+        self.planner_acks = True
+        self.ack_ns = stamp_ns(msg.header.stamp)
+        self.ack_path_count = msg.path_count
+        self._try_lockstep()
 
     def _on_odom(self, msg: Odometry) -> None:
-        stamp = _stamp_ns(msg.header.stamp)
-        if self.last_odom_ns is not None and stamp == self.last_odom_ns:
+        try:
+            odom = odometry_state(msg, self.frame_id)
+        except OdometryError as exc:
+            self.get_logger().error(f'{exc}; ignored', throttle_duration_sec=2.0)
+            return
+        if self.solved_ns is not None and odom.stamp_ns == self.solved_ns:
             self._publish_command(self.last_command, msg.header.stamp)   # re-announced step
             return
-        pose, twist = msg.pose.pose, msg.twist.twist
-        values = [pose.position.x, pose.position.y, pose.position.z, pose.orientation.x,
-                  pose.orientation.y, pose.orientation.z, pose.orientation.w, twist.linear.x,
-                  twist.linear.y, twist.linear.z, twist.angular.x, twist.angular.y, twist.angular.z]
-        if not all(math.isfinite(v) for v in values) or abs(pose.orientation.w) + abs(
-                pose.orientation.x) + abs(pose.orientation.y) + abs(pose.orientation.z) == 0.0:
-            self.get_logger().error('odometry with non-finite values or a zero quaternion; ignored',
-                                    throttle_duration_sec=2.0)
-            return
-        if msg.header.frame_id != self.frame_id:
-            self.get_logger().error(f"odom in frame '{msg.header.frame_id}', expected "
-                                    f"'{self.frame_id}'; ignored", throttle_duration_sec=2.0)
-            return
-        self.last_odom_ns, self.last_stamp = stamp, msg.header.stamp
+        self.odom = odom
+        self.odom_received_ns = self.get_clock().now().nanoseconds
+        if self.stale_reported:
+            self.get_logger().info('odometry back')
         self.stale_reported = False
-        q = [pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w]
-        lin = [twist.linear.x, twist.linear.y, twist.linear.z]
-        ang = [twist.angular.x, twist.angular.y, twist.angular.z]
-        self.x = frames.ros_to_model_state([pose.position.x, pose.position.y, pose.position.z],
-                                           q, lin, ang)
-        self.position_enu = np.array([pose.position.x, pose.position.y, pose.position.z])
-        self.velocity_enu = frames.quaternion_to_matrix(q) @ np.array(lin)
-        if self.yaw_enu is None:
-            r = frames.quaternion_to_matrix(q)
-            self.yaw_enu = math.atan2(r[1, 0], r[0, 0])
-        if self.pending_path is not None:
-            self._start_path(self.pending_path)
-            self.pending_path = None
-        self._control(msg.header)
+        self._start_job()
+        if self.lockstep:
+            self._try_lockstep()
+        elif self.get_parameter('use_sim_time').value:
+            self._control()
+
+    # --- when a step runs --------------------------------------------------------------------
+    def _on_control_timer(self) -> None:
+        if self.odom is None or self._odom_age() >= self.params.values.odom_timeout:
+            return                                     # the watchdog reports it
+        self._control()
+
+    def _missing(self) -> list[str]:
+        """The inputs of step `odom` still missing (lockstep)."""
+        k = self.odom.stamp_ns
+        missing = []
+        if self.sim_status_ns != k:
+            missing.append('sim_status')
+        elif self.obstacles_stamp_ns and self.cloud_ns < self.obstacles_stamp_ns:
+            missing.append('obstacles cloud')
+        if self.planner_acks:
+            if self.ack_ns is None or self.ack_ns < k:
+                missing.append('planner step_ack')
+            elif self.ack_path_count > self.paths_taken:
+                missing.append('planned_path')
+        return missing
+
+    def _try_lockstep(self) -> None:
+        if not self.lockstep or self.odom is None or self.odom.stamp_ns == self.solved_ns:
+            return
+        self._finish_job()
+        missing = self._missing()
+        if not missing:
+            self._control()
+            return
+        if self.wait_since is None:
+            self.wait_since = time.monotonic()
+        elif time.monotonic() - self.wait_since >= self.params.values.sync_timeout:
+            self.sync_timeouts += 1
+            self.get_logger().warning(
+                f'lockstep: step {self.odom.stamp_ns * 1e-9:.2f} s still lacks '
+                f"{', '.join(missing)} after {self.params.values.sync_timeout} s; solving "
+                f'with what is there ({self.sync_timeouts} sync timeouts)')
+            if any(m.startswith('planner') or m == 'planned_path' for m in missing):
+                self.planner_acks = False      # until it acknowledges a step again
+            self._control()
+
+    def _poll(self) -> None:
+        """Worker results and lockstep timeouts (steady clock, never blocks)."""
+        self._finish_job()
+        self._try_lockstep()
 
     # --- control -----------------------------------------------------------------------------
-    def _reference(self) -> tuple[np.ndarray, np.ndarray, int, str]:
-        """Reference positions/velocities (ENU) at stages 0..N (0 = now), and the status and
-        message the reference implies."""
-        n = self.p['horizon']
-        if self.p['mode'] == 'spiral':
-            if self.spiral_center is None:
-                r = self.p['spiral_radius']
-                self.spiral_center = (self.position_enu - [r, 0.0, 0.0]
-                                      if self.p['spiral_center_from_start']
-                                      else np.asarray(self.p['spiral_center'], dtype=float))
-            t = np.minimum(self.spiral_t + self.p['dt'] * np.arange(n + 1), self.p['spiral_duration'])
-            self.spiral_t += self.p['dt']
-            pos, vel = helix(t, self.spiral_center, self.p['spiral_radius'],
-                             self.p['spiral_angular_speed'], self.p['spiral_climb_rate'])
-            vel[t >= self.p['spiral_duration']] = 0.0
-            return pos, vel, NmpcStatus.OK, ''
-        if self.follower is None:
-            if self.hold_position is None:
-                self.hold_position = self.position_enu.copy()
-            pos = np.tile(self.hold_position, (n + 1, 1))
-            return pos, np.zeros((n + 1, 3)), NmpcStatus.NO_REFERENCE, 'no planned path: hovering'
-        pos, vel = self.follower.step(self.position_enu, n)
-        if self.follower.finished and np.linalg.norm(self.position_enu - self.goal) <= self.p['goal_tolerance']:
-            return pos, vel, NmpcStatus.GOAL_REACHED, 'at the goal: hovering'
-        return pos, vel, NmpcStatus.OK, ''
-
-    def _nearest_obstacles(self) -> np.ndarray:
-        """The k cloud points nearest to the predicted trajectory (ENU)."""
-        pts, k = self.obstacles_enu, self.p['n_obstacles']
-        if len(pts) <= k:
-            return pts
-        along = self.position_enu[None] if self.predicted is None else self.predicted
-        d = np.min(np.linalg.norm(pts[:, None, :] - along[None, ::5, :], axis=2), axis=1)
-        return pts[np.argpartition(d, k)[:k]]
-
-    def _control(self, header: Header) -> None:
-        pos, vel, status, message = self._reference()
-        x_ref = model_reference(pos[1:], vel[1:], self.yaw_enu)
-        obstacles = self._nearest_obstacles()
-        result = self.nmpc.solve(self.x, x_ref, frames.enu_to_ned(obstacles) if len(obstacles) else None)
-        self.predicted = frames.ned_to_enu(result.predicted_states[:, 0:3])
-        if result.status != NmpcStatus.OK or status == NmpcStatus.OK:
-            status, message = int(result.status), result.message or message
-        self._publish_command(result.thrust, header.stamp)
-        nearest = (float(np.min(np.linalg.norm(self.obstacles_enu - self.position_enu, axis=1)))
-                   if len(self.obstacles_enu) else math.inf)
-        err = self.position_enu - pos[0]
+    def _control(self) -> None:
+        self._finish_job()
+        odom = self.odom
+        out: StepOutput = self.loop.step(odom.x, odom.position, odom.velocity, odom.yaw)
+        self.solved_ns, self.wait_since = odom.stamp_ns, None
+        if out.event:
+            self.get_logger().warning(out.event)
+        stamp = self._stamp_of(odom.stamp_ns) if self.get_parameter(
+            'use_sim_time').value else self.get_clock().now().to_msg()
+        self._publish_command(out.thrust, stamp)
+        result = out.result
+        err = odom.position - out.reference_position
         self.status_pub.publish(MpcStatus(
-            header=Header(stamp=header.stamp, frame_id=self.frame_id), status=int(status),
-            message=message, solve_time_ms=float(result.solve_time_ms),
+            header=Header(stamp=stamp, frame_id=self.frame_id), status=int(out.status),
+            message=out.message, solve_time_ms=float(result.solve_time_ms),
             sqp_iterations=int(result.sqp_iterations), cost=float(result.cost),
-            max_slack=float(result.max_slack), nearest_obstacle_distance=nearest,
-            tracking_error=Vector3(x=float(err[0]), y=float(err[1]), z=float(err[2]))))
-        self.predicted_pub.publish(path_from_points(self.predicted, Header(stamp=header.stamp,
-                                                                 frame_id=self.frame_id)))
+            max_slack=float(result.max_slack),
+            nearest_obstacle_distance=self.loop.obstacles.nearest_distance(odom.position),
+            tracking_error=Vector3(x=float(err[0]), y=float(err[1]), z=float(err[2])),
+            sync_timeouts=self.sync_timeouts))
+        if out.predicted is not None:
+            self.predicted_pub.publish(path_from_points(
+                out.predicted, Header(stamp=stamp, frame_id=self.frame_id)))
+
+    @staticmethod
+    def _stamp_of(ns: int) -> Time:
+        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+    def _stamp(self):
+        return self.get_clock().now().to_msg()
 
     def _publish_command(self, thrust: np.ndarray, stamp) -> None:
         thrust = np.asarray(thrust, dtype=float)
         if thrust.shape != (4,) or not np.all(np.isfinite(thrust)):
-            thrust = self.hover
+            thrust = self.loop.hover
         self.last_command = thrust
         self.thrust_pub.publish(RotorThrust(header=Header(stamp=stamp, frame_id='base_link'),
                                             thrust=[float(f) for f in thrust]))
 
+    def _odom_age(self) -> float:
+        return (self.get_clock().now().nanoseconds - self.odom_received_ns) * 1e-9
+
     def _watchdog(self) -> None:
-        """STALE_INPUT when the odometry is older than odom_timeout on the node's clock: wall
-        time in real time; simulated time with use_sim_time, which only advances with the
-        simulator, so a lockstep run (where the simulator waits for us) is never stale."""
-        if self.last_odom_ns is None:
+        """STALE_INPUT before the first odometry ('waiting for odometry', no command: the
+        simulator waits for our first one) and when the last one arrived longer than
+        odom_timeout ago on the node clock (hover command). With use_sim_time that clock only
+        runs with the simulator, so a lockstep run is never stale."""
+        now = self.get_clock().now()
+        if self.odom is None:
+            if not self.waiting_reported:
+                self.get_logger().info('waiting for odometry')
+                self.waiting_reported = True
+            self.status_pub.publish(MpcStatus(
+                header=Header(stamp=now.to_msg(), frame_id=self.frame_id),
+                status=MpcStatus.STALE_INPUT, message='waiting for odometry',
+                nearest_obstacle_distance=float('inf'), sync_timeouts=self.sync_timeouts))
             return
-        waited = (self.get_clock().now().nanoseconds - self.last_odom_ns) * 1e-9
-        if waited < self.p['odom_timeout']:
+        waited = self._odom_age()
+        if waited < self.params.values.odom_timeout:
             return
         if not self.stale_reported:
-            self.get_logger().warn(f'no odometry for {waited:.2f} s: STALE_INPUT, commanding hover')
+            self.get_logger().warning(f'no odometry for {waited:.2f} s: STALE_INPUT, '
+                                      'commanding hover')
             self.stale_reported = True
-        now = self.get_clock().now().to_msg()
-        self._publish_command(self.hover, now)
-        self.status_pub.publish(MpcStatus(header=Header(stamp=now, frame_id=self.frame_id),
-                                          status=MpcStatus.STALE_INPUT,
-                                          message=f'no odometry for {waited:.1f} s: hover command',
-                                          nearest_obstacle_distance=math.inf))
+        self._publish_command(self.loop.hover, now.to_msg())
+        self.status_pub.publish(MpcStatus(
+            header=Header(stamp=now.to_msg(), frame_id=self.frame_id),
+            status=MpcStatus.STALE_INPUT, message=f'no odometry for {waited:.1f} s: hover command',
+            nearest_obstacle_distance=float('inf'), sync_timeouts=self.sync_timeouts))
+
+    def destroy_node(self) -> None:
+        self.worker.shutdown(wait=False, cancel_futures=True)
+        super().destroy_node()
 
 
 def main(args=None) -> None:

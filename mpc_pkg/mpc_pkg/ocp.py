@@ -19,16 +19,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Optional
 
 import casadi as ca
 import numpy as np
 
-from mpc_pkg.nmpc_config import NmpcConfig
-from sim_pkg.model.quadrotor_model import (INPUT_SIZE, STATE_SIZE, QuadrotorParams, casadi_backend,
-                                     rk4_step)
+from mpc_pkg.nmpc_config import MAX_OBSTACLES, NmpcConfig
+from sim_pkg.model.quadrotor_model import QuadrotorParams, casadi_backend, rk4_step
+from sim_pkg.model.state import (INPUT_SIZE, PHI, POSITION, RATES, STATE_SIZE, THETA,
+                                 VELOCITY)
 
 NX, NU = STATE_SIZE, INPUT_SIZE
-N_SOFT_BOX = 9     # soft rows on the state per stage: tracking error, velocity, body rates
+# Soft box rows on the state per stage, in this order: tracking error, velocity, body rates.
+SOFT_BOX_GROUPS = (POSITION, VELOCITY, RATES)
+SOFT_STATES = tuple(i for group in SOFT_BOX_GROUPS for i in range(NX)[group])
+HARD_STATES = (PHI, THETA)            # |phi|, |theta| <= euler_max (hard; not psi)
+BOXED_STATES = tuple(sorted(SOFT_STATES + HARD_STATES))   # the states hpipm boxes
+N_SOFT_BOX = len(SOFT_STATES)
+# HPIPM's cost is 1/2 x'Hx + g'x; Eq. (9) is x'Qx: H = 2 Q, g = 2 Q (x - x_ref).
+COST_SCALE = 2.0
 # One-sided rows and free variables get this finite bound: hpipm boxes every variable and an
 # infinite bound would become its 'inf' (1e8), which hurts the interior-point scaling.
 BIG = 1.0e4
@@ -144,20 +153,23 @@ class Ocp:
         cost = tracking + effort            # Eq. (9)
         objective = cost + slack            # Eq. (9) + exact penalty
 
-        rows, lbg, ubg = [], [], []
+        rows, lbg, ubg, bound_rows = [], [], [], []
         for i in range(n):
             gap = self.dynamics(xs[i], dus[i]) - xs[i + 1]
             rows.append(gap)
             lbg += [0.0] * NX
             ubg += [0.0] * NX
             if i > 0:
+                bound_rows.append(len(lbg))
                 self._stage_rows(xs[i], ss[i - 1], x_ref[i - 1], obs, rows, lbg, ubg)
+        bound_rows.append(len(lbg))
         self._stage_rows(xs[n], ss[n - 1], x_ref[n - 1], obs, rows, lbg, ubg)
         g = ca.vertcat(*rows)
 
         self.w, self.p, self.g, self.objective = w, p, g, objective
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
-        self.lbw, self.ubw = self._bounds()
+        self._bound_rows = bound_rows
+        self.lbg, self.ubg, self.lbw, self.ubw = self.bounds()
         self.cost = ca.Function('nmpc_cost', [w, p], [cost], ['w', 'p'], ['cost'])
 
     # The whole-problem derivatives serve the uncompiled path (sqp_step.py) only; built on first
@@ -183,28 +195,48 @@ class Ocp:
     def _stage_rows(self, x, s, x_ref, obs, rows, lbg, ubg) -> None:
         """Soft bounds of one stage, one slack per row: |p_i - p_ref,i| <= e_max + s_i,
         |v_i| <= v_max + s_3+i, |omega_i| <= omega_max + s_6+i, ||p - o_j|| >= d_safe - s_9+j."""
-        c = self.config
-        pos, vel, rate = x[0:3], x[3:6], x[9:12]
-        err = pos - x_ref[0:3]
-        for group, (value, bound) in enumerate(((err, c.tracking_error_max), (vel, c.v_max),
-                                                (rate, c.omega_max))):
+        pos = x[POSITION]
+        err = pos - x_ref[POSITION]
+        for group, value in enumerate((err, x[VELOCITY], x[RATES])):
             sl = s[3 * group:3 * group + 3]
             rows += [value - sl, value + sl]
-            lbg += [-BIG] * 3 + [-bound] * 3
-            ubg += [bound] * 3 + [BIG] * 3
+            lbg += [0.0] * 6        # the numbers: _stage_bounds
+            ubg += [0.0] * 6
         for j, o in enumerate(obs):
             rows.append(ca.sqrt(ca.sumsqr(pos - o) + DIST_EPS) + s[N_SOFT_BOX + j])
-            lbg.append(c.d_safe)
-            ubg.append(BIG)
+            lbg.append(0.0)
+            ubg.append(0.0)
 
-    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+    def _stage_bounds(self, config: NmpcConfig) -> tuple[list, list]:
+        """lbg, ubg of one stage's soft rows (the order of _stage_rows)."""
+        lbg, ubg = [], []
+        for bound in (config.tracking_error_max, config.v_max, config.omega_max):
+            lbg += [-BIG] * 3 + [-bound] * 3
+            ubg += [bound] * 3 + [BIG] * 3
+        lbg += [config.d_safe] * config.n_obstacles
+        ubg += [BIG] * config.n_obstacles
+        return lbg, ubg
+
+    def bounds(self, config: Optional[NmpcConfig] = None) -> tuple[np.ndarray, ...]:
+        """(lbg, ubg, lbw, ubw) of the OCP for `config` (default: the one it was built
+        with); only the numbers change, so a live v_max or d_safe needs no new problem."""
+        config = self.config if config is None else config
+        lbg, ubg = self.lbg.copy(), self.ubg.copy()
+        stage_lo, stage_hi = self._stage_bounds(config)
+        for start in self._bound_rows:
+            lbg[start:start + len(stage_lo)] = stage_lo
+            ubg[start:start + len(stage_hi)] = stage_hi
+        lbw, ubw = self._bounds(config)
+        return lbg, ubg, lbw, ubw
+
+    def _bounds(self, config: Optional[NmpcConfig] = None) -> tuple[np.ndarray, np.ndarray]:
         """Box bounds of w; x_0's entries are overwritten with x(t0) at each solve."""
-        c, lay = self.config, self.layout
+        c, lay = self.config if config is None else config, self.layout
         lbw, ubw = np.full(lay.size, -BIG), np.full(lay.size, BIG)
         x_hi = np.full(NX, BIG)
-        x_hi[3:6] = 10.0 * c.v_max          # far outside the soft bound: only for scaling
-        x_hi[6:8] = c.euler_max             # hard: keeps theta (and phi) away from +-pi/2
-        x_hi[9:12] = 10.0 * c.omega_max
+        x_hi[VELOCITY] = 10.0 * c.v_max     # far outside the soft bound: only for scaling
+        x_hi[list(HARD_STATES)] = c.euler_max   # hard: keeps theta (and phi) off +-pi/2
+        x_hi[RATES] = 10.0 * c.omega_max
         lbw[lay.x_index] = -x_hi
         ubw[lay.x_index] = x_hi
         lbw[lay.du_index] = -c.du_max
@@ -216,3 +248,27 @@ class Ocp:
     def nlp(self) -> dict:
         """{'x', 'p', 'f', 'g'} of the same OCP for nlpsol (baselines, sqpmethod)."""
         return {'x': self.w, 'p': self.p, 'f': self.objective, 'g': self.g}
+
+
+def layout_header() -> str:
+    """nmpc_qp_layout.h: the constants and the state layout of this module as the HPIPM driver
+    (hpipm_qp.c) includes them, generated at build time so the two cannot drift."""
+    soft = ', '.join(str(int(i in SOFT_STATES)) for i in BOXED_STATES)
+    lines = [
+        '/* Generated by mpc_pkg/ocp.py (layout_header) at build time: do not edit. */',
+        '#ifndef NMPC_QP_LAYOUT_H', '#define NMPC_QP_LAYOUT_H',
+        f'#define NX {NX}', f'#define NU {NU}',
+        f'#define NBX {len(BOXED_STATES)}      /* boxed states */',
+        f'#define NSBX {N_SOFT_BOX}     /* of which soft */',
+        f'#define MAX_OBS {MAX_OBSTACLES}',
+        f'#define DIST_EPS {DIST_EPS!r}',
+        f'#define BIG {BIG!r}',
+        f'#define COST_SCALE {COST_SCALE!r}',
+        f'#define IDX_P0 {range(NX)[POSITION][0]}',
+        f'#define IDX_V0 {range(NX)[VELOCITY][0]}',
+        f'#define IDX_W0 {range(NX)[RATES][0]}',
+        f'#define IDX_PHI {PHI}', f'#define IDX_THETA {THETA}',
+        f"static const int IDXBX[NBX] = {{{', '.join(str(i) for i in BOXED_STATES)}}};",
+        f'static const int IDXBX_SOFT[NBX] = {{{soft}}};',
+        '#endif', '']
+    return '\n'.join(lines)

@@ -30,9 +30,12 @@ def hpipm_options(config: NmpcConfig, ocp: Ocp) -> dict:
 
 
 def build_sqp_step(config: NmpcConfig, ocp: Ocp) -> ca.Function:
-    """nmpc_sqp_step(w, x0, p) -> (w_next, step_inf, cost, max_slack, x_extend, lam_g).
+    """nmpc_sqp_step(w, x0, p, lbg, ubg, lbw, ubw) -> (w_next, step_inf, cost, max_slack,
+    x_extend, lam_g).
 
-    x0: measured state (12, NED/FRD) fixed as x_0 by its box. step_inf: max |dw| (for the early
+    x0: measured state (12, NED/FRD) fixed as x_0 by its box. lbg .. ubw: the bounds of
+    Ocp.bounds() (inputs, so that live v_max / d_safe need no rebuild; x_0's box entries of
+    lbw, ubw are replaced by x0). step_inf: max |dw| (for the early
     exit of several iterations). cost: Eq. (9) at w_next. max_slack: largest s at w_next.
     x_extend: F(x_N, du_N-1) at w_next, the terminal state of the next warm start.
     lam_g: QP multipliers of g; unused, but CasADi 3.8.2's hpipm writes them without checking for
@@ -45,18 +48,20 @@ def build_sqp_step(config: NmpcConfig, ocp: Ocp) -> ca.Function:
     w = ca.MX.sym('w', nw)
     x0 = ca.MX.sym('x0', NX)
     p = ca.MX.sym('p', ocp.n_params)
-    lbw = ca.vertcat(x0, ca.DM(ocp.lbw[NX:]))     # x_0 is the first stage block of w
-    ubw = ca.vertcat(x0, ca.DM(ocp.ubw[NX:]))
+    lbg, ubg = ca.MX.sym('lbg', ocp.lbg.size), ca.MX.sym('ubg', ocp.ubg.size)
+    lbw_in, ubw_in = ca.MX.sym('lbw', nw), ca.MX.sym('ubw', nw)
+    lbw = ca.vertcat(x0, lbw_in[NX:])     # x_0 is the first stage block of w
+    ubw = ca.vertcat(x0, ubw_in[NX:])
     grad, g, jac = ocp.linearization(w, p)
     sol = qp(h=ocp.hessian, g=grad, a=jac,
-             lba=ca.DM(ocp.lbg) - g, uba=ca.DM(ocp.ubg) - g, lbx=lbw - w, ubx=ubw - w)
+             lba=lbg - g, uba=ubg - g, lbx=lbw - w, ubx=ubw - w)
     dw = sol['x']
     w_next = w + dw
     lay = ocp.layout
     slack = w_next[lay.s_index.reshape(-1).tolist()]
     x_extend = ocp.dynamics(w_next[lay.x_index[-1].tolist()], w_next[lay.du_index[-1].tolist()])
-    return ca.Function('nmpc_sqp_step', [w, x0, p],
+    return ca.Function('nmpc_sqp_step', [w, x0, p, lbg, ubg, lbw_in, ubw_in],
                        [w_next, ca.mmax(ca.fabs(dw)), ocp.cost(w_next, p), ca.mmax(slack),
                         x_extend, sol['lam_a']],
-                       ['w', 'x0', 'p'],
+                       ['w', 'x0', 'p', 'lbg', 'ubg', 'lbw', 'ubw'],
                        ['w_next', 'step_inf', 'cost', 'max_slack', 'x_extend', 'lam_g'])

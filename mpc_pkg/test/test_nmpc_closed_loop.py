@@ -6,6 +6,7 @@ import pytest
 import nmpc_scenarios as sc
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
+from sim_pkg.model.state import PHI, RATES, THETA, VELOCITY
 
 CONFIG = NmpcConfig()      # the bounds (Table 1, Eq. (10)) every step is checked against
 
@@ -17,10 +18,10 @@ def controller(nmpc_config):
 
 def assert_bounds_every_step(log, tol=1e-6):
     assert np.all(np.abs(log.du) <= CONFIG.du_max + tol)
-    assert np.all(np.abs(log.x[:, 3:6]) <= CONFIG.v_max + tol)          # body velocity
-    assert np.all(np.abs(log.x[:, 9:12]) <= CONFIG.omega_max + tol)     # body rates
+    assert np.all(np.abs(log.x[:, VELOCITY]) <= CONFIG.v_max + tol)          # body velocity
+    assert np.all(np.abs(log.x[:, RATES]) <= CONFIG.omega_max + tol)     # body rates
     assert np.all(np.abs(log.tracking_error) <= CONFIG.tracking_error_max + tol)
-    assert np.all(np.abs(log.x[:, 6:8]) <= CONFIG.euler_max + tol)
+    assert np.all(np.abs(log.x[:, PHI:THETA + 1]) <= CONFIG.euler_max + tol)
     assert np.all(np.isfinite(log.x))
 
 

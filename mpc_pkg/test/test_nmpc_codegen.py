@@ -10,6 +10,7 @@ import pytest
 from mpc_pkg import codegen
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
+from sim_pkg.model.state import POSITION, THETA
 
 pytestmark = pytest.mark.skipif(shutil.which('gcc') is None, reason='compiled mode needs gcc')
 
@@ -53,7 +54,7 @@ def test_slack_rows_match_when_the_start_is_inside_d_safe(tmp_path):
     plain = NmpcController(NmpcConfig(compiled=False, **TIGHT))
     x0 = np.zeros(12)
     x0[2] = -3.0
-    near = x0[0:3] + np.array([[0.4, 0.0, 0.0], [0.0, 0.6, 0.0]])
+    near = x0[POSITION] + np.array([[0.4, 0.0, 0.0], [0.0, 0.6, 0.0]])
     ref = np.tile(x0, (25, 1))
     a, b = compiled.solve(x0, ref, near), plain.solve(x0, ref, near)
     assert a.status == b.status == NmpcStatus.SLACK_ACTIVE
@@ -68,7 +69,7 @@ def test_infeasible_qp_fails_cleanly_and_the_next_solve_recovers(tmp_path):
     x0, ref, obstacles = problem(25)
     assert ctl.solve(x0, ref, obstacles).status == NmpcStatus.OK
     tilted = x0.copy()
-    tilted[7] = 1.45                         # beyond the hard Euler bound: infeasible QP
+    tilted[THETA] = 1.45                         # beyond the hard Euler bound: infeasible QP
     failed = ctl.solve(tilted, ref, obstacles)
     assert failed.status == NmpcStatus.SOLVER_FAILED_FALLBACK
     assert 'QP solver failed: hpipm' in failed.message

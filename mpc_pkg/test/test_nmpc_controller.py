@@ -7,6 +7,7 @@ import pytest
 from mpc_pkg.nmpc import NmpcController, nearest_points
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 from sim_pkg.model.quadrotor_model import QuadrotorParams
+from sim_pkg.model.state import POSITION, PSI, THETA
 
 PARAMS = QuadrotorParams()
 U_EQ = PARAMS.mass * PARAMS.gravity / 4.0
@@ -27,8 +28,8 @@ def ctl(controller):
 
 def hover_state(position=(1.0, -2.0, -3.0), psi=0.3):
     x = np.zeros(12)
-    x[0:3] = position
-    x[8] = psi
+    x[POSITION] = position
+    x[PSI] = psi
     return x
 
 
@@ -73,13 +74,13 @@ def test_yaw_reference_across_the_wrap_is_the_short_way(ctl):
     for psi_ref in (-math.pi + 0.05, math.pi + 0.05, math.pi + 0.05 + 4 * math.pi):
         ctl.reset()
         ref = np.tile(x0, (N, 1))
-        ref[:, 8] = psi_ref
+        ref[:, PSI] = psi_ref
         plans.append(ctl.solve(x0, ref))
     for other in plans[1:]:
         np.testing.assert_allclose(other.du, plans[0].du, atol=1e-7)
-    psi_plan = plans[0].predicted_states[:, 8]
+    psi_plan = plans[0].predicted_states[:, PSI]
     # (yaw authority is small: gamma = 2.17 mm, so the plan turns slowly but the right way)
-    assert np.all(np.diff(psi_plan) > 0.0) and np.all(psi_plan < x0[8] + 0.1)
+    assert np.all(np.diff(psi_plan) > 0.0) and np.all(psi_plan < x0[PSI] + 0.1)
     # yaw torque tau3 = c(-F1 + F2 - F3 + F4) > 0 turns psi positive
     du = plans[0].du
     assert -du[0] + du[1] - du[2] + du[3] > 0.0
@@ -91,20 +92,20 @@ def test_warm_start_follows_a_wrapped_state(ctl):
     ref = np.tile(x0, (N, 1))
     ctl.solve(x0, ref)
     x1 = x0.copy()
-    x1[8] = -math.pi + 0.01                  # wrapped: 0.02 rad past the reference pi - 0.01
+    x1[PSI] = -math.pi + 0.01                  # wrapped: 0.02 rad past the reference pi - 0.01
     ref1 = np.tile(x1, (N, 1))
-    ref1[:, 8] = math.pi - 0.01
+    ref1[:, PSI] = math.pi - 0.01
     guess = ctl._warm_start(x1)              # the shifted plan, moved next to the new psi
-    assert np.all(np.abs(guess[ctl._x_idx[:, 8]] - x1[8]) < 0.1)
+    assert np.all(np.abs(guess[ctl._x_idx[:, PSI]] - x1[PSI]) < 0.1)
     result = ctl.solve(x1, ref1)
     assert result.status == NmpcStatus.OK
-    assert abs(result.predicted_states[-1, 8] - x1[8]) < 0.1
+    assert abs(result.predicted_states[-1, 8] - x1[PSI]) < 0.1
     assert np.all(np.abs(result.du) < 0.5)
 
 
 def test_start_inside_safety_distance_takes_the_slack(ctl):
     x0 = hover_state()
-    obstacle = x0[0:3] + np.array([0.5, 0.0, 0.0])    # 0.5 m < d_safe = 1 m
+    obstacle = x0[POSITION] + np.array([0.5, 0.0, 0.0])    # 0.5 m < d_safe = 1 m
     result = ctl.solve(x0, np.tile(x0, (N, 1)), obstacle[None, :])
     assert result.status == NmpcStatus.SLACK_ACTIVE
     assert result.max_slack > 1e-3 and 'relaxed' in result.message
@@ -115,7 +116,7 @@ def test_start_inside_safety_distance_takes_the_slack(ctl):
 
 def test_feasible_obstacle_leaves_slack_zero(ctl):
     x0 = hover_state()
-    far = x0[0:3] + np.array([[3.0, 0.0, 0.0], [0.0, -2.0, 0.0]])
+    far = x0[POSITION] + np.array([[3.0, 0.0, 0.0], [0.0, -2.0, 0.0]])
     result = ctl.solve(x0, np.tile(x0, (N, 1)), far)
     assert result.status == NmpcStatus.OK
     assert result.max_slack < 1e-4
@@ -125,13 +126,13 @@ def test_feasible_obstacle_leaves_slack_zero(ctl):
 def test_nearest_obstacle_points_are_used():
     x0 = hover_state()
     rng = np.random.default_rng(1)
-    cloud = x0[0:3] + rng.uniform(-6.0, 6.0, size=(300, 3))
+    cloud = x0[POSITION] + rng.uniform(-6.0, 6.0, size=(300, 3))
     cloud = np.vstack([cloud, [[np.nan, 0.0, 0.0]]])       # non-finite points are dropped
-    chosen = nearest_points(x0[0:3], cloud, 8)
-    dist = np.sort(np.linalg.norm(cloud[:-1] - x0[0:3], axis=1))
-    np.testing.assert_allclose(np.sort(np.linalg.norm(chosen - x0[0:3], axis=1)), dist[:8])
-    padded = nearest_points(x0[0:3], cloud[:3], 8)
-    assert np.all(np.linalg.norm(padded[3:] - x0[0:3], axis=1) > 100.0)
+    chosen = nearest_points(x0[POSITION], cloud, 8)
+    dist = np.sort(np.linalg.norm(cloud[:-1] - x0[POSITION], axis=1))
+    np.testing.assert_allclose(np.sort(np.linalg.norm(chosen - x0[POSITION], axis=1)), dist[:8])
+    padded = nearest_points(x0[POSITION], cloud[:3], 8)
+    assert np.all(np.linalg.norm(padded[3:] - x0[POSITION], axis=1) > 100.0)
 
 
 def test_wrong_shapes_raise(ctl):
@@ -209,7 +210,7 @@ def test_infeasible_qp_is_a_solver_failure(ctl):
     # theta beyond the hard Euler bound (1.2 rad) cannot be brought back within one interval:
     # the QP is infeasible, hpipm fails, and the controller falls back instead of raising.
     x0 = hover_state()
-    x0[7] = 1.45
+    x0[THETA] = 1.45
     result = ctl.solve(x0, np.tile(hover_state(), (N, 1)))
     assert result.status == NmpcStatus.SOLVER_FAILED_FALLBACK
     assert 'QP solver failed' in result.message

@@ -8,6 +8,7 @@ import nmpc_scenarios as sc
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcConfig
 from sim_pkg.model import frames
+from sim_pkg.model.state import POSITION, RATES, VELOCITY
 
 LIMITS = NmpcConfig()
 
@@ -34,13 +35,13 @@ def test_smoothed_paper_obstacles_reference_is_collision_free(flight):
 def test_nmpc_flies_paper_obstacles_to_the_goal(nmpc_config, flight):
     scenario = sc.paper_obstacles_scenario()
     log = sc.run_closed_loop(NmpcController(nmpc_config).solve, scenario)
-    p_enu = frames.ned_to_enu(log.x[:, 0:3])
+    p_enu = frames.ned_to_enu(log.x[:, POSITION])
     assert np.linalg.norm(p_enu[-1] - flight.world.goal) < 0.3
     # true clearance of the simulated trajectory: the OCP keeps d_safe from surface points
     # 0.25 m apart, so the true surface can be nearer by a few cm only; and every bound at every
     # step
     assert flight.world.signed_distance(p_enu).min() >= LIMITS.d_safe - 0.05
     assert np.all(np.abs(log.du) <= LIMITS.du_max + 1e-6)
-    assert np.all(np.abs(log.x[:, 3:6]) <= LIMITS.v_max + 1e-6)
-    assert np.all(np.abs(log.x[:, 9:12]) <= LIMITS.omega_max + 1e-6)
+    assert np.all(np.abs(log.x[:, VELOCITY]) <= LIMITS.v_max + 1e-6)
+    assert np.all(np.abs(log.x[:, RATES]) <= LIMITS.omega_max + 1e-6)
     assert np.all(np.abs(log.tracking_error) <= LIMITS.tracking_error_max + 1e-6)

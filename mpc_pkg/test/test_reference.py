@@ -6,6 +6,7 @@ import pytest
 
 from mpc_pkg.bezier import smooth_waypoints
 from mpc_pkg.reference import PathFollower, SpeedLimits, TimedPath, helix, model_reference
+from sim_pkg.model.state import EULER, POSITION, RATES, VELOCITY
 
 
 def test_speed_profile_respects_limits_and_stops():
@@ -27,13 +28,13 @@ def test_speed_profile_respects_limits_and_stops():
 def test_model_reference_frames():
     """ENU east at 2 m/s, heading east: NED velocity +y; body FRD forward; level attitude."""
     ref = model_reference(np.array([[1.0, 2.0, 3.0]]), np.array([[2.0, 0.0, 0.0]]), 0.0)[0]
-    assert ref[0:3] == pytest.approx([2.0, 1.0, -3.0])
-    assert ref[3:6] == pytest.approx([2.0, 0.0, 0.0])
-    assert ref[6:9] == pytest.approx([0.0, 0.0, math.pi / 2])
-    assert ref[9:12] == pytest.approx([0.0, 0.0, 0.0])
+    assert ref[POSITION] == pytest.approx([2.0, 1.0, -3.0])
+    assert ref[VELOCITY] == pytest.approx([2.0, 0.0, 0.0])
+    assert ref[EULER] == pytest.approx([0.0, 0.0, math.pi / 2])
+    assert ref[RATES] == pytest.approx([0.0, 0.0, 0.0])
     # heading north while flying east: the body sees it on its right (+y FRD)
     ref = model_reference(np.array([[0, 0, 0.0]]), np.array([[2.0, 0, 0]]), math.pi / 2)[0]
-    assert ref[3:6] == pytest.approx([0.0, 2.0, 0.0])
+    assert ref[VELOCITY] == pytest.approx([0.0, 2.0, 0.0])
 
 
 def test_helix_is_consistent():

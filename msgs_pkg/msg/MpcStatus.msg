@@ -5,8 +5,11 @@ uint8 OK = 0                     # hard-constrained problem solved, first input 
 uint8 SLACK_ACTIVE = 1           # solved, but slack on tracking/state/obstacle constraints > tolerance
 uint8 SOLVER_FAILED_FALLBACK = 2 # solver failed: the shifted previous plan is applied
 uint8 NO_REFERENCE = 3           # no planned path (and not in spiral mode): hovering in place
-uint8 STALE_INPUT = 4            # odometry older than the timeout: hover command sent
+uint8 STALE_INPUT = 4            # no odometry yet, or older than the timeout: hover command sent
 uint8 GOAL_REACHED = 5           # within the goal tolerance: hovering at the goal
+uint8 ODOM_JUMP = 6              # odometry moved further than any feasible motion (estimator
+                                 # reset): holding position at the new estimate, cold start
+uint8 FAILSAFE = 7               # consecutive solver failures: the hover/position-hold law flies
 
 # stamp: time of the odometry sample the step was computed from; frame_id: map.
 std_msgs/Header header
@@ -25,3 +28,6 @@ float64 nearest_obstacle_distance
 
 # Tracking error p - p_ref at the current step [m], expressed in map (ENU): x east, y north, z up.
 geometry_msgs/Vector3 tracking_error
+
+# Lockstep steps solved without all of their inputs after sync_timeout (CONTRACT interface 4) [-]
+uint32 sync_timeouts

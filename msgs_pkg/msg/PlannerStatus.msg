@@ -22,3 +22,5 @@ uint64 expansions                # node expansions over all levels [-]
 uint64 line_of_sight_checks      # line-of-sight checks over all levels [-]
 float64 path_length              # length of the published path [m]
 uint32 waypoint_count            # number of poses in the published path [-]
+uint32 path_count                # planned_path messages published so far by this planner process [-]
+bool step_ack                    # true on the per-step lockstep acknowledgements

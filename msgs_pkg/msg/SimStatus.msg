@@ -12,3 +12,4 @@ uint32 rejected_commands         # RotorThrust messages rejected so far (NaN/inf
 uint32 clamped_commands          # commands so far with at least one thrust clamped to [0, F_max] [-]
 uint32 lockstep_timeouts         # lockstep steps advanced with the held command after a timeout [-]
 float64[4] applied_thrust        # rotor thrusts F1..F4 applied during the step that ended here [N]
+builtin_interfaces/Time obstacles_stamp  # stamp of the newest obstacles cloud published so far (zero before the first)

@@ -1,0 +1,199 @@
+"""What the NMPC tracks and avoids, without ROS: the reference manager and the obstacle memory.
+
+Everything in map (ENU) [m]; the controller's model frame (NED/FRD) is reached through
+``reference.model_reference`` and ``sim_pkg.model.frames`` in control_loop.py.
+
+- ``ObstacleMemory``: the latest sensed cloud (thinned) whose k points nearest to the predicted
+  trajectory enter the OCP, and every point ever sensed or mapped, on which the smoothed corners
+  are checked (the planner-style inflated map, exact segment test).
+- ``ReferenceManager``: the reference of each control step: the smoothed planned path
+  (join_from + smooth_waypoints + TimedPath + PathFollower), the spiral of Section 4.1, or a
+  hold at a fixed point when there is no path; and the GOAL_REACHED test. Taking up a path is
+  split in ``prepare_path`` (slow for long paths, pure: may run in a worker thread) and
+  ``adopt`` (instant, in the control step).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from mpc_pkg.bezier import SmoothPath, join_from, smooth_waypoints
+from mpc_pkg.nmpc_config import NmpcStatus
+from mpc_pkg.reference import PathFollower, SpeedLimits, TimedPath, helix
+from planner_pkg.occupancy_map import ObstacleMap
+from planner_pkg.segment_check import segment_free
+
+SegmentTest = Optional[Callable[[np.ndarray, np.ndarray], bool]]
+
+
+def thin(points: np.ndarray, spacing: float) -> np.ndarray:
+    """One point per voxel of `spacing` m: nearby surface samples say little more."""
+    if len(points) == 0 or spacing <= 0.0:
+        return points
+    _, first = np.unique(np.floor(points / spacing).astype(np.int64), axis=0, return_index=True)
+    return points[np.sort(first)]
+
+
+class ObstacleMemory:
+    """The sensed cloud for the OCP and all known points for the smoothing check (map, m)."""
+
+    def __init__(self, spacing: float, resolution: float) -> None:
+        self.spacing = spacing              # thinning of the sensed cloud [m]
+        self.resolution = resolution        # voxel of the smoothing map [m]
+        self.sensed = np.zeros((0, 3))      # latest obstacles cloud, thinned
+        self.known = np.zeros((0, 3))       # every point ever received, at resolution / 2
+
+    def add_sensed(self, points: np.ndarray) -> None:
+        self.sensed = thin(points, self.spacing)
+        self.add_known(points)
+
+    def add_known(self, points: np.ndarray) -> None:
+        """Replaces the array (never modifies it): a worker may hold the old one."""
+        self.known = thin(np.vstack([self.known, points]), 0.5 * self.resolution)
+
+    def nearest(self, along: np.ndarray, k: int) -> np.ndarray:
+        """The k sensed points nearest to the trajectory `along` (n, 3) (every 5th point)."""
+        pts = self.sensed
+        if len(pts) <= k:
+            return pts
+        d = np.min(np.linalg.norm(pts[:, None, :] - along[None, ::5, :], axis=2), axis=1)
+        return pts[np.argpartition(d, k)[:k]]
+
+    def nearest_distance(self, position: np.ndarray) -> float:
+        """Distance to the nearest sensed point [m], inf without any."""
+        if len(self.sensed) == 0:
+            return float('inf')
+        return float(np.min(np.linalg.norm(self.sensed - position, axis=1)))
+
+    def segment_test(self, waypoints: np.ndarray, d_safe: float,
+                     corner_distance: float) -> SegmentTest:
+        """Exact segment test on the planner-style map (inflated by d_safe) of all known points
+        around the waypoints, so the smoothed corners stay free; None when nothing is known."""
+        known = self.known
+        if len(known) == 0:
+            return None
+        margin = d_safe + 2.0 * corner_distance
+        lo, hi = waypoints.min(axis=0) - margin, waypoints.max(axis=0) + margin
+        obstacle_map = ObstacleMap(lo, hi, self.resolution, d_safe)
+        obstacle_map.add_points(known)
+        grid = obstacle_map.inflated()
+        return lambda a, b: segment_free(grid, a, b, outside_blocked=False)
+
+
+@dataclass(frozen=True)
+class PreparedPath:
+    """A planned path smoothed and timed from where the vehicle was, ready to be adopted."""
+
+    waypoints: np.ndarray          # the planner's waypoints as received (n, 3)
+    joined: np.ndarray             # the polyline actually smoothed (from the vehicle)
+    path: SmoothPath
+    timed: TimedPath
+    smoothing_ms: float            # wall time of prepare_path [ms] (log only)
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.joined[-1]
+
+
+@dataclass(frozen=True)
+class Reference:
+    """The reference of one control step: positions, velocities (N + 1, 3) of stages 0..N."""
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    status: NmpcStatus
+    message: str = ''
+
+
+class ReferenceManager:
+    """The reference of each control step (see the module docstring). `values` is a
+    NmpcParameters (or anything with its field names)."""
+
+    def __init__(self, values) -> None:
+        self.values = values
+        self.limits: SpeedLimits = values.speed_limits()
+        self.follower: Optional[PathFollower] = None
+        self.prepared: Optional[PreparedPath] = None   # the path being flown
+        self.hold_position: Optional[np.ndarray] = None
+        self.spiral_t = 0.0
+        self.spiral_center: Optional[np.ndarray] = None
+
+    # --- paths -----------------------------------------------------------------------------
+    def prepare_path(self, waypoints: np.ndarray, position: np.ndarray, velocity: np.ndarray,
+                     segment_test: SegmentTest = None,
+                     limits: Optional[SpeedLimits] = None) -> PreparedPath:
+        """Smooth from `position` at the current speed, joining the path ahead of the vehicle
+        (not at waypoints it has already passed): no jump, no turning back. Pure (no state of
+        the manager is touched), so it may run in a worker thread."""
+        t0 = time.monotonic()
+        waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 3)
+        joined = join_from(position, waypoints, segment_test)
+        path = smooth_waypoints(joined, corner_distance=self.values.corner_distance,
+                                segment_free=segment_test)
+        direction = path.tangent(0.0)[0] if path.length > 0 else np.zeros(3)
+        v_start = max(0.0, float(np.dot(velocity, direction)))
+        timed = TimedPath(path, limits or self.limits, v_start=v_start)
+        return PreparedPath(waypoints, joined, path, timed, 1e3 * (time.monotonic() - t0))
+
+    def adopt(self, prepared: PreparedPath) -> None:
+        """Fly `prepared` from now on."""
+        self.prepared = prepared
+        self.follower = PathFollower(prepared.timed, self.values.dt, self.values.max_lead)
+        self.hold_position = None
+
+    def set_values(self, values) -> None:
+        """Live parameters: new speed limits re-time the path being flown from where its
+        reference is now; goal_tolerance is read at each step."""
+        self.values = values
+        limits = values.speed_limits()
+        if limits == self.limits:
+            return
+        self.limits = limits
+        if self.follower is not None:
+            old = self.follower
+            s_ref = float(old.timed.s_at(old.t_ref))
+            timed = TimedPath(old.timed.path, limits)
+            follower = PathFollower(timed, values.dt, values.max_lead)
+            follower.t_ref = timed.t_at(s_ref)
+            follower.s_vehicle = old.s_vehicle
+            self.follower = follower
+
+    def hold(self, position: np.ndarray) -> None:
+        """Stop the reference: hold `position` (not below the ground plane z = 0)."""
+        self.follower = None
+        self.hold_position = np.array([position[0], position[1], max(position[2], 0.0)])
+
+    def shift_spiral(self, offset: np.ndarray) -> None:
+        """The helix moves with an odometry jump of `offset` [m] (estimator reset)."""
+        if self.spiral_center is not None:
+            self.spiral_center = self.spiral_center + offset
+
+    # --- one step --------------------------------------------------------------------------
+    def step(self, position: np.ndarray) -> Reference:
+        """The reference of this control step for the vehicle at `position` (map, m)."""
+        v, n = self.values, self.values.horizon
+        if v.mode == 'spiral' and self.hold_position is None:
+            if self.spiral_center is None:
+                self.spiral_center = (position - [v.spiral_radius, 0.0, 0.0]
+                                      if v.spiral_center_from_start
+                                      else np.asarray(v.spiral_center, dtype=float))
+            t = np.minimum(self.spiral_t + v.dt * np.arange(n + 1), v.spiral_duration)
+            self.spiral_t += v.dt
+            pos, vel = helix(t, self.spiral_center, v.spiral_radius, v.spiral_angular_speed,
+                             v.spiral_climb_rate)
+            vel[t >= v.spiral_duration] = 0.0
+            return Reference(pos, vel, NmpcStatus.OK)
+        if self.follower is None:
+            if self.hold_position is None:
+                self.hold_position = position.copy()
+            pos = np.tile(self.hold_position, (n + 1, 1))
+            return Reference(pos, np.zeros((n + 1, 3)), NmpcStatus.NO_REFERENCE,
+                             'no planned path: hovering')
+        pos, vel = self.follower.step(position, n)
+        goal = self.prepared.goal
+        if self.follower.finished and np.linalg.norm(position - goal) <= v.goal_tolerance:
+            return Reference(pos, vel, NmpcStatus.GOAL_REACHED, 'at the goal: hovering')
+        return Reference(pos, vel, NmpcStatus.OK)
