@@ -35,12 +35,16 @@ from std_msgs.msg import Header
 from mpc_pkg.control_loop import ControlLoop, StepOutput
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_params import NmpcParameters
+from mpc_pkg.path_cdr import PathFormatError, path_points
 from mpc_pkg.tracking import PreparedPath
 from sim_pkg.ros_io.node_main import run_node
 from sim_pkg.ros_io.odometry import OdometryError, OdometryState, odometry_state, stamp_ns
 from sim_pkg.ros_io.parameters import NodeParameters
 from sim_pkg.ros_io.path_msg import path_from_points
 from sim_pkg.ros_io.point_cloud import read_cloud
+
+
+REFERENCE_POSES = 1000     # reference_path is thinned to about this many poses (publish cost)
 
 
 class NmpcNode(Node):
@@ -69,7 +73,7 @@ class NmpcNode(Node):
         self.waiting_reported = False
         # paths: the newest waiting one, the worker's job, counters for the planner's ack
         self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='smoothing')
-        self.waiting_path: Optional[np.ndarray] = None
+        self.waiting_path: Optional[bytes] = None
         self.job: Optional[Future] = None
         self.paths_received = 0
         self.paths_taken = 0          # received paths fully handled (adopted or superseded)
@@ -94,7 +98,7 @@ class NmpcNode(Node):
         self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles,
                                  qos_profile_sensor_data)
         self.create_subscription(PointCloud2, 'map_cloud', self._on_map_cloud, latched)
-        self.create_subscription(Path, 'planned_path', self._on_path, latched)
+        self.create_subscription(Path, 'planned_path', self._on_path, latched, raw=True)
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep:
@@ -123,53 +127,56 @@ class NmpcNode(Node):
         if pts is not None:
             self.loop.obstacles.add_known(pts)
 
-    def _on_path(self, msg: Path) -> None:
+    def _on_path(self, data: bytes) -> None:
+        """planned_path arrives serialized (raw subscription): reading a long path is the
+        worker's job (path_cdr), rclpy's deserialization would hold the GIL for ~0.25 s."""
         if self.params.values.mode != 'path':
             return
         self.paths_received += 1
-        if msg.header.frame_id != self.frame_id:
-            self.get_logger().error(f"planned_path in frame '{msg.header.frame_id}', expected "
-                                    f"'{self.frame_id}'; ignored")
-            self.paths_taken += 1
-            return
-        pts = np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z]
-                        for q in msg.poses], dtype=float).reshape(-1, 3)
-        if len(pts) == 0 or not np.all(np.isfinite(pts)):
-            self.get_logger().error(f'planned_path with {len(pts)} poses, or non-finite ones; '
-                                    'ignored (the current reference is kept)')
-            self.paths_taken += 1
-            return
         if self.waiting_path is not None:
             self.paths_taken += 1            # superseded before it was started
-        self.waiting_path = pts
+        self.waiting_path = data
         self._start_job()
 
     def _start_job(self) -> None:
-        """Smooth the waiting path in the worker (one at a time; needs a position)."""
+        """Read, check and smooth the waiting path in the worker (one at a time; needs a
+        position)."""
         if self.job is not None or self.waiting_path is None or self.odom is None:
             return
         v, odom = self.params.values, self.odom
-        waypoints, self.waiting_path = self.waiting_path, None
+        data, self.waiting_path = self.waiting_path, None
         memory, reference = self.loop.obstacles, self.loop.reference
-        limits = reference.limits
+        limits, frame_id = reference.limits, self.frame_id
 
-        def job() -> PreparedPath:      # the map of the smoothing check is built here too
+        def job() -> tuple[Optional[PreparedPath], str]:
+            try:
+                frame, waypoints = path_points(data)
+            except PathFormatError as exc:
+                return None, f'planned_path unreadable ({exc}); ignored'
+            if frame != frame_id:
+                return None, f"planned_path in frame '{frame}', expected '{frame_id}'; ignored"
+            if len(waypoints) == 0 or not np.all(np.isfinite(waypoints)):
+                return None, (f'planned_path with {len(waypoints)} poses, or non-finite ones; '
+                              'ignored (the current reference is kept)')
             test = memory.segment_test(np.vstack([odom.position, waypoints]), v.d_safe,
                                        v.corner_distance)
-            return reference.prepare_path(waypoints, odom.position, odom.velocity, test, limits)
+            prepared = reference.prepare_path(waypoints, odom.position, odom.velocity, test,
+                                              limits)
+            return prepared, ''
         self.job = self.worker.submit(job)
 
     def _finish_job(self) -> None:
-        """Adopt a finished path (unless a newer one waits: that one is smoothed next)."""
+        """Adopt a finished path (unless a newer one waits: that one is handled next)."""
         if self.job is None or not self.job.done():
             return
         job, self.job = self.job, None
         self.paths_taken += 1
         try:
-            prepared: PreparedPath = job.result()
+            prepared, error = job.result()
         except Exception as exc:  # noqa: BLE001 - a bad path must not stop the controller
-            self.get_logger().error(f'smoothing the planned path failed: {exc}; ignored')
-            prepared = None
+            prepared, error = None, f'smoothing the planned path failed: {exc}; ignored'
+        if error:
+            self.get_logger().error(error)
         if prepared is not None and self.waiting_path is None:
             self._adopt(prepared)
         self._start_job()
@@ -178,8 +185,9 @@ class NmpcNode(Node):
         self.loop.adopt(prepared)
         header = Header(stamp=self._stamp(), frame_id=self.frame_id)
         pts = prepared.path.points
-        self.reference_pub.publish(path_from_points(pts[::4].tolist() + [pts[-1].tolist()],
-                                                    header))
+        every = max(4, int(np.ceil(len(pts) / REFERENCE_POSES)))
+        self.reference_pub.publish(path_from_points(
+            pts[::every].tolist() + [pts[-1].tolist()], header))
         goal = PoseStamped(header=header)
         last = prepared.waypoints[-1]
         goal.pose.position.x, goal.pose.position.y, goal.pose.position.z = (float(c)

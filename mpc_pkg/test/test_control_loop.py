@@ -1,0 +1,143 @@
+"""The node's control step (control_loop.ControlLoop: reference manager, obstacle memory,
+NMPC, safety layer) in closed loop with sim_pkg's simulator, no ROS: the failure behaviour of
+mpc_pkg/README.md."""
+import numpy as np
+import pytest
+
+import nmpc_scenarios as sc
+from mpc_pkg.control_loop import ControlLoop
+from mpc_pkg.nmpc import NmpcController
+from mpc_pkg.nmpc_config import NmpcStatus
+from mpc_pkg.nmpc_params import NmpcParameters
+from sim_pkg.model import frames
+from sim_pkg.model.quadrotor_model import QuadrotorParams
+from sim_pkg.model.state import POSITION
+from sim_pkg.sim.simulator import QuadrotorSimulator
+
+PARAMS = QuadrotorParams()
+HOVER = np.array([0.0, 0.0, 1.0])            # map [m]
+
+
+@pytest.fixture(scope='module')
+def nmpc(nmpc_config):
+    return NmpcController(nmpc_config)
+
+
+def make_loop(nmpc, **values):
+    nmpc.reset()
+    v = NmpcParameters(**values)
+    nmpc.set_bounds(v_max=v.v_max, d_safe=v.d_safe)
+    return ControlLoop(v, nmpc)
+
+
+def hover_sim(position=HOVER):
+    return QuadrotorSimulator(PARAMS, sc.open_world(), sc.hover_state(position))
+
+
+def true_positions(log):
+    return frames.ned_to_enu(log.x_true[:, POSITION])
+
+
+@pytest.mark.parametrize('jump', [10.0, 20.0, 50.0])
+def test_odometry_jump_while_hovering_holds_altitude_and_resumes(nmpc, jump):
+    """An estimator reset shifts the odometry `jump` m in x for 2 s while hovering at 1 m."""
+    loop = make_loop(nmpc)
+    sim = hover_sim()
+    log = sc.run_control_loop(loop, sim, 200,
+                              offset=lambda k: (jump, 0.0, 0.0) if 40 <= k < 80 else (0, 0, 0))
+    p = true_positions(log)
+    assert log.altitude.min() > 1.0 - 0.5                  # never loses more than 0.5 m
+    assert np.all(log.altitude > 0.0)
+    assert np.abs(p[:, :2]).max() < 0.5                   # it held where it physically was
+    assert log.status[40] == NmpcStatus.ODOM_JUMP          # reported at the jump and back
+    assert log.status[80] == NmpcStatus.ODOM_JUMP
+    assert sum('ODOM_JUMP' in text for _, text in log.events) == 2
+    assert np.all(np.isin(log.status[:40], [NmpcStatus.NO_REFERENCE]))
+    assert np.all(log.status[100:] == NmpcStatus.NO_REFERENCE)    # consistent again: resumed
+    assert np.all(np.abs(log.thrust - PARAMS.hover_thrust) <= PARAMS.du_max + 1e-9)
+
+
+def test_odometry_jump_in_spiral_mode_continues_the_helix_where_it_is(nmpc):
+    loop = make_loop(nmpc, mode='spiral', spiral_duration=30.0)
+    sim = hover_sim((0.0, 0.0, 2.0))
+    log = sc.run_control_loop(loop, sim, 300,
+                              offset=lambda k: (20.0, 0.0, 0.0) if k >= 100 else (0, 0, 0))
+    assert log.status[100] == NmpcStatus.ODOM_JUMP
+    assert log.altitude.min() > 1.5
+    assert np.all(log.status[150:] == NmpcStatus.OK)
+    # after the jump the reference is the helix shifted by the jump (estimate frame)
+    err = np.linalg.norm(true_positions(log)[1:] + [20.0, 0.0, 0.0] - log.p_ref, axis=1)
+    assert err[250:].max() < 0.6
+
+
+def test_repeated_solver_failures_hand_over_to_the_hover_hold_failsafe(nmpc, monkeypatch):
+    loop = make_loop(nmpc)
+    sim = hover_sim()
+    real_step = nmpc._step
+
+    class Broken:
+        def __call__(self, *args):
+            raise RuntimeError('hpipm: forced failure')
+
+        def reset(self):
+            pass
+    broken = Broken()
+
+    def before(k):
+        if k == 20:
+            monkeypatch.setattr(nmpc, '_step', broken)
+        if k == 220:
+            monkeypatch.setattr(nmpc, '_step', real_step)
+    sim.state[3] = 0.5        # moving 0.5 m/s north in the body frame at the start
+    log = sc.run_control_loop(loop, sim, 260, before_step=before)
+    failing = log.status[20:220]
+    assert np.all(failing[:2] == NmpcStatus.SOLVER_FAILED_FALLBACK)
+    assert np.all(failing[2:] == NmpcStatus.FAILSAFE)
+    assert sum('FAILSAFE' in text for _, text in log.events) == 1
+    p = true_positions(log)
+    hold = log.p_ref[25]
+    assert np.linalg.norm(p[120:221] - hold, axis=1).max() < 0.3     # it holds position
+    assert log.altitude[20:221].min() > 1.0 - 0.3
+    assert np.all(np.abs(log.thrust - PARAMS.hover_thrust) <= PARAMS.du_max + 1e-9)
+    assert np.all(log.status[222:] == NmpcStatus.NO_REFERENCE)        # the NMPC is back
+
+
+def test_nothing_non_finite_is_returned(nmpc):
+    loop = make_loop(nmpc)
+    x, pos, vel, yaw = sc.estimate(sc.hover_state(HOVER))
+    loop.step(x, pos, vel, yaw)
+    bad = x.copy()
+    bad[4] = np.nan
+    for _ in range(5):
+        out = loop.step(bad, pos, vel, yaw)
+        assert np.all(np.isfinite(out.thrust))
+        assert out.predicted is None or np.all(np.isfinite(out.predicted))
+    assert out.status == NmpcStatus.FAILSAFE
+    np.testing.assert_allclose(out.thrust, PARAMS.hover_thrust)
+
+
+def test_a_planned_path_is_flown_to_goal_reached(nmpc):
+    loop = make_loop(nmpc, v_cruise=1.5)
+    sim = hover_sim()
+    waypoints = np.array([[0.0, 0.0, 1.0], [4.0, 0.0, 1.5], [4.0, 3.0, 1.5]])
+    x, pos, vel, _ = sc.estimate(sim.state)
+    loop.adopt(loop.reference.prepare_path(waypoints, pos, vel))
+    log = sc.run_control_loop(loop, sim, 300)
+    assert log.status[-1] == NmpcStatus.GOAL_REACHED
+    assert np.linalg.norm(true_positions(log)[-1] - waypoints[-1]) < 0.3
+
+
+def test_live_cruise_speed_re_times_the_path(nmpc):
+    loop = make_loop(nmpc)
+    waypoints = np.array([[0.0, 0.0, 1.0], [30.0, 0.0, 1.0]])
+    sim = hover_sim()
+    x, pos, vel, _ = sc.estimate(sim.state)
+    loop.adopt(loop.reference.prepare_path(waypoints, pos, vel))
+
+    def slow_down(k):
+        if k == 100:
+            loop.set_values(NmpcParameters(v_cruise=0.5))
+    log = sc.run_control_loop(loop, sim, 200, before_step=slow_down)
+    speed = np.linalg.norm(np.diff(log.p_ref, axis=0), axis=1) / 0.05
+    assert speed[60:99].max() == pytest.approx(2.0, abs=0.05)
+    assert speed[101:].max() <= 0.5 + 1e-6
