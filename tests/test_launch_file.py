@@ -8,7 +8,6 @@ overrides and namespace. The stack must come up as the launch file promises: the
 lockstep publishing /clock, the planner planning to the launch file's goal, the controller
 commanding thrusts, all under the requested namespace.
 """
-import ast
 import importlib.util
 import sys
 import types
@@ -103,8 +102,9 @@ def interpret(description, overrides):
                     files, params = [], {}
                     for item in action.kwargs.get('parameters', []):
                         if isinstance(item, dict):
-                            params.update({k: yaml.safe_load(_resolve(v, args)) if isinstance(v, _Sub)
-                                           else v for k, v in item.items()})
+                            params.update({k: yaml.safe_load(_resolve(v, args))
+                                           if isinstance(v, _Sub) else v
+                                           for k, v in item.items()})
                         else:
                             files.append(Path(item))
                     nodes.append((action.kwargs['package'], action.kwargs['executable'],
@@ -124,9 +124,10 @@ def test_launch_file_is_installed_and_describes_the_stack(monkeypatch):
                                             ('mpc_pkg', 'nmpc_controller')]
     for package, name, files, params, _ns in nodes:
         executable(package, name)                           # what `ros2 run` would start
-        assert len(files) == 1 and files[0].is_file(), files
-        assert files[0].parent.name == 'config'
-        assert set(yaml.safe_load(files[0].read_text())) == {f'/**/{name}'}  # any namespace
+        assert files and all(f.is_file() and f.parent.name == 'config' for f in files), files
+        assert set(yaml.safe_load(files[-1].read_text())) == {f'/**/{name}'}  # any namespace
+        if name in ('quadrotor_sim', 'nmpc_controller'):      # Table 1 from the one model file
+            assert [f.name for f in files] == ['quadrotor_model.yaml', f'{name}.yaml']
     sim, planner, mpc = (n[3] for n in nodes)
     assert sim == {'world': 'paper_obstacles', 'clock_mode': 'lockstep'}
     assert planner['use_sim_time'] is True and mpc['use_sim_time'] is True  # lockstep -> sim time
@@ -139,17 +140,21 @@ def test_launch_file_is_installed_and_describes_the_stack(monkeypatch):
 
 
 def test_launch_file_overrides_are_declared_parameters(monkeypatch):
-    """Every override the launch file sets is a parameter its node declares (a typo would be
-    silently ignored by rclpy): the names are looked up in the node sources' declarations."""
+    """Every override the launch file sets is a parameter of its node's schema (a typo would be
+    silently ignored by rclpy), with a value the schema accepts."""
+    from mpc_pkg.nmpc_params import NmpcParameters
+    from planner_pkg.planner_params import PlannerParameters
+    from sim_pkg.ros_io import schema
+    from sim_pkg.sim.sim_params import SimParameters
     _, nodes, _ = interpret(load_description(monkeypatch), {})
-    sources = {'quadrotor_sim': 'sim_pkg.sim.quadrotor_sim_node', 'hlt_planner': 'planner_pkg.hlt_planner_node',
-               'nmpc_controller': 'mpc_pkg.nmpc_node'}
+    schemas = {'quadrotor_sim': SimParameters, 'hlt_planner': PlannerParameters,
+               'nmpc_controller': NmpcParameters}
     for _package, name, _files, params, _ns in nodes:
-        source = Path(importlib.util.find_spec(sources[name]).origin).read_text()
-        declared = {node.value for node in ast.walk(ast.parse(source))
-                    if isinstance(node, ast.Constant) and isinstance(node.value, str)}
+        names = {n for n, _default, _spec in schema.specs(schemas[name])}
         for key in params:
-            assert key == 'use_sim_time' or key in declared, f'{name}: {key} is not declared'
+            assert key == 'use_sim_time' or key in names, f'{name}: {key} is not declared'
+        values = {k: v for k, v in params.items() if k != 'use_sim_time'}
+        assert schema.errors(schemas[name], values) == [], (name, values)
 
 
 def test_launched_stack_flies_under_a_namespace(monkeypatch, ros_node, procs):
@@ -169,7 +174,7 @@ def test_launched_stack_flies_under_a_namespace(monkeypatch, ros_node, procs):
     ros_node.create_subscription(RotorThrust, ns + '/rotor_thrusts', thrusts.append, 10)
     ros_node.create_subscription(MpcStatus, ns + '/mpc_status', status.append, 10)
     ros_node.create_subscription(Clock, '/clock', clock.append, 10)
-    started = [procs(package, name, params_file=files[0], params=params,
+    started = [procs(package, name, params_file=files, params=params,
                      ros_args=['-r', f'__ns:={namespace}'])
                for package, name, files, params, namespace in nodes]
     logs = lambda: '\n'.join(p.output() for p in started)  # noqa: E731

@@ -13,14 +13,19 @@ import pytest
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 REPO = Path(__file__).resolve().parent.parent
-HOVER = 0.8 * 9.81 / 4
+
+
+def config(package: str, name: str) -> Path:
+    from ament_index_python.packages import get_package_share_directory
+    return Path(get_package_share_directory(package)) / 'config' / f'{name}.yaml'
 
 
 def fly(tmp_path, *args, timeout=600):
     bag = tmp_path / 'bag'
     cmd = [sys.executable, str(REPO / 'tools' / 'demo.py'), '--no-figures',     # compiled NMPC
            '--out', str(bag), *args]
-    run = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=os.environ.copy())
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
+                         env=os.environ.copy())
     return run, bag
 
 
@@ -30,21 +35,28 @@ def recorded(bag, ns=''):
 
 
 def check_flight(run, goal, clearance_min, check_bounds=True):
+    """The recorded flight against the goal, the true clearance and the bounds of Table 1 as the
+    model and the controller's schema define them."""
+    from mpc_pkg.nmpc_params import NmpcParameters
+    from sim_pkg.model.quadrotor_model import QuadrotorParams
+    model, limits = QuadrotorParams(), NmpcParameters()
     odom, sim, mpc = run['odom'], run['sim_status'], run['mpc_status']
-    p = np.array([[m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z] for m in odom])
+    p = np.array([[m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z]
+                  for m in odom])
     assert np.linalg.norm(p[-1] - goal) <= 0.5, f'ended {p[-1]}, goal {goal}'
     assert min(s.clearance for s in sim) >= clearance_min
     assert sim[-1].collision_count == 0
     if check_bounds:
-        du = max(np.abs(np.array(s.applied_thrust) - HOVER).max() for s in sim)
+        du = max(np.abs(np.array(s.applied_thrust) - model.hover_thrust).max() for s in sim)
         v = max(max(abs(m.twist.twist.linear.x), abs(m.twist.twist.linear.y),
                     abs(m.twist.twist.linear.z)) for m in odom)
         w = max(max(abs(m.twist.twist.angular.x), abs(m.twist.twist.angular.y),
                     abs(m.twist.twist.angular.z)) for m in odom)
-        assert du <= 1.96 + 1e-9 and v <= 5.0 and w <= 2.0, (du, v, w)
+        assert du <= model.du_max + 1e-9, du
+        assert v <= limits.v_max and w <= limits.omega_max, (v, w)
         for m in mpc:        # tracking bound, or the slack that relaxed it is reported
             e = max(abs(m.tracking_error.x), abs(m.tracking_error.y), abs(m.tracking_error.z))
-            assert e <= 2.5 or m.status == 1, (e, m.status)
+            assert e <= limits.tracking_error_max or m.status == m.SLACK_ACTIVE, (e, m.status)
 
 
 @pytest.fixture(scope='module')
@@ -78,52 +90,112 @@ def test_the_stack_works_the_same_under_a_namespace(tmp_path):
     # are not compared step for step; the replay test below checks determinism of the NMPC)
 
 
+def stamp(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def recorded_steps(bag, topics):
+    """{topic: [(header stamp ns, raw CDR bytes, message)]} of a bag, in recorded order."""
+    from rclpy.serialization import deserialize_message
+    from sim_pkg.bag.reader import BagReader
+    from sim_pkg.bag.ros import import_message_type
+    out = {t: [] for t in topics}
+    with BagReader(bag) as reader:
+        types = {t.name: import_message_type(t.type) for t in reader.topics() if t.name in out}
+        for m in reader.messages(sorted(types)):
+            msg = deserialize_message(m.data, types[m.topic])
+            out[m.topic].append((stamp(msg) if hasattr(msg, 'header') else 0, m.data, msg))
+    return out
+
+
 def test_replay_into_a_fresh_controller_reproduces_the_thrusts(paper_flight, ros_node, procs):
-    """Feed the recorded odom, obstacles, map_cloud and planned_path, step by step in recorded
-    order, into a new nmpc_controller: it must command the recorded rotor_thrusts (1e-6 N)."""
+    """Play the recorded inputs of the NMPC (/clock, map_cloud, obstacles, odom, sim_status, the
+    planner's planned_path and planner_status) step by step into a new nmpc_controller on
+    simulated time: in lockstep its commands depend only on those inputs, so it must command the
+    recorded rotor_thrusts of every step exactly (1e-9 N), however the machine schedules it."""
+    from builtin_interfaces.msg import Time
     from msgs_pkg.msg import RotorThrust
-    from nav_msgs.msg import Odometry, Path as PathMsg
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from ros_processes import spin_until
-    from sensor_msgs.msg import PointCloud2
+    from rosgraph_msgs.msg import Clock
 
-    _, data, _ = paper_flight
-    key = lambda m: (m.header.stamp.sec, m.header.stamp.nanosec)   # noqa: E731
-    recorded_thrust = {key(m): np.array(m.thrust) for m in data['rotor_thrusts']}
-    # each planned path was taken up at the odometry step its reference_path is stamped with
-    paths = {key(r): p for r, p in zip(data['reference_path'], data['planned_path'])}
+    _, _, bag = paper_flight
+    per_step = ('/obstacles', '/planned_path', '/planner_status', '/odom', '/sim_status')
+    data = recorded_steps(bag, per_step + ('/map_cloud', '/rotor_thrusts'))
+    expected = {}
+    for k, _raw, msg in data['/rotor_thrusts']:
+        expected.setdefault(k, np.array(msg.thrust))
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    odom_pub = ros_node.create_publisher(Odometry, 'odom', 10)
-    cloud_pub = ros_node.create_publisher(PointCloud2, 'obstacles', 10)
-    map_pub = ros_node.create_publisher(PointCloud2, 'map_cloud', latched)
-    path_pub = ros_node.create_publisher(PathMsg, 'planned_path', latched)
+    deep = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    types = {t: type(data[t][0][2]) for t in per_step if data[t]}
+    pubs = {t: ros_node.create_publisher(types[t], t, latched if t == '/planned_path' else deep)
+            for t in types}
+    map_pub = ros_node.create_publisher(type(data['/map_cloud'][0][2]), '/map_cloud', latched)
+    clock_pub = ros_node.create_publisher(Clock, '/clock', deep)
     got = {}
     ros_node.create_subscription(RotorThrust, 'rotor_thrusts',
-                                 lambda m: got.setdefault(key(m), np.array(m.thrust)), 10)
-    map_pub.publish(data['map_cloud'][-1])
-    nmpc = procs('mpc_pkg', 'nmpc_controller')      # the flight's solver: compiled
-    assert spin_until(ros_node, lambda: odom_pub.get_subscription_count() > 0 and
-                      'NMPC ready' in nmpc.output(), 30.0), nmpc.output()
-    spin_until(ros_node, lambda: False, 1.0)
-    clouds = sorted(data['obstacles'], key=key)
-    odoms = sorted({key(m): m for m in data['odom']}.values(), key=key)
-    if key(odoms[0]) in paths:          # the first path was there before the first step
-        path_pub.publish(paths.pop(key(odoms[0])))
-        spin_until(ros_node, lambda: False, 1.0)
+                                 lambda m: got.setdefault(stamp(m), np.array(m.thrust)), 100)
+    map_pub.publish(data['/map_cloud'][-1][1])
+    nmpc = procs('mpc_pkg', 'nmpc_controller',        # as the demo runs it: compiled
+                 params_file=[config('sim_pkg', 'quadrotor_model'),
+                              config('mpc_pkg', 'nmpc_controller')],
+                 params={'use_sim_time': True})
+    assert spin_until(ros_node, lambda: all(p.get_subscription_count() > 0
+                                            for p in pubs.values()), 60.0), nmpc.output()
+    by_step = {}
+    for topic in per_step:
+        for k, raw, _msg in data[topic]:
+            by_step.setdefault(k, []).append((per_step.index(topic), topic, raw))
     worst, compared = 0.0, 0
-    for odom in odoms:
-        while clouds and key(clouds[0]) <= key(odom):
-            cloud_pub.publish(clouds.pop(0))
-        spin_until(ros_node, lambda: False, 0.01)
-        odom_pub.publish(odom)
-        assert spin_until(ros_node, lambda: key(odom) in got, 10.0), nmpc.output()
-        if key(odom) in paths:
-            n = nmpc.output().count('new path')
-            path_pub.publish(paths.pop(key(odom)))
-            assert spin_until(ros_node, lambda: nmpc.output().count('new path') > n, 10.0), nmpc.output()
-        if key(odom) in recorded_thrust:
-            worst = max(worst, float(np.abs(got[key(odom)] - recorded_thrust[key(odom)]).max()))
-            compared += 1
+    for k in sorted(by_step):
+        clock_pub.publish(Clock(clock=Time(sec=k // 1_000_000_000, nanosec=k % 1_000_000_000)))
+        seen = set()
+        for _order, topic, raw in sorted(by_step[k]):
+            if (topic, raw) in seen:        # re-announced while paused: once is enough
+                continue
+            seen.add((topic, raw))
+            pubs[topic].publish(raw)
+        if k not in expected:
+            continue
+        assert spin_until(ros_node, lambda: k in got, 20.0), f'no command for {k}: ' + \
+            nmpc.output()[-3000:]
+        worst = max(worst, float(np.abs(got[k] - expected[k]).max()))
+        compared += 1
     assert compared > 250
-    assert worst < 1e-6, worst
+    assert worst <= 1e-9, worst
+
+
+def test_a_run_on_a_loaded_machine_is_the_same_flight(paper_flight, tmp_path):
+    """Lockstep is a deterministic function of its inputs: the same demo on a machine with a
+    CPU-bound process beside it records the same planned paths and the same rotor thrusts at
+    every step from step 0 (1e-9 N)."""
+    _, _, bag = paper_flight
+    hog = subprocess.Popen([sys.executable, '-c', 'while 1: pass'])
+    try:
+        run, loaded_bag = fly(tmp_path, '--world', 'paper_obstacles')
+    finally:
+        hog.kill()
+        hog.wait()
+    assert run.returncode == 0, run.stdout + run.stderr
+    topics = ('/rotor_thrusts', '/planned_path')
+    idle, loaded = recorded_steps(bag, topics), recorded_steps(loaded_bag, topics)
+
+    def thrusts(data):
+        out = {}
+        for k, _raw, msg in data['/rotor_thrusts']:
+            out.setdefault(k, np.array(msg.thrust))
+        return out
+
+    def paths(data):
+        return [(k, np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z]
+                              for q in msg.poses])) for k, _raw, msg in data['/planned_path']]
+
+    a, b = thrusts(idle), thrusts(loaded)
+    assert min(a) == min(b) == 0, 'both bags start at step 0'
+    common = sorted(set(a) & set(b))
+    assert len(common) > 250 and common == sorted(a)[:len(common)]
+    assert max(float(np.abs(a[k] - b[k]).max()) for k in common) <= 1e-9
+    pa, pb = paths(idle), paths(loaded)
+    assert [k for k, _ in pa] == [k for k, _ in pb]
+    assert all(np.array_equal(p, q) for (_, p), (_, q) in zip(pa, pb))

@@ -19,17 +19,20 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from ament_index_python.packages import get_package_share_directory
-from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path as PathMsg
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
-from ros_processes import RosProcess, executable, spin_until
+from ros_processes import RosProcess, executable, set_parameters, spin_until, subscribed
+from sim_pkg.model.quadrotor_model import QuadrotorParams
 from sim_pkg.sim.worlds import load_world
 
 REPO = Path(__file__).resolve().parent.parent
-HOVER = 0.8 * 9.81 / 4
-LIMITS = {'du': 1.96, 'v': 5.0, 'omega': 2.0, 'err': 2.5}     # Table 1
+MODEL = QuadrotorParams()                     # Table 1 (sim_pkg/model/quadrotor_model.yaml)
+HOVER = MODEL.hover_thrust
+DT = 0.05                                     # simulator step = control period [s]
+# the NMPC's bounds of Table 1 (mpc_pkg/config/nmpc_controller.yaml)
+LIMITS = {'du': MODEL.du_max, 'v': 5.0, 'omega': 2.0, 'err': 2.5}
 
 
 def _config(package: str, name: str) -> Path:
@@ -55,7 +58,8 @@ class Flight:
         node.create_subscription(Odometry, prefix + 'odom', self._keyed(self.odom), 100)
         node.create_subscription(SimStatus, prefix + 'sim_status', self._keyed(self.sim), 100)
         node.create_subscription(MpcStatus, prefix + 'mpc_status', self._keyed(self.mpc), 100)
-        node.create_subscription(PlannerStatus, prefix + 'planner_status', self.planner.append, 10)
+        node.create_subscription(PlannerStatus, prefix + 'planner_status', self.planner.append,
+                                 100)
         node.create_subscription(PathMsg, prefix + 'planned_path', self.paths.append, latched)
 
     def _keyed(self, store):
@@ -65,12 +69,17 @@ class Flight:
     def last_step(self) -> int:
         return max(self.odom) if self.odom else -1
 
+    def results(self) -> list[PlannerStatus]:
+        """The planner's result reports (not its per-step acknowledgements)."""
+        return [m for m in self.planner if not getattr(m, 'step_ack', False)]
+
     def goal_reached(self) -> bool:
         return bool(self.mpc) and self.mpc[max(self.mpc)].status == MpcStatus.GOAL_REACHED
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--world', default='paper_obstacles', help='built-in world or world file')
     ap.add_argument('--goal', type=float, nargs=3, metavar=('X', 'Y', 'Z'),
                     help="goal in map (ENU) [m]; default: the world's goal")
@@ -82,7 +91,11 @@ def main() -> int:
     ap.add_argument('--uncompiled', action='store_true', help='NMPC without the compiled solver')
     ap.add_argument('--spiral', action='store_true',
                     help="the paper's Section 4.1: helix reference in 'empty', no planner")
+    ap.add_argument('--netns', action='append', default=[], metavar='NODE=NAMESPACE',
+                    help='run NODE (quadrotor_sim, hlt_planner, nmpc_controller, bag_record) '
+                         'in that network namespace, e.g. another "host" (tools/netns.py)')
     args = ap.parse_args()
+    hosts = dict(item.split('=', 1) for item in args.netns)
     if args.spiral:
         args.world = 'empty'
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -100,61 +113,82 @@ def main() -> int:
 
     rclpy.init()
     node = rclpy.create_node('demo_monitor')
-    flight = Flight(node, prefix, dt=0.05)
+    flight = Flight(node, prefix, dt=DT)
     procs: list[RosProcess] = []
 
     def start(package, name, **kw):
-        p = RosProcess(package, name, logs, ros_args=ns, **kw)
+        prefix = ['ip', 'netns', 'exec', hosts[name]] if name in hosts else None
+        p = RosProcess(package, name, logs, ros_args=ns, prefix=prefix, **kw)
         procs.append(p)
         return p
 
-    wall0 = time.monotonic()
+    def wait(what: str, condition, proc: RosProcess, timeout: float) -> None:
+        """Spin until `condition` holds; an error naming `what` if the process died first."""
+        if not spin_until(node, lambda: condition() or proc.proc.poll() is not None, timeout) \
+                or not condition():
+            raise RuntimeError(f'{what}:\n' + proc.output())
+
     try:
+        # The recorder first, then the simulator, paused: nothing steps (in lockstep it
+        # re-announces step 0) until every node is up and the recorder has subscribed to every
+        # topic, so the bag holds the flight from step 0.
         recorder = start('sim_pkg', 'bag_record', args=[out],
                          params={'use_sim_time': sim_time, 'compression': 'zstd'})
-        spin_until(node, lambda: 'recording' in recorder.output(), 20.0)
-        sim = start('sim_pkg', 'quadrotor_sim', params_file=_config('sim_pkg', 'quadrotor_sim'),
-                    params={'world': args.world, 'clock_mode': args.clock})
-        if not spin_until(node, lambda: flight.odom, 30.0):
-            raise RuntimeError('the simulator did not start:\n' + sim.output())
+        wait('the recorder did not start', lambda: node_up(node, 'bag_record'), recorder, 20.0)
+        sim = start('sim_pkg', 'quadrotor_sim',
+                    params_file=[_config('sim_pkg', 'quadrotor_model'),
+                                 _config('sim_pkg', 'quadrotor_sim')],
+                    params={'world': args.world, 'clock_mode': args.clock, 'paused': True})
+        wait('the simulator did not start', lambda: flight.odom, sim, 30.0)
         if not args.spiral:
-            planner = start('planner_pkg', 'hlt_planner', params_file=_config('planner_pkg', 'hlt_planner'),
-                            params={'use_sim_time': sim_time})
-            if not spin_until(node, lambda: 'map_cloud:' in planner.output(), 30.0):
-                raise RuntimeError('the planner did not get the map:\n' + planner.output())
-        nmpc = start('mpc_pkg', 'nmpc_controller', params_file=_config('mpc_pkg', 'nmpc_controller'),
+            # the goal as the planner's parameter: planned from the state of step 0, the same in
+            # every run (a goal_pose message would arrive at a time that depends on the machine)
+            planner = start('planner_pkg', 'hlt_planner',
+                            params_file=_config('planner_pkg', 'hlt_planner'),
+                            params={'use_sim_time': sim_time, 'use_goal_param': True,
+                                    'goal': goal.tolist()})
+            wait('the planner did not plan', lambda: flight.results(), planner, 60.0)
+            result = flight.results()[-1]
+            print(f'goal {goal.tolist()} in {args.world}: planner {result.algorithm}: '
+                  f'{result.message}')
+            if result.result not in (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED):
+                raise RuntimeError('no path to fly:\n' + planner.output())
+        nmpc = start('mpc_pkg', 'nmpc_controller',
+                     params_file=[_config('sim_pkg', 'quadrotor_model'),
+                                  _config('mpc_pkg', 'nmpc_controller')],
                      params={'use_sim_time': sim_time, 'compiled': not args.uncompiled,
                              'mode': 'spiral' if args.spiral else 'path',
                              'spiral_duration': args.duration})
-        if not spin_until(node, lambda: 'NMPC ready' in nmpc.output() or nmpc.proc.poll() is not None,
-                          600.0) or nmpc.proc.poll() is not None:
-            raise RuntimeError('the NMPC did not start:\n' + nmpc.output())
-        print(nmpc.output().strip().splitlines()[-1].split(']: ')[-1])
-        spin_until(node, lambda: 'recording' in recorder.output() and
-                   f'{prefix}mpc_status' in recorder.output(), 5.0)
-
+        wait('the NMPC did not start', lambda: flight.mpc, nmpc, 600.0)
+        wait('the recorder did not subscribe to every topic',
+             lambda: recording_everything(node, prefix), recorder, 30.0)
+        spin_until(node, lambda: False, 1.5)    # re-announced step 0 reaches the recorder
         if args.spiral:
             print(f'spiral (Section 4.1) for {args.duration} s in the empty world')
-        else:
-            send_goal(node, flight, prefix, goal, args.world)
+        wall0 = time.monotonic()
+        refused = [r.reason for r in set_parameters(node, f'{prefix or "/"}quadrotor_sim',
+                                                    {'paused': False}) if not r.successful]
+        if refused:
+            raise RuntimeError(f'the simulator refused to start: {refused}')
 
-        steps_max = int(round(args.duration / 0.05))
+        steps_max = int(round(args.duration / DT))
         next_print = 0.0
         deadline = time.monotonic() + 60.0 + 4.0 * args.duration
-        while not flight.goal_reached() and flight.last_step < steps_max and time.monotonic() < deadline:
+        while (not flight.goal_reached() and flight.last_step < steps_max
+               and time.monotonic() < deadline):
             rclpy.spin_once(node, timeout_sec=0.05)
-            if flight.odom and flight.last_step * 0.05 >= next_print and flight.sim and flight.mpc:
+            if flight.odom and flight.last_step * DT >= next_print and flight.sim and flight.mpc:
                 k = flight.last_step
                 p = flight.odom[k].pose.pose.position
                 s = flight.sim[max(flight.sim)]
                 m = flight.mpc[max(flight.mpc)]
-                dist = ('' if args.spiral else
-                        f'  to goal {float(np.linalg.norm(np.array([p.x, p.y, p.z]) - goal)):5.2f} m')
-                print(f'  t={k * 0.05:5.1f} s  p=({p.x:6.2f},{p.y:6.2f},{p.z:5.2f}) m{dist}  clearance '
-                      f'{min(s.clearance, 99.0):5.2f} m  solve {m.solve_time_ms:4.1f} ms  status {m.status}',
-                      flush=True)
-                next_print = k * 0.05 + 2.0
-    except RuntimeError as exc:
+                to_goal = float(np.linalg.norm(np.array([p.x, p.y, p.z]) - goal))
+                dist = '' if args.spiral else f'  to goal {to_goal:5.2f} m'
+                print(f'  t={k * DT:5.1f} s  p=({p.x:6.2f},{p.y:6.2f},{p.z:5.2f}) m{dist}  '
+                      f'clearance {min(s.clearance, 99.0):5.2f} m  solve {m.solve_time_ms:4.1f} ms'
+                      f'  status {m.status}', flush=True)
+                next_print = k * DT + 2.0
+    except (RuntimeError, TimeoutError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         for p in procs:
             p.stop()
@@ -162,34 +196,29 @@ def main() -> int:
         rclpy.try_shutdown()
         return 1
     wall = time.monotonic() - wall0
-    codes = {p.name: p.stop()[0] for p in reversed(procs)}
+    # the simulator first (nothing steps any more), the recorder last (it drains what is sent)
+    codes = {p.name: p.stop()[0] for p in [procs[1], *procs[2:][::-1], procs[0]]}
     node.destroy_node()
     rclpy.try_shutdown()
     ok = summarise(flight, None if args.spiral else goal, out, wall, codes)
     if not args.no_figures:
-        figs = subprocess.run([str(executable('sim_pkg', 'plot_run')), str(out)], capture_output=True,
-                              text=True)
+        figs = subprocess.run([str(executable('sim_pkg', 'plot_run')), str(out)],
+                              capture_output=True, text=True)
         print(figs.stdout.strip() or figs.stderr.strip())
     return 0 if ok else 1
 
 
-def send_goal(node, flight: Flight, prefix: str, goal: np.ndarray, world: str) -> None:
-    """Publish the goal on goal_pose until the planner answers (its subscription is best
-    effort, so the first message after discovery may be lost)."""
-    pub = node.create_publisher(PoseStamped, prefix + 'goal_pose', 10)
-    goal_msg = PoseStamped()
-    goal_msg.header.frame_id = 'map'
-    goal_msg.pose.position.x, goal_msg.pose.position.y, goal_msg.pose.position.z = goal.tolist()
-    goal_msg.pose.orientation.w = 1.0
-    spin_until(node, lambda: pub.get_subscription_count() > 0, 10.0)
-    spin_until(node, lambda: False, 0.5)
-    while not flight.planner:
-        pub.publish(goal_msg)
-        spin_until(node, lambda: flight.planner, 1.0)
-    plan_status = flight.planner[-1]
-    print(f'goal {goal.tolist()} in {world}: planner {plan_status.algorithm}: {plan_status.message}')
-    if plan_status.result not in (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED):
-        raise RuntimeError('no path to fly')
+def node_up(node, name: str) -> bool:
+    return name in node.get_node_names()
+
+
+def recording_everything(node, prefix: str) -> bool:
+    """The recorder subscribes to every topic of the stack that has a publisher."""
+    topics = [t for t, _types in node.get_topic_names_and_types()
+              if (t.startswith('/' + prefix.strip('/')) or t == '/clock')
+              and node.get_publishers_info_by_topic(t)
+              and any(i.node_name != 'demo_monitor' for i in node.get_publishers_info_by_topic(t))]
+    return bool(topics) and all(subscribed(node, t, 'bag_record') for t in topics)
 
 
 def summarise(flight: Flight, goal, bag: Path, wall: float, codes: dict) -> bool:
@@ -199,17 +228,17 @@ def summarise(flight: Flight, goal, bag: Path, wall: float, codes: dict) -> bool
     pos = np.array([[flight.odom[k].pose.pose.position.x, flight.odom[k].pose.pose.position.y,
                      flight.odom[k].pose.pose.position.z] for k in steps])
     flown = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1))) if len(pos) > 1 else 0.0
-    planned = flight.planner[-1].path_length if flight.planner else float('nan')
+    results = flight.results()
+    planned = results[-1].path_length if results else float('nan')
     clearance = min(flight.sim[k].clearance for k in steps)
     collisions = flight.sim[steps[-1]].collision_count
     mpc = [flight.mpc[k] for k in sorted(flight.mpc)]
     err = np.array([[m.tracking_error.x, m.tracking_error.y, m.tracking_error.z] for m in mpc])
     solve = np.array([m.solve_time_ms for m in mpc])
     du = np.array([np.abs(np.array(flight.sim[k].applied_thrust) - HOVER).max() for k in steps])
-    v = np.array([max(abs(flight.odom[k].twist.twist.linear.x), abs(flight.odom[k].twist.twist.linear.y),
-                      abs(flight.odom[k].twist.twist.linear.z)) for k in steps])
-    w = np.array([max(abs(flight.odom[k].twist.twist.angular.x), abs(flight.odom[k].twist.twist.angular.y),
-                      abs(flight.odom[k].twist.twist.angular.z)) for k in steps])
+    twists = [flight.odom[k].twist.twist for k in steps]       # body frame (FLU), as bounded
+    v = np.array([max(abs(t.linear.x), abs(t.linear.y), abs(t.linear.z)) for t in twists])
+    w = np.array([max(abs(t.angular.x), abs(t.angular.y), abs(t.angular.z)) for t in twists])
     violations = {'du': int(np.sum(du > LIMITS['du'] + 1e-9)), 'v': int(np.sum(v > LIMITS['v'])),
                   'omega': int(np.sum(w > LIMITS['omega'])),
                   'err': int(np.sum(np.abs(err) > LIMITS['err']))}
@@ -226,12 +255,14 @@ def summarise(flight: Flight, goal, bag: Path, wall: float, codes: dict) -> bool
     print(f'  path length           planned {planned_text}, flown {flown:.2f} m')
     clearance_text = f'{clearance:.3f} m' if np.isfinite(clearance) else '- (no obstacles)'
     print(f'  min true clearance    {clearance_text}; collisions {collisions}')
-    print(f'  max tracking error    x {np.abs(err[:, 0]).max():.3f}  y {np.abs(err[:, 1]).max():.3f}  '
-          f'z {np.abs(err[:, 2]).max():.3f} m (bound 2.5)')
+    e_max = np.abs(err).max(axis=0)
+    print(f'  max tracking error    x {e_max[0]:.3f}  y {e_max[1]:.3f}  z {e_max[2]:.3f} m '
+          f"(bound {LIMITS['err']})")
     print(f'  bounds                max |du| {du.max():.3f} N, |v| {v.max():.3f} m/s, |omega| '
           f'{w.max():.3f} rad/s; violations {violations}; steps with slack {slack_steps}')
-    print(f'  NMPC solve time       median {np.median(solve):.2f}, p95 {np.percentile(solve, 95):.2f}, '
-          f'p99 {np.percentile(solve, 99):.2f}, max {solve.max():.2f} ms over {len(solve)} steps')
+    p50, p95, p99 = np.percentile(solve, [50, 95, 99])
+    print(f'  NMPC solve time       median {p50:.2f}, p95 {p95:.2f}, p99 {p99:.2f}, '
+          f'max {solve.max():.2f} ms over {len(solve)} steps')
     print(f'  exit codes            {codes}')
     print(f'  bag                   {bag}')
     return (reached and collisions == 0 and all(c == 0 for c in codes.values())

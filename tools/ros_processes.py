@@ -25,10 +25,16 @@ class RosProcess:
     """One node process; output goes to a log file that is shown when a test fails."""
 
     def __init__(self, package: str, name: str, log_dir: Path, args=(), params: dict | None = None,
-                 params_file: Path | None = None, ros_args: list[str] | None = None) -> None:
-        args = [str(executable(package, name))] + [str(a) for a in args] + ['--ros-args']
-        if params_file is not None:
-            args += ['--params-file', str(params_file)]
+                 params_file: Path | list[Path] | None = None,
+                 ros_args: list[str] | None = None,
+                 prefix: list[str] | None = None) -> None:
+        """`prefix` goes before the command, e.g. `ip netns exec HOST` (tools/netns.py)."""
+        args = [*(prefix or []), str(executable(package, name))] + [str(a) for a in args] + \
+            ['--ros-args']
+        files = [] if params_file is None else (
+            params_file if isinstance(params_file, (list, tuple)) else [params_file])
+        for f in files:                         # later files override earlier ones
+            args += ['--params-file', str(f)]
         for key, value in (params or {}).items():
             args += ['-p', f'{key}:={_param_text(value)}']
         args += ros_args or []
@@ -71,6 +77,31 @@ def _param_text(value) -> str:
     if isinstance(value, float):
         return repr(value)
     return str(value)
+
+
+def set_parameters(node, target: str, values: dict, timeout: float = 10.0) -> list:
+    """Set parameters of the node `target` (its fully qualified name, e.g. '/drone1/quadrotor_sim')
+    through its SetParameters service, as `ros2 param set` does; returns the service's results
+    (rcl_interfaces/SetParametersResult: successful, reason), one per parameter."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    client = node.create_client(SetParameters, f'{target}/set_parameters')
+    try:
+        if not spin_until(node, client.service_is_ready, timeout):
+            raise TimeoutError(f'{target}/set_parameters is not available')
+        request = SetParameters.Request(
+            parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
+        future = client.call_async(request)
+        if not spin_until(node, future.done, timeout):
+            raise TimeoutError(f'{target}/set_parameters did not answer')
+        return list(future.result().results)
+    finally:
+        node.destroy_client(client)
+
+
+def subscribed(node, topic: str, node_name: str) -> bool:
+    """The graph shows a subscription of the node called `node_name` on `topic`."""
+    return any(i.node_name == node_name for i in node.get_subscriptions_info_by_topic(topic))
 
 
 def spin_until(node, condition, timeout: float) -> bool:

@@ -25,6 +25,7 @@ def generate_launch_description():
     goal = LaunchConfiguration('goal')
     clock_mode = LaunchConfiguration('clock_mode')
     sim_time = PythonExpression(["'", clock_mode, "' == 'lockstep'"])
+    table1 = _config('sim_pkg', 'quadrotor_model')      # Table 1, shared by simulator and NMPC
     return LaunchDescription([
         DeclareLaunchArgument('world', default_value='paper_obstacles'),
         DeclareLaunchArgument('goal', default_value='[20.0, 15.0, 6.0]',
@@ -37,13 +38,14 @@ def generate_launch_description():
         GroupAction([
             PushRosNamespace(LaunchConfiguration('namespace')),
             Node(package='sim_pkg', executable='quadrotor_sim', output='screen',
-                 parameters=[_config('sim_pkg', 'quadrotor_sim'),
+                 parameters=[table1, _config('sim_pkg', 'quadrotor_sim'),
                              {'world': world, 'clock_mode': clock_mode}]),
             Node(package='planner_pkg', executable='hlt_planner', output='screen',
                  parameters=[_config('planner_pkg', 'hlt_planner'),
                              {'use_sim_time': sim_time, 'use_goal_param': True, 'goal': goal}]),
             Node(package='mpc_pkg', executable='nmpc_controller', output='screen',
-                 parameters=[_config('mpc_pkg', 'nmpc_controller'), {'use_sim_time': sim_time}]),
+                 parameters=[table1, _config('mpc_pkg', 'nmpc_controller'),
+                             {'use_sim_time': sim_time}]),
         ]),
         ExecuteProcess(cmd=['ros2', 'bag', 'record', '-s', 'mcap', '-a'], output='screen',
                        condition=IfCondition(LaunchConfiguration('record'))),
