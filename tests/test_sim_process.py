@@ -306,7 +306,7 @@ def test_pause_and_set_parameters_in_lockstep(ros_node, procs):
 
 
 def test_lockstep_second_publisher_cannot_drive_the_clock(ros_node, procs):
-    """Fault 12: a second node floods 0 N commands (unstamped and stale) at several hundred Hz.
+    """Fault 12: a second node floods 0 N commands (unstamped and stale), >1000 in a few s.
     Old code: they were applied and stepped the clock. Now exactly one command per step, the
     one stamped with that step, drives it; the rest are ignored and counted."""
     import rclpy
@@ -336,13 +336,14 @@ def test_lockstep_second_publisher_cannot_drive_the_clock(ros_node, procs):
         sent = [0]
 
         def flood():
-            stale = Header(frame_id='base_link')            # unstamped, or one step old
-            if last_stamp[0] is not None and sent[0] % 2:
-                old = last_stamp[0].sec * 1_000_000_000 + last_stamp[0].nanosec - 50_000_000
-                if old >= 0:
-                    stale.stamp.sec, stale.stamp.nanosec = divmod(old, 1_000_000_000)
-            rogue_pub.publish(RotorThrust(header=stale, thrust=[0.0] * 4))
-            sent[0] += 1
+            for _ in range(10):
+                stale = Header(frame_id='base_link')            # unstamped, or one step old
+                if last_stamp[0] is not None and sent[0] % 2:
+                    old = last_stamp[0].sec * 1_000_000_000 + last_stamp[0].nanosec - 50_000_000
+                    if old >= 0:
+                        stale.stamp.sec, stale.stamp.nanosec = divmod(old, 1_000_000_000)
+                rogue_pub.publish(RotorThrust(header=stale, thrust=[0.0] * 4))
+                sent[0] += 1
             return False
 
         def spin_flooding(condition, timeout):
@@ -355,10 +356,14 @@ def test_lockstep_second_publisher_cannot_drive_the_clock(ros_node, procs):
         spin_flooding(lambda: False, timeout=1.5)
     finally:
         rogue.destroy_node()
-    assert sent[0] > 100
+    print(f'flood: {sent[0]} rogue commands; step {status[-1].step}, '
+          f'{status[-1].ignored_commands} ignored, {status[-1].lockstep_timeouts} timeouts')
+    assert sent[0] > 1000
     assert status[-1].step == 30                # only the 30 answers stepped the clock
     assert all(s.applied_thrust == pytest.approx(command) for s in status if s.step > 0)
-    assert status[-1].ignored_commands > 50 and status[-1].lockstep_timeouts == 0
+    # (a flood can still push an answer out of the subscription queue: that step is then a
+    # counted lockstep timeout holding the controller's command, never a rogue one)
+    assert status[-1].ignored_commands > 200
     assert '2 publishers on rotor_thrusts' in sim.output()
 
 
@@ -387,7 +392,8 @@ def test_command_source_refuses_other_nodes(ros_node, procs):
     try:
         assert spin_until(ros_node, lambda: status and status[-1].applied_thrust ==
                           pytest.approx(applied_ok), timeout=20.0), sim.output()
-        assert status[-1].foreign_commands == 0
+        # (until discovery names the publisher's node, its commands are refused too)
+        before = status[-1].foreign_commands
         rogue = rclpy.create_node('rogue')
         rogue_pub = rogue.create_publisher(RotorThrust, 'rotor_thrusts', 10)
 
@@ -396,13 +402,15 @@ def test_command_source_refuses_other_nodes(ros_node, procs):
             return False
         assert spin_until(ros_node, lambda: flood() or status[-1].command_lost, timeout=20.0), \
             sim.output()
-        assert status[-1].foreign_commands > 0 and status[-1].command_publishers == 2
+        assert status[-1].foreign_commands > before and status[-1].command_publishers == 2
         assert not any(s.applied_thrust == pytest.approx([0.0] * 4) for s in status)
         rogue.destroy_node()
         assert spin_until(ros_node, lambda: not status[-1].command_lost and
                           status[-1].applied_thrust == pytest.approx(applied_ok), timeout=20.0)
     finally:
         good.destroy_node()
+    print(f'command_source: {status[-1].foreign_commands} foreign commands refused; lowest '
+          f'z {min(o.pose.pose.position.z for o in odom):.3f} m from 5 m')
     assert min(o.pose.pose.position.z for o in odom) > 4.5      # never fell
     assert "not from command_source 'cmd_ok'" in sim.output() and '/rogue' in sim.output()
 

@@ -14,7 +14,7 @@ from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
@@ -33,6 +33,8 @@ from sim_pkg.sim.worlds import load_world
 
 COMMAND_TOPIC = 'rotor_thrusts'
 GRAPH_PERIOD = 0.5      # wall seconds between checks of who publishes rotor_thrusts
+COMMAND_QUEUE = 100     # depth of the rotor_thrusts subscription
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'     # rmw's node name of an endpoint not yet attributed
 
 
 def _time_msg(t_ns: int) -> Time:
@@ -44,6 +46,14 @@ def _node_matches(source: str, name: str, namespace: str) -> bool:
     if '/' not in source:
         return source == name
     return source.rstrip('/') == (namespace.rstrip('/') + '/' + name)
+
+
+def _node_label(name: str, namespace: str) -> str:
+    """'/ns/name'; an endpoint whose node discovery has not named yet (rmw reports
+    _NODE_NAME_UNKNOWN_) is refused as foreign until it is known."""
+    if name == UNKNOWN_NODE:
+        return 'a node not yet discovered'
+    return f"{namespace.rstrip('/')}/{name}"
 
 
 class QuadrotorSimNode(Node):
@@ -80,9 +90,11 @@ class QuadrotorSimNode(Node):
         self.map_pub = self.create_publisher(PointCloud2, 'map_cloud', latched)
         self.clock_pub = (self.create_publisher(ClockMsg, '/clock', reliable)
                           if self.lockstep else None)
-        # Best effort receives from both reliable and best-effort publishers.
-        self.command_sub = self.create_subscription(RotorThrust, COMMAND_TOPIC, self._on_command,
-                                                    qos_profile_sensor_data)
+        # Best effort receives from both reliable and best-effort publishers; the deep queue
+        # keeps the controller's command from being pushed out by a flood of other commands.
+        self.command_sub = self.create_subscription(
+            RotorThrust, COMMAND_TOPIC, self._on_command,
+            QoSProfile(depth=COMMAND_QUEUE, reliability=ReliabilityPolicy.BEST_EFFORT))
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.waiting_since = time.monotonic()
@@ -176,9 +188,9 @@ class QuadrotorSimNode(Node):
         """Who publishes rotor_thrusts: warn about a second publisher and, with a
         command_source, name the foreign ones."""
         infos = self.get_publishers_info_by_topic(self.command_sub.topic_name)
-        names = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
+        names = sorted(_node_label(i.node_name, i.node_namespace) for i in infos)
         source = self.params.values.command_source
-        foreign = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos
+        foreign = sorted(_node_label(i.node_name, i.node_namespace) for i in infos
                          if source and not _node_matches(source, i.node_name, i.node_namespace))
         if len(names) > 1 and names != self.command_publishers:
             self.get_logger().warn(f'{len(names)} publishers on rotor_thrusts: '
