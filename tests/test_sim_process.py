@@ -165,11 +165,11 @@ def test_sim_process_clouds_status_and_bad_commands(ros_node, procs):
     assert spin_until(ros_node, lambda: status[-1].rejected_commands >= 6, timeout=5.0)
     assert status[-1].applied_thrust == pytest.approx([M * G / 4] * 4)
     assert "rejected rotor_thrusts in frame 'map'" in sim.output()
-    # sim_status names the newest cloud published so far
-    stamps = {(c.header.stamp.sec, c.header.stamp.nanosec) for c in clouds}
-    named = (status[-1].obstacles_stamp.sec, status[-1].obstacles_stamp.nanosec)
-    assert spin_until(ros_node, lambda: named in {(c.header.stamp.sec, c.header.stamp.nanosec)
-                                                  for c in clouds}, timeout=5.0), (named, stamps)
+    # sim_status names the newest cloud published so far (no later than its own stamp)
+    cloud_stamps = {stamp_of(c) for c in clouds}
+    named = [s.obstacles_stamp.sec * 1_000_000_000 + s.obstacles_stamp.nanosec for s in status]
+    assert all(0 < n <= stamp_of(s) for n, s in zip(named, status) if n)
+    assert len(cloud_stamps & set(named)) >= 2
 
 
 def test_lockstep_holds_the_last_command_after_a_timeout(ros_node, procs):
