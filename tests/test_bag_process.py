@@ -483,6 +483,7 @@ def test_lockstep_flights_under_cpu_load_are_recorded_from_step_0_without_gaps(
             assert custom[f'bag_record.missing_steps.{topic}'] == '0'
             assert int(custom[f'bag_record.received.{topic}']) >= last + 1
         assert last_cmd == 199
+        assert reader.start_time == 0          # log time from sim time 0 (was 1.75 s / 0.45 s)
 
 
 def test_sigint_right_after_a_burst_keeps_every_message(ros_node, bag_procs, tmp_path):
@@ -515,3 +516,71 @@ def test_sigint_right_after_a_burst_keeps_every_message(ros_node, bag_procs, tmp
 def rclpy_duration(seconds: float):
     from rclpy.duration import Duration
     return Duration(nanoseconds=int(seconds * 1e9))
+
+
+@pytest.mark.parametrize('compression', ['none', 'zstd'])
+def test_play_skips_a_damaged_chunk_and_says_which(ros_node, bag_procs, tmp_path, compression):
+    """Issue item 17: 64 flipped bytes in one chunk: one [ERROR] line naming the chunk's offset,
+    every other message played, exit status 3 (was: a traceback, OverflowError / ZstdError)."""
+    import sys
+
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+    from ros_processes import spin_until
+
+    from sim_pkg.bag.writer import BagWriter
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'sim_pkg' / 'test'))
+    from test_bag_reader import flip_bytes_in_chunk
+
+    good = tmp_path / 'good.mcap'
+    w = BagWriter(good, chunk_size=4096, compression=compression)
+    w.open()
+    w.create_topic('/d/odom', 'nav_msgs/msg/Odometry')
+    t0 = 1_000_000_000
+    for k in range(200):
+        m = Odometry()
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(t0 + k * 5_000_000, 1_000_000_000)
+        m.pose.pose.position.x = float(k)
+        w.write('/d/odom', serialize_message(m), t0 + k * 5_000_000)
+    w.close()
+    bad = tmp_path / 'bad.mcap'
+    chunk = flip_bytes_in_chunk(good, bad, which=2)
+    lost = {k for k in range(200)
+            if chunk.message_start_time <= t0 + k * 5_000_000 <= chunk.message_end_time}
+    assert 5 < len(lost) < 100
+
+    got = []
+    ros_node.create_subscription(Odometry, '/d/odom',
+                                 lambda m: got.append(int(m.pose.pose.position.x)), 1000)
+    # looping, so that DDS discovery time cannot matter: one whole pass is checked
+    play = bag_procs('bag_play', [bad, '--loop', '--rate', '2.0'])
+    expected = [k for k in range(200) if k not in lost]
+    assert spin_until(ros_node, lambda: contains_run(got, expected), 60.0), play.output()
+    code, _ = play.stop()
+    out = play.output()
+    assert code == 3, out
+    assert 'Traceback' not in out, out
+    errors = [line for line in out.splitlines() if '[ERROR]' in line]
+    assert len(errors) == 2, out              # the chunk (once, not every loop), the count
+    assert f'damaged chunk at offset {chunk.chunk_start_offset}' in errors[0], out
+    assert '1 damaged chunks were skipped' in errors[1], out
+    assert not lost & set(got)
+
+
+def test_parameters_cannot_change_while_recording(ros_node, bag_procs, tmp_path):
+    """Read-only parameters: SetParameters answers successful: false with the reason."""
+    from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from ros_processes import spin_until
+    rec = bag_procs('bag_record', [tmp_path / 'p', '/nothing'])
+    client = ros_node.create_client(SetParameters, '/bag_record/set_parameters')
+    assert client.wait_for_service(timeout_sec=30.0), rec.output()
+    request = SetParameters.Request(parameters=[ParameterMsg(
+        name='chunk_size', value=ParameterValue(type=ParameterType.PARAMETER_INTEGER,
+                                                integer_value=0))])
+    future = client.call_async(request)
+    assert spin_until(ros_node, future.done, 30.0)
+    (result,) = future.result().results
+    assert not result.successful and 'chunk_size' in result.reason, result.reason
+    code, _ = rec.stop()
+    assert code == 0, rec.output()
