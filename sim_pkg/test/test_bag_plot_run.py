@@ -8,7 +8,7 @@ from sim_pkg.bag.writer import BagWriter
 STEP = 50_000_000
 
 
-def write_bag(path, with_thrusts: bool, steps: int = 40):
+def write_bag(path, with_thrusts: bool, steps: int = 40, chunk_size: int = 16384):
     from builtin_interfaces.msg import Time
     from msgs_pkg.msg import RotorThrust, SimStatus
     from rclpy.serialization import serialize_message
@@ -16,7 +16,7 @@ def write_bag(path, with_thrusts: bool, steps: int = 40):
     from sim_pkg.model.quadrotor_model import QuadrotorParams
     from sim_pkg.ros_io.odometry import odometry_msg
     hover = QuadrotorParams().hover_thrust
-    w = BagWriter(path)
+    w = BagWriter(path, chunk_size=chunk_size)
     w.open()
     w.create_topic('/odom', 'nav_msgs/msg/Odometry')
     w.create_topic('/sim_status', 'msgs_pkg/msg/SimStatus')
@@ -69,3 +69,24 @@ def test_run_is_read_through_the_odometry_conversion_and_deduplicated(tmp_path):
     assert np.allclose(states[5].position, [0.0, 0.5, 1.0])
     assert plot_run.MODEL.hover_thrust == pytest.approx(QuadrotorParams().mass * 9.81 / 4)
     assert plot_run.MODEL.du_max == QuadrotorParams().du_max
+
+
+def test_damaged_chunk_is_a_note_and_the_rest_is_drawn(tmp_path, capsys):
+    from mcap.reader import make_reader
+
+    from sim_pkg.analysis import plot_run
+    write_bag(tmp_path / 'run', with_thrusts=True, steps=400)
+    mcap = tmp_path / 'run' / 'run_0.mcap'
+    with open(mcap, 'rb') as f:
+        chunks = sorted(make_reader(f).get_summary().chunk_indexes,
+                        key=lambda c: c.chunk_start_offset)
+    assert len(chunks) >= 3
+    data = bytearray(mcap.read_bytes())
+    middle = chunks[1].chunk_start_offset + chunks[1].chunk_length // 2
+    data[middle - 32:middle + 32] = bytes(b ^ 0xFF for b in data[middle - 32:middle + 32])
+    mcap.write_bytes(bytes(data))
+    out = tmp_path / 'figs'
+    assert plot_run.main(['plot_run', str(tmp_path / 'run'), '--out', str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert f'damaged chunk at offset {chunks[1].chunk_start_offset}' in printed
+    assert (out / 'control_inputs.png').is_file() and (out / 'velocities.png').is_file()

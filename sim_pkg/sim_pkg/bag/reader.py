@@ -255,7 +255,8 @@ class BagReader:
                     complete_footer = True
                 else:
                     add(record)
-                offset = reader._stream.count      # where the next record starts
+                # where the next record starts (the stream's byte count, magic included)
+                offset = reader._stream.count
         except (McapError, struct.error, EOFError, ValueError, MemoryError,
                 OverflowError) as exc:
             if not self.truncated:

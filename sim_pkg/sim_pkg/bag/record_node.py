@@ -22,9 +22,10 @@ reliable unless a publisher is best effort, transient local when every publisher
 topics like map_cloud are recorded). Log time = receive time, publish time = source time of the
 MessageInfo.
 
-Readiness: every subscription is logged (``subscribed to topic '/odom' ...``) and the latched
-status ``~/recording`` (diagnostic_msgs/DiagnosticStatus) lists, per subscribed topic, the
-number of messages received so far (key = topic, value = count), republished when it changes
+Readiness: every subscription is logged (``subscribed to topic '/odom' ...``), and so is the
+first message of each topic (``receiving '/odom'``); the latched status ``~/recording``
+(diagnostic_msgs/DiagnosticStatus) lists, per subscribed topic, the number of messages received
+so far (key = topic, value = count), republished when a topic is added or gets its first message
 (at most every STATUS_PERIOD). A topic with a count >= 1 is matched and recording.
 
 Stop (SIGINT or SIGTERM): discovery stops, what has already arrived is drained (spin until
@@ -191,6 +192,7 @@ class BagRecorder(Node):
             steps.add(data)
             if steps.received == 1:
                 self._status_due = True
+                self.get_logger().info(f"receiving '{name}'")
             recv = int(info.get('received_timestamp') or 0) if info else 0
             send = int(info.get('source_timestamp') or 0) if info else 0
             if use_sim_time:
