@@ -56,3 +56,16 @@ def test_unstamped_irregular_and_disabled_topics_are_not_checked():
     assert r.spacing == 0 and r.missing == 0
     r = report('/odom', steps_of([0, STEP, 3 * STEP, 4 * STEP]), 0.0)
     assert r.spacing == 0 and r.missing == 0
+
+
+def test_wall_clock_stamps_are_not_checked():
+    """A real-time run: a late timer tick (stamps off the 50 ms grid) is not a lost step."""
+    import random
+    rng = random.Random(1)
+    t, stamps = 1_700_000_000_123_456_789, []
+    for _ in range(100):
+        t += STEP + rng.randint(-3_000_000, 3_000_000)
+        stamps.append(t)
+    stamps[50] += 70_000_000                                    # one tick 70 ms late
+    r = report('/odom', steps_of(stamps), 0.05)
+    assert (r.unique_stamps, r.spacing, r.missing) == (100, 0, 0)

@@ -3,9 +3,11 @@
 A message whose first field is a ``std_msgs/Header`` or a ``builtin_interfaces/Time`` (the
 Clock) carries its stamp in the first 8 bytes of its CDR payload (after the 4-byte
 encapsulation header): int32 sec, uint32 nanosec, in the byte order the encapsulation names.
-The stamps of a topic that is published every step (or every n steps) lie on a grid of
-``step_period``: a gap is a pair of consecutive distinct stamps more than one grid spacing
-apart, and the steps in between are missing. Repeated stamps (the simulator re-announcing a
+The stamps of a topic that is published every step (or every n steps) of a lockstep run lie
+on a grid of ``step_period``: a gap is a pair of consecutive distinct stamps more than one grid
+spacing apart, and the steps in between are missing. Topics whose stamps are not on that grid
+(wall-clock stamps of a real-time run, irregular topics) are not checked: there a late timer
+tick is not a lost message. Repeated stamps (the simulator re-announcing a
 paused step in lockstep) are counted, not treated as gaps: readers dedupe by stamp.
 """
 from __future__ import annotations
@@ -15,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 STAMPED_FIRST_FIELDS = ('std_msgs/Header', 'builtin_interfaces/Time')
-_GRID_TOLERANCE = 0.1     # a period within 10 % of a multiple of step_period is on the grid
+_GRID_TOLERANCE = 1_000_000   # ns: a stamp within 1 ms of a multiple of step_period is on it
 
 
 def stamp_from_cdr(data: bytes) -> Optional[int]:
@@ -72,18 +74,21 @@ class StepReport:
 
 
 def report(topic: str, steps: TopicSteps, step_period: float) -> StepReport:
-    """Received and missing steps of one topic; the topic is checked when the median interval of
-    its stamps is a multiple of `step_period` [s] (0 = no check)."""
+    """Received and missing steps of one topic; the topic is checked when all its stamps lie on
+    the grid of `step_period` [s] (0 = no check); its spacing is the multiple of step_period
+    nearest to the median interval."""
     stamps = sorted(steps.stamps)
     if len(stamps) < 3 or step_period <= 0.0:
         return StepReport(topic, steps.received, len(stamps), 0, 0,
                           stamps[0] if stamps else 0, stamps[-1] if stamps else 0)
     period = int(round(step_period * 1e9))
-    deltas = sorted(b - a for a, b in zip(stamps, stamps[1:]))
-    median = deltas[len(deltas) // 2]
-    multiple = max(1, int(round(median / period)))
-    spacing = multiple * period
-    if abs(median - spacing) > _GRID_TOLERANCE * period:
+
+    def off_grid(t: int) -> int:
+        r = (t - stamps[0]) % period
+        return min(r, period - r)
+    if any(off_grid(t) > _GRID_TOLERANCE for t in stamps):
         return StepReport(topic, steps.received, len(stamps), 0, 0, stamps[0], stamps[-1])
+    deltas = sorted(b - a for a, b in zip(stamps, stamps[1:]))
+    spacing = max(1, int(round(deltas[len(deltas) // 2] / period))) * period
     missing = sum(max(0, int(round((b - a) / spacing)) - 1) for a, b in zip(stamps, stamps[1:]))
     return StepReport(topic, steps.received, len(stamps), spacing, missing, stamps[0], stamps[-1])
