@@ -28,8 +28,9 @@ first message of each topic (``receiving '/odom'``); the latched status ``~/reco
 so far (key = topic, value = count), republished when a topic is added or gets its first message
 (at most every STATUS_PERIOD). A topic with a count >= 1 is matched and recording.
 
-Stop (SIGINT or SIGTERM): discovery stops, what has already arrived is drained (spin until
-nothing arrives for STOP_QUIET_PERIOD, at most STOP_DRAIN_MAX), then the bag is closed (summary,
+Stop (SIGINT or SIGTERM): discovery stops, what had arrived before is drained (spin until each
+topic gives a message received after the stop or nothing for STOP_QUIET_PERIOD, at most
+STOP_DRAIN_MAX), then the bag is closed (summary,
 metadata record, metadata.yaml) and the process exits 0. The received and missing steps of every
 topic (sim_pkg.bag.steps) are logged, a warning names the topics with gaps, and the counts go
 into the bag metadata's ``custom_data`` (``bag_record.received.<topic>``,
@@ -105,7 +106,8 @@ class BagRecorder(Node):
         self._warned: set[str] = set()
         self._write_errors = 0
         self._last_qos_check = 0.0
-        self._last_receive = 0.0
+        self._taken: dict[str, tuple[float, bool]] = {}
+        self._stop_ns: Optional[int] = None
         self._status_due = True
         self._status_sent = 0.0
 
@@ -188,13 +190,16 @@ class BagRecorder(Node):
         steps = self._steps[name]
 
         def on_message(data: bytes, info) -> None:
-            self._last_receive = time.monotonic()
             steps.add(data)
             if steps.received == 1:
                 self._status_due = True
                 self.get_logger().info(f"receiving '{name}'")
             recv = int(info.get('received_timestamp') or 0) if info else 0
             send = int(info.get('source_timestamp') or 0) if info else 0
+            # for the drain at stop: when this topic was last taken, and whether what it takes
+            # now arrived after the stop (then its backlog is empty)
+            self._taken[name] = (time.monotonic(),
+                                 self._stop_ns is not None and recv > self._stop_ns)
             if use_sim_time:
                 recv = clock.now().nanoseconds
             elif recv <= 0:
@@ -237,13 +242,20 @@ class BagRecorder(Node):
 
     # --------------------------------------------------------------------------------- closing
     def drain(self, executor) -> None:
-        """Stop discovery and take what has already arrived: spin until nothing has come for
-        STOP_QUIET_PERIOD (wall), at most STOP_DRAIN_MAX."""
+        """Stop discovery and take what had arrived before the stop: spin until every topic has
+        given a message received after the stop, or nothing for STOP_QUIET_PERIOD (wall); at
+        most STOP_DRAIN_MAX."""
         self._discovery_timer.cancel()
+        self._stop_ns = time.time_ns()        # the clock of MessageInfo received_timestamp
         t0 = time.monotonic()
+
+        def drained(name: str, now: float) -> bool:
+            last, after_stop = self._taken.get(name, (0.0, False))
+            return after_stop or now - max(last, t0) >= STOP_QUIET_PERIOD
         while time.monotonic() - t0 < STOP_DRAIN_MAX:
             executor.spin_once(timeout_sec=0.02)
-            if time.monotonic() - max(self._last_receive, t0) >= STOP_QUIET_PERIOD:
+            now = time.monotonic()
+            if all(drained(name, now) for name in self._bag_subs):
                 break
 
     def close(self) -> None:
