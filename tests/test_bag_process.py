@@ -75,6 +75,7 @@ def test_record_sim_run_and_decode_with_independent_readers(ros_node, procs, bag
                 decoded.setdefault(conn.topic, []).append((t, msg))
             qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
         assert {'/odom', '/map_cloud', '/obstacles', '/sim_status', '/rosout'} <= set(decoded)
+        assert '/bag_record/recording' not in decoded          # its own status is not recorded
         odom = {stamp_ns(m.header): position(m) for _, m in decoded['/odom']}
         common = set(odom) & set(live)
         assert len(common) >= 30
@@ -373,11 +374,6 @@ LOCKSTEP_SIM = {'world': 'empty', 'clock_mode': 'lockstep', 'obstacles_rate': 0.
 STEP_NS = 50_000_000     # the simulator's dt
 
 
-def recorder_counts(status) -> dict:
-    """Topic -> messages received, from the recorder's ~/recording status."""
-    return {kv.key: int(kv.value) for kv in status.values}
-
-
 def fly_lockstep(ros_node, procs, bag_procs, out: Path, steps: int) -> tuple[str, int]:
     """One lockstep flight recorded from step 0: the recorder first, the simulator waiting for
     its first command, hover commands stamped with the odometry they answer; the first command
@@ -389,6 +385,7 @@ def fly_lockstep(ros_node, procs, bag_procs, out: Path, steps: int) -> tuple[str
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from ros_processes import spin_until
 
+    from sim_pkg.bag.ros import recorder_ready
     from sim_pkg.model.quadrotor_model import QuadrotorParams
     hover = QuadrotorParams().hover_thrust
     cmd_pub = ros_node.create_publisher(RotorThrust, 'rotor_thrusts', 10)
@@ -414,10 +411,10 @@ def fly_lockstep(ros_node, procs, bag_procs, out: Path, steps: int) -> tuple[str
                     params={'use_sim_time': True})
     sim = procs('sim_pkg', 'quadrotor_sim', params=LOCKSTEP_SIM)
 
-    def ready() -> bool:
-        counts = recorder_counts(statuses[-1]) if statuses else {}
-        return (all(counts.get(t, 0) >= 1 for t in ('/clock', '/odom', '/sim_status'))
-                and '/rotor_thrusts' in counts)
+    def ready() -> bool:          # what the demo waits for before unpausing the simulator
+        return recorder_ready(statuses[-1] if statuses else None,
+                              receiving=('/clock', '/odom', '/sim_status'),
+                              subscribed=('/rotor_thrusts',))
     assert spin_until(ros_node, ready, 60.0), rec.output() + sim.output()
     assert 'subscribed to topic' in rec.output()
     # the simulator's (best-effort) command subscription is matched too

@@ -1,12 +1,13 @@
 """rclpy glue shared by the bag_record and bag_play nodes: QoS conversions between rclpy and
-sim_pkg.bag.qos.QosProfile, message classes by type name, SIGINT/SIGTERM handling."""
+sim_pkg.bag.qos.QosProfile, message classes by type name, SIGINT/SIGTERM handling, and the
+reading of the recorder's ``~/recording`` status by the tools that wait for it."""
 from __future__ import annotations
 
 import importlib
 import os
 import select
 import signal
-from typing import Optional
+from typing import Iterable, Optional
 
 from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
@@ -129,3 +130,27 @@ def install_stop_handlers() -> StopFlag:
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
     return stop
+
+
+def recording_counts(status) -> dict[str, int]:
+    """Topic -> messages received so far, from bag_record's ``~/recording`` status
+    (diagnostic_msgs/DiagnosticStatus: one KeyValue per subscribed topic)."""
+    out = {}
+    for kv in status.values:
+        try:
+            out[kv.key] = int(kv.value)
+        except ValueError:
+            continue
+    return out
+
+
+def recorder_ready(status, receiving: Iterable[str], subscribed: Iterable[str] = ()) -> bool:
+    """True when the recorder (its latest ``~/recording`` status, or None) has received at least
+    one message on each topic of `receiving` (so its subscription is matched) and subscribes to
+    each topic of `subscribed`. What the demo waits for before it unpauses a lockstep run:
+    receiving /clock, <ns>/odom, <ns>/sim_status; subscribed <ns>/rotor_thrusts, ..."""
+    if status is None:
+        return False
+    counts = recording_counts(status)
+    return (all(counts.get(t, 0) >= 1 for t in receiving)
+            and all(t in counts for t in subscribed))
