@@ -29,7 +29,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 
 from sim_pkg.bag.metadata import (
     CHANNEL_QOS_KEY, CHANNEL_TYPE_HASH_KEY, MESSAGE_ENCODING, METADATA_FILENAME, METADATA_KEY,
-    METADATA_RECORD_NAME, PROFILE, BagMetadata)
+    METADATA_RECORD_NAME, PROFILE, STORAGE_IDENTIFIER, BagMetadata)
 from sim_pkg.bag.qos import QosProfile, parse_qos_profiles
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
@@ -106,7 +106,7 @@ def resolve_bag_path(path) -> tuple[Path, Optional[Path]]:
             metadata = BagMetadata.from_yaml(meta.read_text(encoding='utf-8'), wrapped=True)
         except Exception as exc:  # noqa: BLE001 - a broken metadata.yaml is reported, not raised
             raise BagError(f'{meta} is not a rosbag2 metadata file: {exc}') from None
-        if metadata.storage_identifier != 'mcap':
+        if metadata.storage_identifier != STORAGE_IDENTIFIER:
             raise BagError(f"bag '{path}' uses storage '{metadata.storage_identifier}', "
                            'only mcap is supported')
         files = [path / p for p in metadata.relative_file_paths]
