@@ -75,6 +75,7 @@ def test_record_sim_run_and_decode_with_independent_readers(ros_node, procs, bag
                 decoded.setdefault(conn.topic, []).append((t, msg))
             qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
         assert {'/odom', '/map_cloud', '/obstacles', '/sim_status', '/rosout'} <= set(decoded)
+        assert '/bag_record/recording' not in decoded          # its own status is not recorded
         odom = {stamp_ns(m.header): position(m) for _, m in decoded['/odom']}
         common = set(odom) & set(live)
         assert len(common) >= 30
@@ -373,11 +374,6 @@ LOCKSTEP_SIM = {'world': 'empty', 'clock_mode': 'lockstep', 'obstacles_rate': 0.
 STEP_NS = 50_000_000     # the simulator's dt
 
 
-def recorder_counts(status) -> dict:
-    """Topic -> messages received, from the recorder's ~/recording status."""
-    return {kv.key: int(kv.value) for kv in status.values}
-
-
 def fly_lockstep(ros_node, procs, bag_procs, out: Path, steps: int) -> tuple[str, int]:
     """One lockstep flight recorded from step 0: the recorder first, the simulator waiting for
     its first command, hover commands stamped with the odometry they answer; the first command
@@ -389,6 +385,7 @@ def fly_lockstep(ros_node, procs, bag_procs, out: Path, steps: int) -> tuple[str
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from ros_processes import spin_until
 
+    from sim_pkg.bag.ros import recorder_ready
     from sim_pkg.model.quadrotor_model import QuadrotorParams
     hover = QuadrotorParams().hover_thrust
     cmd_pub = ros_node.create_publisher(RotorThrust, 'rotor_thrusts', 10)
@@ -414,10 +411,10 @@ def fly_lockstep(ros_node, procs, bag_procs, out: Path, steps: int) -> tuple[str
                     params={'use_sim_time': True})
     sim = procs('sim_pkg', 'quadrotor_sim', params=LOCKSTEP_SIM)
 
-    def ready() -> bool:
-        counts = recorder_counts(statuses[-1]) if statuses else {}
-        return (all(counts.get(t, 0) >= 1 for t in ('/clock', '/odom', '/sim_status'))
-                and '/rotor_thrusts' in counts)
+    def ready() -> bool:          # what the demo waits for before unpausing the simulator
+        return recorder_ready(statuses[-1] if statuses else None,
+                              receiving=('/clock', '/odom', '/sim_status'),
+                              subscribed=('/rotor_thrusts',))
     assert spin_until(ros_node, ready, 60.0), rec.output() + sim.output()
     assert 'subscribed to topic' in rec.output()
     # the simulator's (best-effort) command subscription is matched too
@@ -483,6 +480,7 @@ def test_lockstep_flights_under_cpu_load_are_recorded_from_step_0_without_gaps(
             assert custom[f'bag_record.missing_steps.{topic}'] == '0'
             assert int(custom[f'bag_record.received.{topic}']) >= last + 1
         assert last_cmd == 199
+        assert reader.start_time == 0          # log time from sim time 0 (was 1.75 s / 0.45 s)
 
 
 def test_sigint_right_after_a_burst_keeps_every_message(ros_node, bag_procs, tmp_path):
@@ -515,3 +513,71 @@ def test_sigint_right_after_a_burst_keeps_every_message(ros_node, bag_procs, tmp
 def rclpy_duration(seconds: float):
     from rclpy.duration import Duration
     return Duration(nanoseconds=int(seconds * 1e9))
+
+
+@pytest.mark.parametrize('compression', ['none', 'zstd'])
+def test_play_skips_a_damaged_chunk_and_says_which(ros_node, bag_procs, tmp_path, compression):
+    """Issue item 17: 64 flipped bytes in one chunk: one [ERROR] line naming the chunk's offset,
+    every other message played, exit status 3 (was: a traceback, OverflowError / ZstdError)."""
+    import sys
+
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+    from ros_processes import spin_until
+
+    from sim_pkg.bag.writer import BagWriter
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'sim_pkg' / 'test'))
+    from test_bag_reader import flip_bytes_in_chunk
+
+    good = tmp_path / 'good.mcap'
+    w = BagWriter(good, chunk_size=4096, compression=compression)
+    w.open()
+    w.create_topic('/d/odom', 'nav_msgs/msg/Odometry')
+    t0 = 1_000_000_000
+    for k in range(200):
+        m = Odometry()
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(t0 + k * 5_000_000, 1_000_000_000)
+        m.pose.pose.position.x = float(k)
+        w.write('/d/odom', serialize_message(m), t0 + k * 5_000_000)
+    w.close()
+    bad = tmp_path / 'bad.mcap'
+    chunk = flip_bytes_in_chunk(good, bad, which=2)
+    lost = {k for k in range(200)
+            if chunk.message_start_time <= t0 + k * 5_000_000 <= chunk.message_end_time}
+    assert 5 < len(lost) < 100
+
+    got = []
+    ros_node.create_subscription(Odometry, '/d/odom',
+                                 lambda m: got.append(int(m.pose.pose.position.x)), 1000)
+    # looping, so that DDS discovery time cannot matter: one whole pass is checked
+    play = bag_procs('bag_play', [bad, '--loop', '--rate', '2.0'])
+    expected = [k for k in range(200) if k not in lost]
+    assert spin_until(ros_node, lambda: contains_run(got, expected), 60.0), play.output()
+    code, _ = play.stop()
+    out = play.output()
+    assert code == 3, out
+    assert 'Traceback' not in out, out
+    errors = [line for line in out.splitlines() if '[ERROR]' in line]
+    assert len(errors) == 2, out              # the chunk (once, not every loop), the count
+    assert f'damaged chunk at offset {chunk.chunk_start_offset}' in errors[0], out
+    assert '1 damaged chunks were skipped' in errors[1], out
+    assert not lost & set(got)
+
+
+def test_parameters_cannot_change_while_recording(ros_node, bag_procs, tmp_path):
+    """Read-only parameters: SetParameters answers successful: false with the reason."""
+    from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from ros_processes import spin_until
+    rec = bag_procs('bag_record', [tmp_path / 'p', '/nothing'])
+    client = ros_node.create_client(SetParameters, '/bag_record/set_parameters')
+    assert client.wait_for_service(timeout_sec=30.0), rec.output()
+    request = SetParameters.Request(parameters=[ParameterMsg(
+        name='chunk_size', value=ParameterValue(type=ParameterType.PARAMETER_INTEGER,
+                                                integer_value=0))])
+    future = client.call_async(request)
+    assert spin_until(ros_node, future.done, 30.0)
+    (result,) = future.result().results
+    assert not result.successful and 'chunk_size' in result.reason, result.reason
+    code, _ = rec.stop()
+    assert code == 0, rec.output()
