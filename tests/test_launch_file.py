@@ -125,9 +125,9 @@ def test_launch_file_is_installed_and_describes_the_stack(monkeypatch):
     for package, name, files, params, _ns in nodes:
         executable(package, name)                           # what `ros2 run` would start
         assert files and all(f.is_file() and f.parent.name == 'config' for f in files), files
-        assert set(yaml.safe_load(files[-1].read_text())) == {f'/**/{name}'}  # any namespace
+        assert set(yaml.safe_load(files[0].read_text())) == {f'/**/{name}'}  # any namespace
         if name in ('quadrotor_sim', 'nmpc_controller'):      # Table 1 from the one model file
-            assert [f.name for f in files] == ['quadrotor_model.yaml', f'{name}.yaml']
+            assert [f.name for f in files] == [f'{name}.yaml', 'quadrotor_model.yaml']
     sim, planner, mpc = (n[3] for n in nodes)
     assert sim == {'world': 'paper_obstacles', 'clock_mode': 'lockstep'}
     assert planner['use_sim_time'] is True and mpc['use_sim_time'] is True  # lockstep -> sim time

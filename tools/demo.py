@@ -22,8 +22,10 @@ from ament_index_python.packages import get_package_share_directory
 from nav_msgs.msg import Odometry, Path as PathMsg
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
-from ros_processes import RosProcess, executable, set_parameters, spin_until, subscribed
+from ros_processes import RosProcess, executable, set_parameters, spin_until
+from sim_pkg.bag.ros import recorder_ready
 from sim_pkg.model.quadrotor_model import QuadrotorParams
 from sim_pkg.sim.worlds import load_world
 
@@ -31,6 +33,9 @@ REPO = Path(__file__).resolve().parent.parent
 MODEL = QuadrotorParams()                     # Table 1 (sim_pkg/model/quadrotor_model.yaml)
 HOVER = MODEL.hover_thrust
 DT = 0.05                                     # simulator step = control period [s]
+# topics with a message at every step of a lockstep run (relative to the stack's namespace)
+STEP_TOPICS = ('odom', 'sim_status', 'rotor_thrusts', 'mpc_status', 'planner_status')
+PLANNER_TOPICS = ('planner_status',)
 # the NMPC's bounds of Table 1 (mpc_pkg/config/nmpc_controller.yaml)
 LIMITS = {'du': MODEL.du_max, 'v': 5.0, 'omega': 2.0, 'err': 2.5}
 
@@ -61,6 +66,9 @@ class Flight:
         node.create_subscription(PlannerStatus, prefix + 'planner_status', self.planner.append,
                                  100)
         node.create_subscription(PathMsg, prefix + 'planned_path', self.paths.append, latched)
+        self.recorder: list[DiagnosticStatus] = []
+        node.create_subscription(DiagnosticStatus, prefix + 'bag_record/recording',
+                                 self.recorder.append, latched)
 
     def _keyed(self, store):
         return lambda m: store.setdefault(int(round(_t(m.header) / self.dt)), m)
@@ -70,8 +78,10 @@ class Flight:
         return max(self.odom) if self.odom else -1
 
     def results(self) -> list[PlannerStatus]:
-        """The planner's result reports (not its per-step acknowledgements)."""
-        return [m for m in self.planner if not getattr(m, 'step_ack', False)]
+        """The planner's results (not its per-step acknowledgements, nor "waiting for a map" or
+        "blocked, replanning", which a result follows)."""
+        return [m for m in self.planner if not m.step_ack and m.result not in
+                (PlannerStatus.WAITING_FOR_MAP, PlannerStatus.PATH_BLOCKED)]
 
     def goal_reached(self) -> bool:
         return bool(self.mpc) and self.mpc[max(self.mpc)].status == MpcStatus.GOAL_REACHED
@@ -128,17 +138,20 @@ def main() -> int:
                 or not condition():
             raise RuntimeError(f'{what}:\n' + proc.output())
 
+    # Table 1 for the simulator and the NMPC, after each node's own file (a file that brings the
+    # wildcard /** before a node's own section would override the -p values below)
+    table1 = _config('sim_pkg', 'quadrotor_model')
     try:
         # The recorder first, then the simulator, paused: nothing steps (in lockstep it
         # re-announces step 0) until every node is up and the recorder has subscribed to every
         # topic, so the bag holds the flight from step 0.
         recorder = start('sim_pkg', 'bag_record', args=[out],
                          params={'use_sim_time': sim_time, 'compression': 'zstd'})
-        wait('the recorder did not start', lambda: node_up(node, 'bag_record'), recorder, 20.0)
+        wait('the recorder did not start', lambda: flight.recorder, recorder, 20.0)
         sim = start('sim_pkg', 'quadrotor_sim',
-                    params_file=[_config('sim_pkg', 'quadrotor_model'),
-                                 _config('sim_pkg', 'quadrotor_sim')],
-                    params={'world': args.world, 'clock_mode': args.clock, 'paused': True})
+                    params_file=[_config('sim_pkg', 'quadrotor_sim'), table1],
+                    params={'world': args.world, 'clock_mode': args.clock, 'paused': True,
+                            'command_source': 'nmpc_controller'})
         wait('the simulator did not start', lambda: flight.odom, sim, 30.0)
         if not args.spiral:
             # the goal as the planner's parameter: planned from the state of step 0, the same in
@@ -154,15 +167,18 @@ def main() -> int:
             if result.result not in (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED):
                 raise RuntimeError('no path to fly:\n' + planner.output())
         nmpc = start('mpc_pkg', 'nmpc_controller',
-                     params_file=[_config('sim_pkg', 'quadrotor_model'),
-                                  _config('mpc_pkg', 'nmpc_controller')],
+                     params_file=[_config('mpc_pkg', 'nmpc_controller'), table1],
                      params={'use_sim_time': sim_time, 'compiled': not args.uncompiled,
                              'mode': 'spiral' if args.spiral else 'path',
                              'spiral_duration': args.duration})
         wait('the NMPC did not start', lambda: flight.mpc, nmpc, 600.0)
-        wait('the recorder did not subscribe to every topic',
-             lambda: recording_everything(node, prefix), recorder, 30.0)
-        spin_until(node, lambda: False, 1.5)    # re-announced step 0 reaches the recorder
+        # every topic of step 0 is in the bag (the paused simulator re-announces the step and
+        # every node answers it again), so the recording holds the flight from its first step
+        needed = ['/clock'] + [prefix + t for t in STEP_TOPICS
+                               if not (args.spiral and t in PLANNER_TOPICS)]
+        wait('the recorder did not receive every topic of step 0',
+             lambda: recorder_ready(flight.recorder[-1] if flight.recorder else None, needed),
+             recorder, 30.0)
         if args.spiral:
             print(f'spiral (Section 4.1) for {args.duration} s in the empty world')
         wall0 = time.monotonic()
@@ -206,19 +222,6 @@ def main() -> int:
                               capture_output=True, text=True)
         print(figs.stdout.strip() or figs.stderr.strip())
     return 0 if ok else 1
-
-
-def node_up(node, name: str) -> bool:
-    return name in node.get_node_names()
-
-
-def recording_everything(node, prefix: str) -> bool:
-    """The recorder subscribes to every topic of the stack that has a publisher."""
-    topics = [t for t, _types in node.get_topic_names_and_types()
-              if (t.startswith('/' + prefix.strip('/')) or t == '/clock')
-              and node.get_publishers_info_by_topic(t)
-              and any(i.node_name != 'demo_monitor' for i in node.get_publishers_info_by_topic(t))]
-    return bool(topics) and all(subscribed(node, t, 'bag_record') for t in topics)
 
 
 def summarise(flight: Flight, goal, bag: Path, wall: float, codes: dict) -> bool:

@@ -1,17 +1,11 @@
 # Parameters of sim_pkg/quadrotor_sim (ros2 run sim_pkg quadrotor_sim --ros-args --params-file this).
 # Every value here is the default of sim_pkg.sim.sim_params.SimParameters (a test checks it); the
 # table with units, ranges and meanings is in sim_pkg/README.md. "live": may be changed at run time
-# (ros2 param set). Model values: the paper's Table 1. Frames: map = ENU, base_link = FLU.
+# (ros2 param set). Frames: map = ENU, base_link = FLU. The model's parameters (Table 1: mass,
+# inertia, arm length, gamma, du_max) are in sim_pkg/config/quadrotor_model.yaml, shared with the
+# NMPC: pass it after this file to fly another vehicle.
 /**/quadrotor_sim:
   ros__parameters:
-    mass: 0.8                         # [kg]
-    gravity: 9.81                     # [m/s^2]
-    jx: 0.0244                        # [kg m^2]
-    jy: 0.0244                        # [kg m^2]
-    jz: 0.0436                        # [kg m^2]
-    arm_length: 0.162                 # [m]
-    gamma: 0.00217                    # [m]
-    du_max: 1.96                      # [N] F_max = m g / 4 + du_max
     world: 'paper_obstacles'          # built-in name or path to a .yaml world / .3dmap voxel map
     world_resolution: 1.0             # [m] voxel edge for .3dmap worlds
     seed: -1                          # random world generators; -1 = the world file's seed

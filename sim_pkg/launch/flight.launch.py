@@ -25,7 +25,9 @@ def generate_launch_description():
     goal = LaunchConfiguration('goal')
     clock_mode = LaunchConfiguration('clock_mode')
     sim_time = PythonExpression(["'", clock_mode, "' == 'lockstep'"])
-    table1 = _config('sim_pkg', 'quadrotor_model')      # Table 1, shared by simulator and NMPC
+    # Table 1, shared by simulator and NMPC; after each node's own file (a file that brings the
+    # wildcard /** before a node's own section would override the overrides given later)
+    table1 = _config('sim_pkg', 'quadrotor_model')
     return LaunchDescription([
         DeclareLaunchArgument('world', default_value='paper_obstacles'),
         DeclareLaunchArgument('goal', default_value='[20.0, 15.0, 6.0]',
@@ -38,13 +40,13 @@ def generate_launch_description():
         GroupAction([
             PushRosNamespace(LaunchConfiguration('namespace')),
             Node(package='sim_pkg', executable='quadrotor_sim', output='screen',
-                 parameters=[table1, _config('sim_pkg', 'quadrotor_sim'),
+                 parameters=[_config('sim_pkg', 'quadrotor_sim'), table1,
                              {'world': world, 'clock_mode': clock_mode}]),
             Node(package='planner_pkg', executable='hlt_planner', output='screen',
                  parameters=[_config('planner_pkg', 'hlt_planner'),
                              {'use_sim_time': sim_time, 'use_goal_param': True, 'goal': goal}]),
             Node(package='mpc_pkg', executable='nmpc_controller', output='screen',
-                 parameters=[table1, _config('mpc_pkg', 'nmpc_controller'),
+                 parameters=[_config('mpc_pkg', 'nmpc_controller'), table1,
                              {'use_sim_time': sim_time}]),
         ]),
         ExecuteProcess(cmd=['ros2', 'bag', 'record', '-s', 'mcap', '-a'], output='screen',

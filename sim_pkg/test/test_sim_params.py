@@ -7,6 +7,7 @@ import pytest
 import yaml
 
 from sim_pkg.ros_io import schema as sch
+from sim_pkg.ros_io.schema import ModelParameters
 from sim_pkg.sim.sim_params import SimParameters
 
 PKG = Path(__file__).resolve().parents[1]
@@ -15,7 +16,8 @@ PKG = Path(__file__).resolve().parents[1]
 def test_config_yaml_is_exactly_the_schema_defaults():
     doc = yaml.safe_load((PKG / 'config' / 'quadrotor_sim.yaml').read_text())
     values = doc['/**/quadrotor_sim']['ros__parameters']
-    defaults = sch.defaults(SimParameters)
+    model = sch.defaults(ModelParameters)      # Table 1 lives in quadrotor_model.yaml only
+    defaults = {k: v for k, v in sch.defaults(SimParameters).items() if k not in model}
     assert set(values) == set(defaults)
     for name, default in defaults.items():
         value = tuple(values[name]) if isinstance(values[name], list) else values[name]
