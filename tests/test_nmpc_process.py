@@ -23,7 +23,9 @@ def fly_spiral(ros_node, procs, seconds, extra_nmpc=None, namespace=None):
     odom, status, mpc = {}, {}, {}
 
     def keyed(store):
-        return lambda m: store.setdefault(round((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) / DT), m)
+        def add(m):
+            store.setdefault(round((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) / DT), m)
+        return add
 
     ros_node.create_subscription(Odometry, prefix + 'odom', keyed(odom), 50)
     ros_node.create_subscription(SimStatus, prefix + 'sim_status', keyed(status), 50)
@@ -35,7 +37,8 @@ def fly_spiral(ros_node, procs, seconds, extra_nmpc=None, namespace=None):
         'spiral_angular_speed': W, 'spiral_climb_rate': CLIMB, 'spiral_duration': 120.0,
         **(extra_nmpc or {})}, ros_args=ns)
     steps = int(round(seconds / DT))
-    ok = spin_until(ros_node, lambda: len(odom) > steps and len(status) > steps, timeout=30 + 2 * seconds)
+    ok = spin_until(ros_node, lambda: len(odom) > steps and len(status) > steps,
+                    timeout=30 + 2 * seconds)
     assert ok, sim.output() + nmpc.output()
     return odom, status, mpc, sim, nmpc
 

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Closed-loop benchmark of the NMPC set-ups and the baselines, side by side in one run.
 
-Each set-up flies the spiral (no obstacles) and the obstacle course of nmpc_scenarios (beside this script)
-with the model in the loop (RK4, 10 substeps); the table reports solve time per step (wall and
+Each set-up flies the spiral (no obstacles), the obstacle course and paper_obstacles of
+nmpc_scenarios (beside this script) with sim_pkg's QuadrotorSimulator as the plant (RK4,
+10 substeps); the table reports solve time per step (wall and
 thread CPU time: the machine is shared, CPU time is the steadier number), iterations, tracking,
 constraint violations on the simulated state and the closest approach to the obstacle cloud.
 Every set-up but the two baselines runs --repeats times, interleaved, and the table gives the

@@ -94,7 +94,8 @@ class SmoothPath:
         kappa_inner = np.arccos(cosang) / (0.5 * (seg[1:] + seg[:-1]))
         return np.concatenate([[0.0], kappa_inner, [0.0]])
 
-    def nearest_s(self, point: np.ndarray, s_min: float = 0.0, s_max: Optional[float] = None) -> float:
+    def nearest_s(self, point: np.ndarray, s_min: float = 0.0,
+                  s_max: Optional[float] = None) -> float:
         """Arc length of the sample nearest to `point` within [s_min, s_max]."""
         s_max = self.length if s_max is None else s_max
         window = (self.s >= s_min - 1e-9) & (self.s <= s_max + 1e-9)
@@ -107,7 +108,8 @@ class SmoothPath:
 
 def _corner_free(control: np.ndarray, segment_free: SegmentFree, check_step: float) -> bool:
     length = float(np.sum(np.linalg.norm(np.diff(control, axis=0), axis=1)))
-    samples = bezier_points(control, np.linspace(0.0, 1.0, max(3, int(np.ceil(length / check_step)) + 1)))
+    count = max(3, int(np.ceil(length / check_step)) + 1)
+    samples = bezier_points(control, np.linspace(0.0, 1.0, count))
     return all(segment_free(samples[i], samples[i + 1]) for i in range(len(samples) - 1))
 
 
@@ -172,5 +174,6 @@ def smooth_waypoints(waypoints: np.ndarray, corner_distance: float = 1.5,
             pieces.append(Piece(corner))
             start = corner[2]
     pieces.append(Piece(np.vstack([start, w[-1]])))
-    pieces = [p for p in pieces if p.is_corner or np.linalg.norm(p.control[1] - p.control[0]) > 1e-12]
+    pieces = [p for p in pieces
+              if p.is_corner or np.linalg.norm(p.control[1] - p.control[0]) > 1e-12]
     return SmoothPath(pieces, ds)

@@ -5,8 +5,8 @@ import numpy as np
 
 
 class BufferedCall:
-    """Evaluates a CasADi Function on preallocated numpy arrays (CasADi's FunctionBuffer):
-    about 20 us per call instead of ~0.4 ms converting 500-element vectors to and from DM.
+    """Evaluates a CasADi Function on preallocated numpy arrays (CasADi's FunctionBuffer),
+    without converting the vectors to and from DM at every call (most of a plain call's cost).
     Returns its own output arrays: copy what must survive the next call. Raises RuntimeError
     when the function fails, like a plain call (the buffer only raises for the uncompiled
     virtual machine; a compiled function reports its failure as a non-zero return code)."""

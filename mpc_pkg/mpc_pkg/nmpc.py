@@ -2,10 +2,10 @@
 HPIPM, one or two iterations per step, warm-started from the shifted previous plan, soft bounds
 with an exact penalty.
 
-Frames and units: everything is in the model frames of ``sim_pkg.model.quadrotor_model`` -- positions
-in NED [m], velocities in body FRD [m/s], ZYX Euler angles (phi, theta, psi) [rad], body rates
-FRD [rad/s], rotor thrusts F1..F4 [N] numbered as in Eq. (3). The ROS node converts from ENU/FLU
-with ``sim_pkg.model.frames``. No ROS import here.
+Frames and units: everything is in the model frames of ``sim_pkg.model.quadrotor_model`` --
+positions in NED [m], velocities in body FRD [m/s], ZYX Euler angles (phi, theta, psi) [rad],
+body rates FRD [rad/s], rotor thrusts F1..F4 [N] numbered as in Eq. (3). The ROS node converts
+from ENU/FLU with ``sim_pkg.model.frames``. No ROS import here.
 
 Algorithm 1 in one solve: the soft bounds (tracking error, v, omega, obstacle distance) carry
 always-present slack variables, one per row, with an exact (linear + quadratic) penalty, so the
@@ -109,11 +109,12 @@ class NmpcResult:
 class NmpcController:
     """Solve the OCP once per control interval (every config.dt seconds) from the measured state.
 
-    Construction builds the solver: uncompiled (CasADi virtual machine, ~1 s, no compiler) or
+    Construction builds the solver: uncompiled (CasADi virtual machine, no compiler) or
     compiled (generated stage Jacobians + our HPIPM driver, built with gcc once per model set-up
-    and cached in config.cache_path: a cold build takes about 3 s and is logged, a warm cache
-    loads in well under a second). In the uncompiled mode CasADi prints the QP's data to stdout
-    when hpipm fails.
+    and cached in config.cache_path; a build is logged, a warm cache only loads). Without gcc,
+    or when the build fails, compiled mode falls back to the uncompiled solver with one warning
+    (``compiled`` tells which one runs). In the uncompiled mode CasADi prints the QP's data to
+    stdout when hpipm fails.
     """
 
     def __init__(self, config: NmpcConfig = NmpcConfig(),

@@ -129,7 +129,7 @@ class NmpcNode(Node):
 
     def _on_path(self, data: bytes) -> None:
         """planned_path arrives serialized (raw subscription): reading a long path is the
-        worker's job (path_cdr), rclpy's deserialization would hold the GIL for ~0.25 s."""
+        worker's job (path_cdr): rclpy's deserialization of a long path holds the GIL."""
         if self.params.values.mode != 'path':
             return
         self.paths_received += 1

@@ -1,7 +1,8 @@
 """The NMPC optimal control problem of Eq. (9)-(10) as CasADi functions, multiple shooting.
 
-Model frames (NED world, FRD body); the prediction model is ``sim_pkg.model.quadrotor_model.rk4_step``
-on the symbolic backend, so Eq. (5) is written once, in sim_pkg.
+Model frames (NED world, FRD body); the prediction model is
+``sim_pkg.model.quadrotor_model.rk4_step`` on the symbolic backend, so Eq. (5) is written once,
+in sim_pkg.
 
 Decision vector w, in the stage order hpipm needs (x_k, u_k, x_k+1, ...):
     x_0, du_0, x_1, du_1, s_1, ..., x_N-1, du_N-1, s_N-1, x_N, s_N
@@ -173,7 +174,7 @@ class Ocp:
         self.cost = ca.Function('nmpc_cost', [w, p], [cost], ['w', 'p'], ['cost'])
 
     # The whole-problem derivatives serve the uncompiled path (sqp_step.py) only; built on first
-    # use, they are most of the construction time (0.5 s), which compiled mode does not pay.
+    # use, they are most of the construction time, which compiled mode does not pay.
     @cached_property
     def hessian(self) -> ca.DM:
         """Gauss-Newton = exact Hessian of the objective (a sum of squares plus linear terms):

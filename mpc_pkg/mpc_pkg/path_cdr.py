@@ -1,9 +1,8 @@
 """The positions of a serialized nav_msgs/Path (CDR, as a raw subscription delivers it), read
 without rclpy.
 
-Why: rclpy deserializes a message in one C call that holds the GIL; for a 10,000-pose path
-that is about a quarter of a second in which no other thread (the control timer) runs. Read
-here, in the smoothing worker, the parse is Python and numpy and the interpreter keeps
+Why: rclpy deserializes a message in one C call that holds the GIL; for a long path no other
+thread (the control timer) runs that long. Read here, in the smoothing worker, the parse is Python and numpy and the interpreter keeps
 switching to the control loop.
 """
 from __future__ import annotations

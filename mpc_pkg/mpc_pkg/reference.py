@@ -1,7 +1,8 @@
 """Time-parametrised references for the NMPC: the smoothed path, or the paper's spiral.
 
 Positions and velocities are produced in map (ENU) and turned into the model's 12-state
-reference (NED/FRD, see sim_pkg.model.quadrotor_model) by ``model_reference``, through sim_pkg.model.frames.
+reference (NED/FRD, see sim_pkg.model.quadrotor_model) by ``model_reference``, through
+sim_pkg.model.frames.
 """
 from __future__ import annotations
 
@@ -30,7 +31,8 @@ class SpeedLimits:
 
 
 class TimedPath:
-    """A SmoothPath with a speed profile: starts at v_start, respects the limits, stops at the end."""
+    """A SmoothPath with a speed profile: starts at v_start, respects the limits, stops at the
+    end."""
 
     def __init__(self, path: SmoothPath, limits: SpeedLimits, v_start: float = 0.0) -> None:
         self.path = path
@@ -78,7 +80,8 @@ def helix(t, center, radius: float, angular_speed: float, climb_rate: float,
     t = np.atleast_1d(np.asarray(t, dtype=float))
     a = phase + angular_speed * t
     c = np.asarray(center, dtype=float)
-    pos = np.stack([c[0] + radius * np.cos(a), c[1] + radius * np.sin(a), c[2] + climb_rate * t], -1)
+    pos = np.stack([c[0] + radius * np.cos(a), c[1] + radius * np.sin(a),
+                    c[2] + climb_rate * t], -1)
     vel = np.stack([-radius * angular_speed * np.sin(a), radius * angular_speed * np.cos(a),
                     np.full_like(a, climb_rate)], -1)
     return pos, vel
@@ -88,7 +91,8 @@ def model_reference(positions_enu: np.ndarray, velocities_enu: np.ndarray,
                     yaw_enu: float) -> np.ndarray:
     """(n, 12) model-frame reference states: level attitude with heading yaw_enu [rad, about map
     z], velocity rotated into the (level) body frame FRD, zero body rates."""
-    phi, theta, psi = frames.quaternion_enu_flu_to_euler_ned_frd(frames.enu_yaw_to_quaternion(yaw_enu))
+    phi, theta, psi = frames.quaternion_enu_flu_to_euler_ned_frd(
+        frames.enu_yaw_to_quaternion(yaw_enu))
     rot_body_from_ned = frames.euler_zyx_to_matrix(phi, theta, psi).T
     p = frames.enu_to_ned(positions_enu)
     v_body = frames.enu_to_ned(velocities_enu) @ rot_body_from_ned.T

@@ -11,7 +11,7 @@ from mpc_pkg.nmpc_config import NmpcStatus
 from mpc_pkg.nmpc_params import NmpcParameters
 from sim_pkg.model import frames
 from sim_pkg.model.quadrotor_model import QuadrotorParams
-from sim_pkg.model.state import POSITION
+from sim_pkg.model.state import POSITION, VELOCITY
 from sim_pkg.sim.simulator import QuadrotorSimulator
 
 PARAMS = QuadrotorParams()
@@ -88,7 +88,7 @@ def test_repeated_solver_failures_hand_over_to_the_hover_hold_failsafe(nmpc, mon
             monkeypatch.setattr(nmpc, '_step', broken)
         if k == 220:
             monkeypatch.setattr(nmpc, '_step', real_step)
-    sim.state[3] = 0.5        # moving 0.5 m/s north in the body frame at the start
+    sim.state[VELOCITY] = [0.5, 0.0, 0.0]    # moving 0.5 m/s forward at the start
     log = sc.run_control_loop(loop, sim, 260, before_step=before)
     failing = log.status[20:220]
     assert np.all(failing[:2] == NmpcStatus.SOLVER_FAILED_FALLBACK)
@@ -107,7 +107,7 @@ def test_nothing_non_finite_is_returned(nmpc):
     x, pos, vel, yaw = sc.estimate(sc.hover_state(HOVER))
     loop.step(x, pos, vel, yaw)
     bad = x.copy()
-    bad[4] = np.nan
+    bad[VELOCITY] = np.nan
     for _ in range(5):
         out = loop.step(bad, pos, vel, yaw)
         assert np.all(np.isfinite(out.thrust))

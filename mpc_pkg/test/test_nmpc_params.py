@@ -12,6 +12,7 @@ from mpc_pkg import codegen, hpipm_qp, ocp
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 from mpc_pkg.nmpc_params import NmpcParameters
+from sim_pkg.model.state import POSITION, VELOCITY
 from sim_pkg.ros_io import schema
 
 PKG = Path(__file__).resolve().parents[1]
@@ -102,7 +103,7 @@ def test_without_gcc_compiled_mode_falls_back_with_one_warning(tmp_path, monkeyp
     warnings = [r for r in caplog.records if r.levelname == 'WARNING']
     assert len(warnings) == 1 and 'uncompiled' in warnings[0].getMessage()
     x0 = np.zeros(12)
-    x0[2] = -2.0
+    x0[POSITION] = [0.0, 0.0, -2.0]          # 2 m up (NED)
     result = ctl.solve(x0, np.tile(x0, (25, 1)))
     assert result.status == NmpcStatus.OK
     np.testing.assert_allclose(result.thrust, 0.8 * 9.81 / 4, atol=1e-3)
@@ -114,16 +115,16 @@ def test_live_bounds_change_the_solution(compiled, tmp_path):
         pytest.skip('needs gcc')
     ctl = NmpcController(NmpcConfig(compiled=compiled, cache_dir=str(tmp_path)))
     x0 = np.zeros(12)
-    x0[2] = -2.0
+    x0[POSITION] = [0.0, 0.0, -2.0]          # 2 m up (NED)
     ref = np.tile(x0, (25, 1))
-    ref[:, 0] = 2.0                           # 2 m north: the plan speeds up towards it
-    fast = ctl.solve(x0, ref).predicted_states[:, 3].max()
+    ref[:, POSITION] = [2.0, 0.0, -2.0]       # 2 m north: the plan speeds up towards it
+    fast = ctl.solve(x0, ref).predicted_states[:, VELOCITY][:, 0].max()
     ctl.reset()
     ctl.set_bounds(v_max=0.2)
     slow = ctl.solve(x0, ref)
     assert fast > 0.45
-    assert slow.predicted_states[:, 3].max() < 0.2 + 0.02
+    assert slow.predicted_states[:, VELOCITY][:, 0].max() < 0.2 + 0.02
     ctl.reset()
     ctl.set_bounds(v_max=5.0, d_safe=1.5)
     near = ctl.solve(x0, np.tile(x0, (25, 1)), np.array([[1.0, 0.0, -2.0]]))
-    assert np.linalg.norm(near.predicted_states[-1, :3] - [1.0, 0.0, -2.0]) > 1.3
+    assert np.linalg.norm(near.predicted_states[-1, POSITION] - [1.0, 0.0, -2.0]) > 1.3
