@@ -215,3 +215,19 @@ def test_lockstep_waits_for_the_planners_ack_and_path_and_times_out_on_a_dead_pl
     assert all(mpc[k].sync_timeouts == 0 for k in range(1, 41) if k in mpc)
     assert mpc[80].sync_timeouts == 1                        # the dead planner, once
     assert 'planner step_ack' in nmpc.output()
+
+
+def test_compiled_mode_without_gcc_starts_uncompiled_with_one_warning(ros_node, procs, tmp_path,
+                                                                     monkeypatch):
+    from ros_processes import spin_until
+
+    empty = tmp_path / 'no_compiler'
+    empty.mkdir()
+    monkeypatch.setenv('PATH', str(empty))               # no gcc (the node needs no other tool)
+    nmpc = procs('mpc_pkg', 'nmpc_controller', params={
+        'compiled': True, 'cache_dir': str(tmp_path / 'cache')})
+    assert spin_until(ros_node, lambda: 'NMPC ready' in nmpc.output(), timeout=60.0), \
+        nmpc.output()
+    out = nmpc.output()
+    assert out.count('compiled NMPC unavailable') == 1, out
+    assert '(uncompiled)' in out and 'Traceback' not in out and nmpc.proc.poll() is None

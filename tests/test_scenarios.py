@@ -102,7 +102,10 @@ def test_replay_into_a_fresh_controller_reproduces_the_thrusts(paper_flight, ros
     ros_node.create_subscription(RotorThrust, 'rotor_thrusts',
                                  lambda m: got.setdefault(key(m), np.array(m.thrust)), 10)
     map_pub.publish(data['map_cloud'][-1])
-    nmpc = procs('mpc_pkg', 'nmpc_controller')      # the flight's solver: compiled
+    # the flight's solver (compiled), one step per odometry stamp as in the flight (sim time,
+    # no lockstep sync: the replay has no sim_status)
+    nmpc = procs('mpc_pkg', 'nmpc_controller', params={'use_sim_time': True,
+                                                       'lockstep_sync': False})
     assert spin_until(ros_node, lambda: odom_pub.get_subscription_count() > 0 and
                       'NMPC ready' in nmpc.output(), 30.0), nmpc.output()
     spin_until(ros_node, lambda: False, 1.0)

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -101,6 +101,9 @@ class ControlLoop:
         self.failures = 0                               # consecutive failed solves
         self.jump_hold = 0          # > 0: holding after an odometry jump (steps still to settle)
         self.jumps = 0
+        # rejoin(waypoints, position, velocity): takes the re-joining of a path after a jump
+        # off the control step (the node's smoothing worker, then adopt()); None: done here
+        self.rejoin: Optional[Callable[[np.ndarray, np.ndarray, np.ndarray], None]] = None
 
     def set_values(self, values) -> None:
         """Live parameters (already validated by the schema)."""
@@ -182,6 +185,9 @@ class ControlLoop:
         manager = self.reference
         if manager.prepared is not None and self.values.mode == 'path':
             waypoints = manager.prepared.waypoints
+            if self.rejoin is not None:
+                self.rejoin(waypoints, position, velocity)     # held until adopted
+                return
             test = self.obstacles.segment_test(np.vstack([position, waypoints]),
                                                self.values.d_safe, self.values.corner_distance)
             self.adopt(manager.prepare_path(waypoints, position, velocity, test))

@@ -73,8 +73,11 @@ class NmpcNode(Node):
         self.waiting_reported = False
         # paths: the newest waiting one, the worker's job, counters for the planner's ack
         self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='smoothing')
-        self.waiting_path: Optional[bytes] = None
+        self.waiting_path: Optional[bytes] = None      # serialized planned_path
+        self.waiting_rejoin: Optional[np.ndarray] = None   # waypoints to re-join after a jump
+        self.loop.rejoin = self._rejoin
         self.job: Optional[Future] = None
+        self.job_counts = False       # the job is a planner path (counted for the ack)
         self.paths_received = 0
         self.paths_taken = 0          # received paths fully handled (adopted or superseded)
         # lockstep inputs
@@ -138,21 +141,36 @@ class NmpcNode(Node):
         self.waiting_path = data
         self._start_job()
 
+    def _rejoin(self, waypoints: np.ndarray, position, velocity) -> None:
+        """ControlLoop after an odometry jump: re-join the path from the new estimate."""
+        self.waiting_rejoin = waypoints
+        self._start_job()
+
     def _start_job(self) -> None:
         """Read, check and smooth the waiting path in the worker (one at a time; needs a
-        position)."""
-        if self.job is not None or self.waiting_path is None or self.odom is None:
+        position). A re-join after a jump is smoothed the same way but is no planner path."""
+        if self.job is not None or self.odom is None:
+            return
+        if self.waiting_path is None and self.waiting_rejoin is None:
             return
         v, odom = self.params.values, self.odom
         data, self.waiting_path = self.waiting_path, None
+        if data is None:
+            data, self.waiting_rejoin = self.waiting_rejoin, None
+        else:
+            self.waiting_rejoin = None     # a new planner path replaces the re-join
         memory, reference = self.loop.obstacles, self.loop.reference
         limits, frame_id = reference.limits, self.frame_id
+        self.job_counts = isinstance(data, bytes)
 
         def job() -> tuple[Optional[PreparedPath], str]:
-            try:
-                frame, waypoints = path_points(data)
-            except PathFormatError as exc:
-                return None, f'planned_path unreadable ({exc}); ignored'
+            if isinstance(data, np.ndarray):
+                frame, waypoints = frame_id, data
+            else:
+                try:
+                    frame, waypoints = path_points(data)
+                except PathFormatError as exc:
+                    return None, f'planned_path unreadable ({exc}); ignored'
             if frame != frame_id:
                 return None, f"planned_path in frame '{frame}', expected '{frame_id}'; ignored"
             if len(waypoints) == 0 or not np.all(np.isfinite(waypoints)):
@@ -170,7 +188,7 @@ class NmpcNode(Node):
         if self.job is None or not self.job.done():
             return
         job, self.job = self.job, None
-        self.paths_taken += 1
+        self.paths_taken += int(self.job_counts)
         try:
             prepared, error = job.result()
         except Exception as exc:  # noqa: BLE001 - a bad path must not stop the controller
@@ -182,8 +200,13 @@ class NmpcNode(Node):
         self._start_job()
 
     def _adopt(self, prepared: PreparedPath) -> None:
+        """Fly `prepared` from the next step on. With sim time, reference_path and active_goal
+        are stamped with the last step answered before it (a replay feeds the path after that
+        step's command and gets the same flight)."""
         self.loop.adopt(prepared)
-        header = Header(stamp=self._stamp(), frame_id=self.frame_id)
+        stamp = (self._stamp_of(self.solved_ns) if self.solved_ns is not None and
+                 self.get_parameter('use_sim_time').value else self._stamp())
+        header = Header(stamp=stamp, frame_id=self.frame_id)
         pts = prepared.path.points
         every = max(4, int(np.ceil(len(pts) / REFERENCE_POSES)))
         self.reference_pub.publish(path_from_points(

@@ -2,8 +2,8 @@
 without rclpy.
 
 Why: rclpy deserializes a message in one C call that holds the GIL; for a long path no other
-thread (the control timer) runs that long. Read here, in the smoothing worker, the parse is Python and numpy and the interpreter keeps
-switching to the control loop.
+thread (the control timer) runs that long. Read here, in the smoothing worker, the parse is
+Python and the interpreter keeps switching to the control loop.
 """
 from __future__ import annotations
 
