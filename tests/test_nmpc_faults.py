@@ -231,3 +231,38 @@ def test_compiled_mode_without_gcc_starts_uncompiled_with_one_warning(ros_node, 
     out = nmpc.output()
     assert out.count('compiled NMPC unavailable') == 1, out
     assert '(uncompiled)' in out and 'Traceback' not in out and nmpc.proc.poll() is None
+
+
+@pytest.mark.parametrize('name, value', [('horizon', 0), ('dt', -0.05), ('d_safe', -1.0),
+                                         ('v_max', 1e6), ('v_cruise', 9.0)])
+def test_a_bad_parameter_at_start_is_one_fatal_line_and_exit_1(procs, name, value):
+    nmpc = procs('mpc_pkg', 'nmpc_controller', params={'compiled': False, name: value})
+    assert nmpc.proc.wait(timeout=30) == 1, nmpc.output()
+    out = nmpc.output()
+    assert out.count('[FATAL]') == 1 and name in out and 'Traceback' not in out, out
+
+
+def test_odometry_of_an_answered_stamp_gets_the_same_command_again(ros_node, procs):
+    """The simulator re-announces a step (same stamp): the answer must not change."""
+    from msgs_pkg.msg import RotorThrust
+    from ros_processes import spin_until
+    from sim_pkg.ros_io.odometry import odometry_msg
+    from builtin_interfaces.msg import Time
+
+    got = []
+    ros_node.create_subscription(RotorThrust, 'rotor_thrusts', got.append, 10)
+    odom_pub = ros_node.create_publisher(type(odometry_msg(np.zeros(12), Time())), 'odom', 10)
+    nmpc = procs('mpc_pkg', 'nmpc_controller', params={
+        'compiled': False, 'use_sim_time': True, 'lockstep_sync': False})
+    assert spin_until(ros_node, lambda: odom_pub.get_subscription_count() > 0 and
+                      'NMPC ready' in nmpc.output(), 30.0), nmpc.output()
+    x = np.zeros(12)
+    x[2], x[5] = -1.0, 0.3            # 1 m up, sinking at 0.3 m/s: the answer is not hover
+    for k, repeat in ((1, 1), (1, 2), (2, 3)):
+        msg = odometry_msg(x, Time(sec=0, nanosec=50_000_000 * k))
+        odom_pub.publish(msg)
+        assert spin_until(ros_node, lambda: len(got) >= repeat, 10.0), nmpc.output()
+        x[2] -= 0.015 * k
+    assert [m.header.stamp.nanosec for m in got] == [50_000_000, 50_000_000, 100_000_000]
+    assert list(got[0].thrust) == list(got[1].thrust)
+    assert list(got[2].thrust) != list(got[0].thrust)
