@@ -10,7 +10,8 @@ obstacle memory of ``tracking``, the NMPC, the safety layer); this node converts
   the latest odometry (a faster odometry does not run the reference faster);
 - use_sim_time with lockstep_sync (CONTRACT interface 4): step k is solved once odom k,
   sim_status k, the cloud sim_status names and (once a planner acknowledges steps) the
-  planner's step_ack k and the path it counts are in; bounded by sync_timeout (wall time);
+  planner's step_ack k and the path it counts are in, and a path received is smoothed;
+  bounded by sync_timeout (wall time);
 - use_sim_time without lockstep_sync: one solve per new odometry stamp.
 A re-announced step (odometry of an already answered stamp) gets the same command again.
 Long paths are smoothed in a worker thread: the control step never waits for it in real time.
@@ -275,6 +276,9 @@ class NmpcNode(Node):
                 missing.append('planner step_ack')
             elif self.ack_path_count > self.paths_taken:
                 missing.append('planned_path')
+        if self.job is not None or self.waiting_path is not None \
+                or self.waiting_rejoin is not None:
+            missing.append('path smoothing')   # a path received is flown from the next step
         return missing
 
     def _try_lockstep(self) -> None:
