@@ -140,8 +140,11 @@ def test_odometry_at_ten_times_the_control_rate_tracks_as_at_the_control_rate(ro
     from nav_msgs.msg import Odometry
     from ros_processes import spin_until
 
-    odom = []
+    from msgs_pkg.msg import MpcStatus
+
+    odom, mpc = [], []
     ros_node.create_subscription(Odometry, 'odom', odom.append, 100)
+    ros_node.create_subscription(MpcStatus, 'mpc_status', mpc.append, 100)
     procs('sim_pkg', 'quadrotor_sim', params={
         'world': 'empty', 'clock_mode': 'real_time', 'dt': 0.005, 'substeps': 1,
         'start_from_world': False, 'initial_position': [0.0, 0.0, 2.0], 'obstacles_rate': 0.0})
@@ -156,8 +159,12 @@ def test_odometry_at_ten_times_the_control_rate_tracks_as_at_the_control_rate(ro
     speed = np.linalg.norm(np.diff(pos[::20, :2], axis=0), axis=1) / (20 * 0.005)
     print(f'radius {radius.min():.2f} .. {radius.max():.2f} m, horizontal speed median '
           f'{np.median(speed):.2f} m/s (helix: {R * W:.2f} m/s)')
+    err = [math.sqrt(m.tracking_error.x ** 2 + m.tracking_error.y ** 2 + m.tracking_error.z ** 2)
+           for m in mpc[-100:]]
+    print(f'tracking error over the last {len(err)} steps: max {max(err):.3f} m')
     assert np.abs(radius - R).max() < 0.5
     assert abs(np.median(speed) - R * W) < 0.3
+    assert max(err) < 0.5
     assert not np.isnan(pos).any()
 
 
