@@ -106,9 +106,12 @@ class NmpcNode(Node):
         self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep:
-            self.create_subscription(SimStatus, 'sim_status', self._on_sim_status, 50)
+            # best effort: accepts reliable and best-effort publishers (a lost marker costs a
+            # sync_timeout, counted)
+            markers = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
+            self.create_subscription(SimStatus, 'sim_status', self._on_sim_status, markers)
             self.create_subscription(PlannerStatus, 'planner_status', self._on_planner_status,
-                                     50)
+                                     markers)
         elif not self.get_parameter('use_sim_time').value:
             self.create_timer(v.dt, self._on_control_timer)
         self.create_timer(0.01, self._poll, clock=steady)
