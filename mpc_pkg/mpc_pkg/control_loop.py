@@ -99,8 +99,8 @@ class ControlLoop:
         self.yaw_enu: Optional[float] = None            # heading held along the flight
         self.predicted: Optional[np.ndarray] = None     # last plan's positions (map)
         self.failures = 0                               # consecutive failed solves
+        self.failsafe_target: Optional[np.ndarray] = None   # held by HoverHold (map) [m]
         self.jump_hold = 0          # > 0: holding after an odometry jump (steps still to settle)
-        self.jumps = 0
         # rejoin(waypoints, position, velocity): takes the re-joining of a path after a jump
         # off the control step (the node's smoothing worker, then adopt()); None: done here
         self.rejoin: Optional[Callable[[np.ndarray, np.ndarray, np.ndarray], None]] = None
@@ -134,7 +134,6 @@ class ControlLoop:
         event = ''
         offset = self._jumped(position)
         if offset is not None:
-            self.jumps += 1
             self.jump_hold = SETTLE_STEPS
             self.reference.hold(position)
             self.reference.shift_spiral(offset)
@@ -159,17 +158,22 @@ class ControlLoop:
         if result.status == NmpcStatus.SOLVER_FAILED_FALLBACK:
             self.failures += 1
         else:
-            self.failures = 0
+            self.failures, self.failsafe_target = 0, None
         if self.failures >= self.values.failsafe_after:
-            target = frames.enu_to_ned(ref.positions[0])
-            psi_target = x_ref[0, PSI]
-            thrust = self.failsafe.thrust(x, target, psi_target)
+            if self.failures == self.values.failsafe_after or self.failsafe_target is None:
+                # hold where the failsafe took over (not below the ground plane)
+                self.failsafe_target = np.array([position[0], position[1],
+                                                 max(position[2], 0.0)])
+            target = frames.enu_to_ned(self.failsafe_target)
+            thrust = self.failsafe.thrust(x, target, x_ref[0, PSI])
             self.nmpc.reset()                           # cold start at the next step
             if self.failures == self.values.failsafe_after:
                 event = f'{self.failures} solver failures in a row: FAILSAFE (hover hold)'
             status = NmpcStatus.FAILSAFE
             message = f'{result.message}; hover-hold law flying ({self.failures} failures)'
-        elif result.status != NmpcStatus.OK or status == NmpcStatus.OK:
+        elif result.status == NmpcStatus.SOLVER_FAILED_FALLBACK or (
+                result.status != NmpcStatus.OK and status != NmpcStatus.ODOM_JUMP) \
+                or status == NmpcStatus.OK:
             status, message = result.status, result.message or message
         if thrust.shape != (4,) or not np.all(np.isfinite(thrust)):
             thrust = self.hover

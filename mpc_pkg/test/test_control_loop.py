@@ -95,7 +95,7 @@ def test_repeated_solver_failures_hand_over_to_the_hover_hold_failsafe(nmpc, mon
     assert np.all(failing[2:] == NmpcStatus.FAILSAFE)
     assert sum('FAILSAFE' in text for _, text in log.events) == 1
     p = true_positions(log)
-    hold = log.p_ref[25]
+    hold = p[22]                    # where the failsafe took over (the estimate is true here)
     assert np.linalg.norm(p[120:221] - hold, axis=1).max() < 0.3     # it holds position
     assert log.altitude[20:221].min() > 1.0 - 0.3
     assert np.all(np.abs(log.thrust - PARAMS.hover_thrust) <= PARAMS.du_max + 1e-9)
