@@ -148,6 +148,10 @@ def test_launch_file_overrides_are_declared_parameters(monkeypatch):
         source = Path(importlib.util.find_spec(sources[name]).origin).read_text()
         declared = {node.value for node in ast.walk(ast.parse(source))
                     if isinstance(node, ast.Constant) and isinstance(node.value, str)}
+        if name == 'hlt_planner':       # declared from its schema (NodeParameters)
+            from planner_pkg.planner_params import PlannerParameters
+            from sim_pkg.ros_io.schema import defaults
+            declared = set(defaults(PlannerParameters))
         for key in params:
             assert key == 'use_sim_time' or key in declared, f'{name}: {key} is not declared'
 

@@ -130,6 +130,9 @@ def test_no_map_cloud_is_waiting_for_map_not_a_straight_line(ros_node, procs):
     goal_pub = ros_node.create_publisher(PoseStamped, 'goal_pose', 10)
     map_pub = ros_node.create_publisher(PointCloud2, 'map_cloud', latched())
     wait_matched(ros_node, [odom_pub, goal_pub, map_pub])
+    malformed = PointCloud2(header=header(), width=10, height=1, point_step=12, row_step=120)
+    map_pub.publish(malformed)                 # no fields, no data: not a map
+    assert spin_until(ros_node, lambda: 'malformed map_cloud' in planner.output(), 10.0)
     odom_pub.publish(odom(START))
     spin_until(ros_node, lambda: False, 0.3)
     goal_pub.publish(pose([20.0, 15.0, 6.0]))
@@ -170,6 +173,32 @@ def test_restarted_planner_adopts_the_active_goal(ros_node, procs):
         assert np.linalg.norm(pts[0] - position) < 0.05 and np.linalg.norm(pts[-1] - goal) < 0.2
         assert 'active_goal' in planner.output()
         planner.stop(signal.SIGKILL)               # killed right after publishing
+
+
+def test_far_outlier_in_map_cloud_keeps_the_planner_small(ros_node, procs):
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from ros_processes import spin_until
+    from sensor_msgs.msg import PointCloud2
+    from sim_pkg.ros_io.point_cloud import xyz_to_cloud
+    from sim_pkg.sim.worlds import load_world
+    planner = procs('planner_pkg', 'hlt_planner')
+    paths, status = listen(ros_node)
+    odom_pub = ros_node.create_publisher(Odometry, 'odom', 10)
+    goal_pub = ros_node.create_publisher(PoseStamped, 'goal_pose', 10)
+    map_pub = ros_node.create_publisher(PointCloud2, 'map_cloud', latched())
+    wait_matched(ros_node, [odom_pub, goal_pub, map_pub])
+    points = np.vstack([load_world('paper_obstacles').surface_points(0.25), [[1e6, 0.0, 3.0]]])
+    map_pub.publish(xyz_to_cloud(points, header()))
+    odom_pub.publish(odom(START))
+    assert spin_until(ros_node, lambda: 'map_cloud:' in planner.output(), 10.0)
+    goal_pub.publish(pose([20.0, 15.0, 6.0]))
+    assert spin_until(ros_node, lambda: paths, 20.0), planner.output()
+    status_file = f'/proc/{planner.proc.pid}/status'
+    peak_kb = int([line for line in open(status_file) if line.startswith('VmHWM')][0].split()[1])
+    print(f'hlt_planner peak RSS with a 1e6 m outlier: {peak_kb / 1024:.0f} MB')
+    assert peak_kb < 1_000_000, f'peak RSS {peak_kb / 1024:.0f} MB'
+    assert 'farther than max_extent' in planner.output()
 
 
 def fake_steps(k_steps, cloud_every=4):
@@ -247,11 +276,13 @@ def test_lockstep_result_does_not_depend_on_message_order(ros_node, procs):
     paths, acks, status = runs['normal']
     assert len(paths) >= 2                     # the first plan and a replan on sensed obstacles
     assert paths[0][0] == 3 * 50_000_000       # the goal is taken up at its stamp's step
-    # every path is announced (path_count) by the step_ack of the step it was planned at
-    for path_stamp, _pts in paths:
-        ack = [s for s in status if s.step_ack and s.header.stamp.sec * 10 ** 9 +
-               s.header.stamp.nanosec == path_stamp][0]
-        assert ack.path_count >= 1
+    # path i (stamped step k) is announced by the step_ack of step k: path_count = i there,
+    # and i - 1 in the ack of the step before
+    ack_count = {s.header.stamp.sec * 10 ** 9 + s.header.stamp.nanosec: s.path_count
+                 for s in status if s.step_ack}
+    for i, (path_stamp, _pts) in enumerate(paths, start=1):
+        assert ack_count[path_stamp] == i
+        assert ack_count[path_stamp - 50_000_000] == i - 1
     for order in ('late_cloud', 'status_first'):
         other_paths, other_acks, _status = runs[order]
         assert len(other_paths) == len(paths), order

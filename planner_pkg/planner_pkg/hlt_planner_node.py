@@ -40,8 +40,7 @@ class HltPlannerNode(Node):
         self.params = NodeParameters(self, PlannerParameters, on_change=self._on_params)
         p = self.params.values
         self.frame_id = p.frame_id
-        self.replanner = Replanner(p, log=lambda text: self.get_logger().info(
-            text, throttle_duration_sec=5.0))
+        self.replanner = Replanner(p, log=self.get_logger().info)
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and p.lockstep_sync
         self.path_count = 0
         self.last_code: Optional[Code] = None

@@ -183,9 +183,8 @@ class Replanner:
         pts = pts[np.all(np.isfinite(pts), axis=1)]
         far = np.any(np.abs(pts) > self.params.max_extent, axis=1)
         if np.any(far):
-            self.dropped_points += int(far.sum())
-            self._log(f'{int(far.sum())} obstacle points farther than max_extent '
-                      f'{self.params.max_extent} m from the map origin dropped')
+            self._dropped(int(far.sum()), f'obstacle points farther than max_extent '
+                                          f'{self.params.max_extent} m from the map origin')
             pts = pts[~far]
         if origin is not None and self.params.unknown_is_occupied:
             o = _point(origin)
@@ -210,6 +209,13 @@ class Replanner:
                 self.map.add_points(centres[inside])
         self._map_dirty = True
         return int(len(new))
+
+    def _dropped(self, count: int, what: str) -> None:
+        """Count dropped points; log when the total first passes each power of two (a throttle
+        that does not depend on wall time)."""
+        before, self.dropped_points = self.dropped_points, self.dropped_points + count
+        if before == 0 or before.bit_length() < self.dropped_points.bit_length():
+            self._log(f'{count} {what} dropped ({self.dropped_points} so far)')
 
     def _encode(self, pts: np.ndarray) -> np.ndarray:
         idx = np.floor(pts / self.params.resolution).astype(np.int64) + _KEY_OFFSET
@@ -288,10 +294,8 @@ class Replanner:
         centres = self._decode(self._keys)
         inside = self.map.raw_grid().contains_points(centres)
         if not np.all(inside):
-            outside = int((~inside).sum())
-            self.dropped_points += outside
-            self._log(f'{outside} obstacle voxels lie outside the largest map that max_cells '
-                      f'{p.max_cells} allows; not used')
+            self._dropped(int((~inside).sum()), f'obstacle voxels outside the largest map that '
+                                                f'max_cells {p.max_cells} allows (not used)')
         self.map.add_points(centres[inside])
         for origin in self._origins:
             self.map.add_points(np.zeros((0, 3)), origin, p.r_det)
