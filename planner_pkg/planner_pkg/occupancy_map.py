@@ -83,17 +83,22 @@ class ObstacleMap:
         pts = pts[np.all(np.isfinite(pts), axis=1)]
         if self._known is not None and sensor_origin is not None and sensor_range > 0.0:
             self._mark_known(np.asarray(sensor_origin, dtype=float), sensor_range)
-        raw = self.raw_grid()
-        pts = pts[raw.contains_points(pts)]
+        pts = pts[self.contains_points(pts)]
         if not len(pts):
             return 0
-        idx = raw.world_to_cell(pts)
+        idx = np.floor((pts - self.origin) / self.resolution).astype(np.int64)
+        idx = np.minimum(idx, np.array(self.shape) - 1)      # the max faces: the last cells
         new = ~self._occupied[idx[:, 0], idx[:, 1], idx[:, 2]]
         count = int(len(np.unique(idx[new], axis=0))) if np.any(new) else 0
         if count:
             self._occupied[idx[:, 0], idx[:, 1], idx[:, 2]] = True
             self._changed()
         return count
+
+    def contains_points(self, points: np.ndarray) -> np.ndarray:
+        """True where a point (N, 3) [m] lies in the closed box of the map."""
+        p = np.asarray(points, dtype=float)
+        return np.all((p >= self.origin) & (p <= self.bounds_max), axis=-1)
 
     def _mark_known(self, origin: np.ndarray, radius: float) -> None:
         lo = np.maximum(np.floor((origin - radius - self.origin) / self.resolution), 0).astype(int)

@@ -202,7 +202,7 @@ class Replanner:
         self._keys = np.union1d(self._keys, new)
         if self.map is not None:
             centres = self._decode(new)
-            inside = self.map.raw_grid().contains_points(centres)
+            inside = self.map.contains_points(centres)
             if not np.all(inside) and self.params.bounds_min == self.params.bounds_max:
                 self.map = None             # the box must grow: rebuilt at the next use
             else:
@@ -292,7 +292,7 @@ class Replanner:
         self.map = ObstacleMap(lo, hi, p.resolution, p.d_safe,
                                unknown_is_occupied=p.unknown_is_occupied, floor=self._floor())
         centres = self._decode(self._keys)
-        inside = self.map.raw_grid().contains_points(centres)
+        inside = self.map.contains_points(centres)
         if not np.all(inside):
             self._dropped(int((~inside).sum()), f'obstacle voxels outside the largest map that '
                                                 f'max_cells {p.max_cells} allows (not used)')
@@ -304,11 +304,16 @@ class Replanner:
         return self.map
 
     def _remaining_path_free(self) -> bool:
+        """The path from the point nearest the vehicle on is free on the current map (a map
+        that cannot be built counts as blocked: the replan reports why)."""
         path = self.path
         if self.position is not None and len(path) > 1:
             k, foot = nearest_segment(self.position, path)
             path = np.vstack([foot, path[k + 1:]])
-        return self._ensure_map().path_free(path)
+        try:
+            return self._ensure_map().path_free(path)
+        except errors.PlanningError:
+            return False
 
     # --- planning ----------------------------------------------------------------------------
     def _plan(self) -> Outcome:
