@@ -26,6 +26,7 @@ try:  # the built package (with its compiled line-of-sight kernel, if built) ...
 except ImportError:  # ... else the source checkout (pure-Python line of sight)
     sys.path.insert(0, str(HERE.parent))
 
+from planner_pkg.connectivity import factor_for  # noqa: E402
 from planner_pkg.errors import PlanningError, PlanningTimeoutError  # noqa: E402
 from planner_pkg.grid import OccupancyGrid  # noqa: E402
 from planner_pkg.line_of_sight import BACKEND  # noqa: E402
@@ -68,6 +69,7 @@ def main(argv: list[str] | None = None) -> None:
         replanner = Replanner(PlannerParameters(resolution=args.resolution, d_safe=args.d_safe))
         replanner.add_map_points(world.surface_points(0.25))
         grid = replanner.inflated()
+        factor = factor_for(args.d_safe, args.resolution)    # the node's enclosure check
         prep = time.perf_counter() - t
         warm = scenarios(grid, 1, args.seed + 99, args.min_distance)[0]
         plan(grid, *warm, 'hlt_star')  # warm caches
@@ -75,7 +77,8 @@ def main(argv: list[str] | None = None) -> None:
         for start, goal in scenarios(grid, args.scenarios, args.seed, args.min_distance):
             for alg in ALGORITHMS:
                 try:
-                    r = plan(grid, start, goal, alg, time_limit=args.time_limit, verify=False)
+                    r = plan(grid, start, goal, alg, time_limit=args.time_limit, verify=False,
+                             component_factor=factor)
                 except PlanningTimeoutError:
                     rows[alg].append({'status': 'timeout', 'time': args.time_limit})
                     continue

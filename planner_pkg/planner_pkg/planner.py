@@ -157,11 +157,13 @@ def _search(grid, algorithm, s, g, time_limit, params):
 def plan(grid: OccupancyGrid, start_m: np.ndarray, goal_m: np.ndarray,
          algorithm: str = 'hlt_star', *, d_safe: float = 0.0, snap_radius: float = 0.0,
          time_limit: Optional[float] = None, verify: bool = True,
-         component_budget: int = DEFAULT_BUDGET, **params) -> PlanResult:
+         component_budget: int = DEFAULT_BUDGET, component_factor: int = 2,
+         **params) -> PlanResult:
     """Plan a collision-free path on ``grid`` (see the module docstring). Returns PlanResult.
 
-    ``component_budget`` bounds the flood fill (``connectivity.separated``) that reports an
-    endpoint walled in by obstacles as ``NoPathError`` before searching; 0 = no such check.
+    ``component_budget`` bounds the flood fill (``connectivity.separated``, on the grid
+    coarsened by ``component_factor``) that reports an endpoint walled in by obstacles as
+    ``NoPathError`` before searching; 0 = no such check.
 
     ``params`` go to the algorithm: HLT* takes the fields of ``HLTParams``; Lazy Theta*
     takes ``heuristic_weight``; A* none.  ``verify`` re-checks every returned segment.
@@ -198,7 +200,7 @@ def plan(grid: OccupancyGrid, start_m: np.ndarray, goal_m: np.ndarray,
     g, g_snap = _endpoint_cell(grid, goal, snap_radius, GoalOccupiedError, 'goal')
     if component_budget > 0 and s != g and not visible(get_fine_grid(grid), *(
             get_fine_grid(grid).node(c) for c in (s, g))):
-        walled = separated(grid, s, g, component_budget)
+        walled = separated(grid, s, g, component_budget, component_factor)
         if walled is not None:
             raise NoPathError(f'no collision-free path from cell {s} to cell {g}: the {walled} '
                               'lies in a closed pocket of free space (flood fill)')

@@ -32,6 +32,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from planner_pkg import errors
+from planner_pkg.connectivity import factor_for
 from planner_pkg.grid import OccupancyGrid
 from planner_pkg.occupancy_map import ObstacleMap, auto_bounds
 from planner_pkg.planner import PlanResult, plan
@@ -330,7 +331,8 @@ class Replanner:
                if p.algorithm == 'hlt_star' else {})
         try:
             result = plan(grid, self.position, self.goal, algorithm=p.algorithm,
-                          snap_radius=p.snap_radius, time_limit=p.time_limit, **hlt)
+                          snap_radius=p.snap_radius, time_limit=p.time_limit,
+                          component_factor=factor_for(p.d_safe, p.resolution), **hlt)
         except errors.PlanningError as exc:
             inside = bool(grid.contains_points(self.position[None])[0])
             return Outcome(_error_code(exc, inside), str(exc))
