@@ -10,8 +10,8 @@ no path exists. A fill that exceeds the budget proves nothing and the search run
 Coarsening makes the fill cheaper but lets thin walls leak (again no proof): walls made of
 inflated surfaces are at least 2 d_safe thick, and a wall tilted against the axes stays closed
 for 26-neighbours when it is about 4 coarse cells thick, hence `factor` <= (2 d_safe /
-resolution + 1) / 4 (``factor_for``; 2 for the defaults, checked on a sphere shell). Results are cached on the grid (grids are
-immutable: one cache per map version).
+resolution + 1) / 4 (``factor_for``; 2 for the defaults, checked on a sphere shell). Results
+are cached on the grid (grids are immutable: one cache per map version).
 """
 from __future__ import annotations
 

@@ -198,12 +198,6 @@ def plan(grid: OccupancyGrid, start_m: np.ndarray, goal_m: np.ndarray,
                                    f'{grid.bounds_min.tolist()} .. {grid.bounds_max.tolist()}')
     s, s_snap = _endpoint_cell(grid, start, snap_radius, StartOccupiedError, 'start')
     g, g_snap = _endpoint_cell(grid, goal, snap_radius, GoalOccupiedError, 'goal')
-    if component_budget > 0 and s != g and not visible(get_fine_grid(grid), *(
-            get_fine_grid(grid).node(c) for c in (s, g))):
-        walled = separated(grid, s, g, component_budget, component_factor)
-        if walled is not None:
-            raise NoPathError(f'no collision-free path from cell {s} to cell {g}: the {walled} '
-                              'lies in a closed pocket of free space (flood fill)')
 
     # one-time per-map structures (timed separately so the benchmark reports both); HLT*
     # levels are built on first use, inside the search: their build time is moved too
@@ -215,6 +209,11 @@ def plan(grid: OccupancyGrid, start_m: np.ndarray, goal_m: np.ndarray,
         hier = get_hierarchy(grid, hp['cluster_size'], hp['levels'])
     built_before = 0.0 if hier is None else hier.build_time
     pre += time.perf_counter() - tp
+    if component_budget > 0 and s != g and not visible(fine, fine.node(s), fine.node(g)):
+        walled = separated(grid, s, g, component_budget, component_factor)
+        if walled is not None:
+            raise NoPathError(f'no collision-free path from cell {s} to cell {g}: the {walled} '
+                              'lies in a closed pocket of free space (flood fill)')
     t_search = time.perf_counter()
 
     if s == g:
