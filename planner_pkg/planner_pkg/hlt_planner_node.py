@@ -4,7 +4,8 @@ Lazy Theta* / A* baselines) on the inflated voxel map, from the vehicle to the g
 Thin by design: the map upkeep and the replanning policy are ``replanner.Replanner``; the node
 converts messages (map frame = ENU), holds the parameters (``planner_params``) and publishes.
 With use_sim_time and ``lockstep_sync`` it feeds the Replanner in simulated-time order, one step
-per ``sim_status`` (CONTRACT interface 3), and acknowledges every step on ``planner_status``.
+per ``sim_status`` (``step_sync.StepSync``, CONTRACT interface 3), and acknowledges every step
+on ``planner_status``.
 """
 from __future__ import annotations
 
@@ -23,14 +24,12 @@ from msgs_pkg.msg import PlannerStatus, SimStatus
 from planner_pkg.line_of_sight import BACKEND as LOS_BACKEND
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Code, Outcome, Replanner
+from planner_pkg.step_sync import Step, StepSync
 from sim_pkg.ros_io.node_main import run_node
 from sim_pkg.ros_io.odometry import OdometryError, odometry_state, stamp_ns
 from sim_pkg.ros_io.parameters import NodeParameters
 from sim_pkg.ros_io.path_msg import path_from_points
 from sim_pkg.ros_io.point_cloud import read_cloud
-
-_HISTORY = 400          # lockstep: odometry / cloud stamps kept for steps not processed yet
-
 
 class HltPlannerNode(Node):
     """Parameters: planner_params.PlannerParameters (planner_pkg/README.md)."""
@@ -45,13 +44,7 @@ class HltPlannerNode(Node):
         self.path_count = 0
         self.last_code: Optional[Code] = None
         self.own_goal = False            # a goal_pose (or the goal parameter) was received
-        # lockstep buffers, keyed by stamp [ns]
-        self.odom: dict[int, np.ndarray] = {}
-        self.clouds: dict[int, np.ndarray] = {}
-        self.steps: dict[int, int] = {}          # sim_status stamp -> obstacles_stamp
-        self.goals: list[tuple[int, np.ndarray]] = []
-        self.done_ns = -1                        # last step processed
-        self.applied_cloud_ns = 0                # newest obstacles cloud handed to the map
+        self.sync = StepSync()                   # lockstep: inputs ordered by stamp
 
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -95,8 +88,7 @@ class HltPlannerNode(Node):
         if pts is None:
             return
         if self.lockstep:
-            self.clouds[stamp_ns(msg.header.stamp)] = pts
-            self._trim(self.clouds)
+            self.sync.cloud(stamp_ns(msg.header.stamp), pts)
             self._advance()
             return
         self.replanner.add_sensed_points(pts, self.replanner.position)
@@ -109,8 +101,7 @@ class HltPlannerNode(Node):
             self.get_logger().error(f'{exc}; ignored', throttle_duration_sec=5.0)
             return
         if self.lockstep:
-            self.odom[state.stamp_ns] = state.position
-            self._trim(self.odom)
+            self.sync.odom(state.stamp_ns, state.position)
             self._advance()
             return
         self.replanner.set_position(state.position)
@@ -149,7 +140,7 @@ class HltPlannerNode(Node):
 
     def _take_goal(self, stamp: int, goal: np.ndarray) -> None:
         if self.lockstep:
-            self.goals.append((stamp, goal))
+            self.sync.goal(stamp, goal)
             self._advance()
             return
         refused = self.replanner.set_goal(goal)
@@ -162,60 +153,34 @@ class HltPlannerNode(Node):
 
     # --- lockstep ----------------------------------------------------------------------------
     def _on_sim_status(self, msg: SimStatus) -> None:
-        stamp = stamp_ns(msg.header.stamp)
-        if stamp <= self.done_ns or stamp in self.steps:
-            return                          # a re-announced step (paused simulator)
-        self.steps[stamp] = stamp_ns(msg.obstacles_stamp)
+        self.sync.status(stamp_ns(msg.header.stamp), stamp_ns(msg.obstacles_stamp))
         self._advance()
-
-    def _complete(self, stamp: int) -> bool:
-        cloud = self.steps[stamp]
-        return stamp in self.odom and (cloud == 0 or cloud in self.clouds
-                                       or cloud <= self.applied_cloud_ns)
 
     def _advance(self) -> None:
         """Process every step whose inputs are all there, in simulated-time order."""
-        while self.steps:
-            order = sorted(self.steps)
-            head = order[0]
-            if not self._complete(head):
-                if any(self._complete(s) for s in order[1:]):
-                    self.get_logger().warn(f'lockstep: step at {head} ns lacks its odometry or '
-                                           'cloud while a later one is complete; skipped')
-                    del self.steps[head]
-                    continue
-                return
-            self._process(head, self.steps.pop(head))
+        for step in self.sync.ready():
+            for stamp in step.skipped:
+                self.get_logger().warn(f'lockstep: step at {stamp} ns lacks its odometry or '
+                                       'cloud while a later one is complete; skipped')
+            self._process(step)
 
-    def _process(self, stamp: int, cloud_stamp: int) -> None:
-        for t in sorted(c for c in self.clouds if c <= cloud_stamp):
-            origin = self.odom.get(t, self.odom.get(stamp))
-            self.replanner.add_sensed_points(self.clouds.pop(t), origin)
-            self.applied_cloud_ns = max(self.applied_cloud_ns, t)
-        self.replanner.set_position(self.odom[stamp])
-        due = [g for g in self.goals if g[0] <= stamp]
-        self.goals = [g for g in self.goals if g[0] > stamp]
-        for _t, goal in due:
+    def _process(self, step: Step) -> None:
+        for _t, points, origin in step.clouds:
+            self.replanner.add_sensed_points(points, origin)
+        self.replanner.set_position(step.position)
+        for _t, goal in step.goals:
             refused = self.replanner.set_goal(goal)
             if refused is not None:
-                self._status(refused, stamp)
-        self._run(stamp)
-        self.done_ns = stamp
-        for t in [t for t in self.odom if t < stamp]:
-            del self.odom[t]
+                self._status(refused, step.stamp)
+        self._run(step.stamp)
         code = self.last_code
         if code is None:
             code = Code.SUCCESS if self.replanner.map_received else Code.WAITING_FOR_MAP
-        ack = PlannerStatus(header=self._header(stamp), step_ack=True,
+        ack = PlannerStatus(header=self._header(step.stamp), step_ack=True,
                             algorithm=self.params.values.algorithm, path_count=self.path_count,
                             result=int(code), message=('step processed' if self.last_code
                                                        is not None else 'no plan yet'))
         self.status_pub.publish(ack)
-
-    @staticmethod
-    def _trim(buffer: dict) -> None:
-        while len(buffer) > _HISTORY:
-            del buffer[min(buffer)]
 
     # --- outputs -----------------------------------------------------------------------------
     def _header(self, stamp: Optional[int]) -> Header:

@@ -14,7 +14,8 @@ import numpy as np
 from planner_pkg.grid import OccupancyGrid
 
 
-def touched_cells(grid: OccupancyGrid, p0, p1, eps: float = 1e-9) -> np.ndarray:
+def touched_cells(grid: OccupancyGrid, p0: np.ndarray, p1: np.ndarray,
+                  eps: float = 1e-9) -> np.ndarray:
     """(K, 3) int64 unique cell indices whose closed boxes the segment p0-p1 touches
     (possibly outside the grid: callers decide what outside means)."""
     a = (np.asarray(p0, dtype=float) - grid.origin) / grid.resolution
@@ -40,7 +41,8 @@ def touched_cells(grid: OccupancyGrid, p0, p1, eps: float = 1e-9) -> np.ndarray:
     return np.unique(np.vstack(cells), axis=0)
 
 
-def segment_free(grid: OccupancyGrid, p0, p1, outside_blocked: bool = True) -> bool:
+def segment_free(grid: OccupancyGrid, p0: np.ndarray, p1: np.ndarray,
+                 outside_blocked: bool = True) -> bool:
     """True iff every voxel the segment touches is free (not ``grid.blocked``).
 
     Voxels outside the grid count as blocked unless ``outside_blocked`` is False.
@@ -53,7 +55,7 @@ def segment_free(grid: OccupancyGrid, p0, p1, outside_blocked: bool = True) -> b
     return not bool(np.any(grid.blocked[c[:, 0], c[:, 1], c[:, 2]]))
 
 
-def path_free(grid: OccupancyGrid, waypoints, outside_blocked: bool = True) -> bool:
+def path_free(grid: OccupancyGrid, waypoints: np.ndarray, outside_blocked: bool = True) -> bool:
     """Every segment of a polyline (N, 3) m is free."""
     w = np.asarray(waypoints, dtype=float).reshape(-1, 3)
     if len(w) == 1:
@@ -61,7 +63,7 @@ def path_free(grid: OccupancyGrid, waypoints, outside_blocked: bool = True) -> b
     return all(segment_free(grid, w[i], w[i + 1], outside_blocked) for i in range(len(w) - 1))
 
 
-def nearest_segment(point, waypoints) -> tuple[int, np.ndarray]:
+def nearest_segment(point: np.ndarray, waypoints: np.ndarray) -> tuple[int, np.ndarray]:
     """(k, foot): the segment k of a polyline (N >= 2, 3) m nearest to `point` and the nearest
     point on it: where a vehicle at `point` is along a path (what lies ahead is foot, then
     waypoints k+1..)."""

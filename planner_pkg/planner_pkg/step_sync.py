@@ -1,0 +1,100 @@
+"""Lockstep ordering of the planner's inputs (CONTRACT interface 3), without ROS.
+
+The simulator's step k is announced by ``sim_status`` k (stamp t_k, published last), which
+names the newest obstacle cloud so far (``obstacles_stamp``). Messages of different topics may
+arrive in any order; ``StepSync`` hands out step k only when ``sim_status`` k, ``odom`` k and
+every cloud up to ``obstacles_stamp`` have arrived, strictly in stamp order, with the goals
+whose stamp is <= t_k (a zero stamp: the next step). An ``obstacles_stamp`` of zero means "no
+cloud yet" and waits for none (a cloud stamped zero, e.g. the simulator's step 0, is handed out
+with the first step after it arrived). A step that lacks its odometry or cloud
+while a later step is complete is skipped (each topic arrives in order, so they never will).
+Stamps are integer nanoseconds of simulated time.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Iterator, Optional
+
+import numpy as np
+
+
+@dataclass
+class Step:
+    """Everything the planner handles at one simulated step, in this order."""
+
+    stamp: int                                       # t_k [ns]
+    position: np.ndarray                             # odom k, (3,) m map
+    clouds: list = field(default_factory=list)       # [(stamp, points (N, 3), sensor origin)]
+    goals: list = field(default_factory=list)        # [(stamp, goal (3,))], oldest first
+    skipped: list = field(default_factory=list)      # stamps of incomplete steps given up
+
+
+class StepSync:
+    """Buffers inputs by stamp and releases complete steps in simulated-time order."""
+
+    def __init__(self, history: int = 400) -> None:
+        self._history = history
+        self._odom: dict[int, np.ndarray] = {}
+        self._clouds: dict[int, np.ndarray] = {}
+        self._steps: dict[int, int] = {}             # sim_status stamp -> obstacles_stamp
+        self._goals: list[tuple[int, int, np.ndarray]] = []   # (stamp, arrival, goal)
+        self._arrivals = 0
+        self.done = -1                               # stamp of the last step released
+        self.applied_cloud = -1                      # newest cloud stamp released
+
+    def odom(self, stamp: int, position: np.ndarray) -> None:
+        self._odom[stamp] = np.asarray(position, dtype=float)
+        self._trim(self._odom)
+
+    def cloud(self, stamp: int, points: np.ndarray) -> None:
+        if stamp > self.applied_cloud:
+            self._clouds[stamp] = points
+            self._trim(self._clouds)
+
+    def status(self, stamp: int, obstacles_stamp: int) -> None:
+        """A sim_status; a re-announced step (paused simulator) is ignored."""
+        if stamp > self.done:
+            self._steps.setdefault(stamp, obstacles_stamp)
+
+    def goal(self, stamp: int, goal: np.ndarray) -> None:
+        self._arrivals += 1
+        self._goals.append((stamp, self._arrivals, np.asarray(goal, dtype=float)))
+
+    def ready(self) -> Iterator[Step]:
+        """The complete steps, oldest first (module docstring)."""
+        skipped = []
+        while self._steps:
+            order = sorted(self._steps)
+            head = order[0]
+            if not self._complete(head):
+                if any(self._complete(s) for s in order[1:]):
+                    del self._steps[head]
+                    skipped.append(head)
+                    continue
+                return
+            yield self._release(head, self._steps.pop(head), skipped)
+            skipped = []
+
+    def _complete(self, stamp: int) -> bool:
+        cloud = self._steps[stamp]
+        return stamp in self._odom and (cloud == 0 or cloud <= self.applied_cloud
+                                        or cloud in self._clouds)
+
+    def _release(self, stamp: int, cloud_stamp: int, skipped: list) -> Step:
+        position = self._odom[stamp]
+        step = Step(stamp, position, skipped=skipped)
+        for t in sorted(c for c in self._clouds if c <= cloud_stamp):
+            origin: Optional[np.ndarray] = self._odom.get(t, position)
+            step.clouds.append((t, self._clouds.pop(t), origin))
+            self.applied_cloud = max(self.applied_cloud, t)
+        due = sorted((g for g in self._goals if g[0] <= stamp), key=lambda g: (g[0], g[1]))
+        self._goals = [g for g in self._goals if g[0] > stamp]
+        step.goals = [(t, goal) for t, _n, goal in due]
+        self.done = stamp
+        for t in [t for t in self._odom if t < stamp]:
+            del self._odom[t]
+        return step
+
+    def _trim(self, buffer: dict) -> None:
+        while len(buffer) > self._history:
+            del buffer[min(buffer)]
