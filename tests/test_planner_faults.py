@@ -289,3 +289,13 @@ def test_lockstep_result_does_not_depend_on_message_order(ros_node, procs):
         for (s1, p1), (s2, p2) in zip(paths, other_paths):
             assert s1 == s2 and np.array_equal(p1, p2), order
         assert other_acks == acks, order
+
+
+@pytest.mark.parametrize('params', [{'d_safe': -1.0}, {'algorithm': 'bogus'},
+                                    {'resolution': 0.0},
+                                    {'bounds_min': [0.0, 0.0, 5.0], 'bounds_max': [9.0, 9.0, 5.0]}])
+def test_bad_parameter_at_start_is_one_fatal_line_and_exit_1(procs, params):
+    planner = procs('planner_pkg', 'hlt_planner', params=params)
+    assert planner.wait(20.0) == 1
+    out = planner.output()
+    assert out.count('[FATAL]') == 1 and 'Traceback' not in out, out

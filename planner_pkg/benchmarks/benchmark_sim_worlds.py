@@ -26,7 +26,7 @@ try:  # the built package (with its compiled line-of-sight kernel, if built) ...
 except ImportError:  # ... else the source checkout (pure-Python line of sight)
     sys.path.insert(0, str(HERE.parent))
 
-from planner_pkg.connectivity import factor_for  # noqa: E402
+from planner_pkg.connectivity import factor_for, separated  # noqa: E402
 from planner_pkg.errors import PlanningError, PlanningTimeoutError  # noqa: E402
 from planner_pkg.grid import OccupancyGrid  # noqa: E402
 from planner_pkg.line_of_sight import BACKEND  # noqa: E402
@@ -37,14 +37,20 @@ from planner_pkg.segment_check import path_free  # noqa: E402
 from sim_pkg.sim.worlds import load_world  # noqa: E402
 
 
-def scenarios(grid: OccupancyGrid, n: int, seed: int,
-              min_distance: float) -> list[tuple[np.ndarray, np.ndarray]]:
+def scenarios(grid: OccupancyGrid, n: int, seed: int, min_distance: float,
+              factor: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Seeded random pairs of free cells, at least `min_distance` [m] apart and not walled off
+    from each other (a map of surface points leaves building interiors free but closed: a
+    complete flood fill rejects such pairs)."""
     rng = np.random.default_rng(seed)
     free = np.argwhere(~grid.blocked)
     out = []
     while len(out) < n:
-        a, b = grid.cell_to_world(free[rng.integers(len(free), size=2)])
-        if np.linalg.norm(a - b) >= min_distance:
+        cells = free[rng.integers(len(free), size=2)]
+        a, b = grid.cell_to_world(cells)
+        if np.linalg.norm(a - b) >= min_distance and separated(
+                grid, tuple(cells[0]), tuple(cells[1]), budget=grid.blocked.size,
+                factor=factor) is None:
             out.append((a, b))
     return out
 
@@ -71,10 +77,10 @@ def main(argv: list[str] | None = None) -> None:
         grid = replanner.inflated()
         factor = factor_for(args.d_safe, args.resolution)    # the node's enclosure check
         prep = time.perf_counter() - t
-        warm = scenarios(grid, 1, args.seed + 99, args.min_distance)[0]
+        warm = scenarios(grid, 1, args.seed + 99, args.min_distance, factor)[0]
         plan(grid, *warm, 'hlt_star')  # warm caches
         rows = {alg: [] for alg in ALGORITHMS}
-        for start, goal in scenarios(grid, args.scenarios, args.seed, args.min_distance):
+        for start, goal in scenarios(grid, args.scenarios, args.seed, args.min_distance, factor):
             for alg in ALGORITHMS:
                 try:
                     r = plan(grid, start, goal, alg, time_limit=args.time_limit, verify=False,
