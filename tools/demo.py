@@ -55,7 +55,8 @@ class Flight:
         node.create_subscription(Odometry, prefix + 'odom', self._keyed(self.odom), 100)
         node.create_subscription(SimStatus, prefix + 'sim_status', self._keyed(self.sim), 100)
         node.create_subscription(MpcStatus, prefix + 'mpc_status', self._keyed(self.mpc), 100)
-        node.create_subscription(PlannerStatus, prefix + 'planner_status', self.planner.append, 10)
+        node.create_subscription(PlannerStatus, prefix + 'planner_status',   # results, not the
+                                 lambda m: m.step_ack or self.planner.append(m), 10)  # step acks
         node.create_subscription(PathMsg, prefix + 'planned_path', self.paths.append, latched)
 
     def _keyed(self, store):

@@ -10,6 +10,7 @@ uint8 INVALID_INPUT = 5          # NaN/inf coordinates or a goal in a wrong fram
 uint8 EMPTY_MAP = 6              # the planning grid has no cells or every cell is blocked
 uint8 PATH_BLOCKED = 7           # the current path is blocked by newly sensed obstacles; replanning
 uint8 WAITING_FOR_MAP = 8        # a goal is known but no map_cloud yet; planned once a map arrives
+uint8 NO_GOAL = 9                # no goal yet (lockstep step acknowledgements before the first result)
 
 # stamp: time the plan was made; frame_id: map.
 std_msgs/Header header

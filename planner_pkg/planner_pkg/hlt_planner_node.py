@@ -173,13 +173,10 @@ class HltPlannerNode(Node):
             if refused is not None:
                 self._status(refused, step.stamp)
         self._run(step.stamp)
-        code = self.last_code
-        if code is None:
-            code = Code.SUCCESS if self.replanner.map_received else Code.WAITING_FOR_MAP
+        code = Code.NO_GOAL if self.last_code is None else self.last_code
         ack = PlannerStatus(header=self._header(step.stamp), step_ack=True,
                             algorithm=self.params.values.algorithm, path_count=self.path_count,
-                            result=int(code), message=('step processed' if self.last_code
-                                                       is not None else 'no plan yet'))
+                            result=int(code), message='step processed')
         self.status_pub.publish(ack)
 
     # --- outputs -----------------------------------------------------------------------------

@@ -54,6 +54,7 @@ class Code(enum.IntEnum):
     EMPTY_MAP = 6
     PATH_BLOCKED = 7
     WAITING_FOR_MAP = 8
+    NO_GOAL = 9
 
 
 @dataclass(frozen=True)
