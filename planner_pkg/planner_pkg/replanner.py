@@ -32,6 +32,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from planner_pkg import errors
+from planner_pkg.connectivity import factor_for
 from planner_pkg.grid import OccupancyGrid
 from planner_pkg.occupancy_map import ObstacleMap, auto_bounds
 from planner_pkg.planner import PlanResult, plan
@@ -53,6 +54,7 @@ class Code(enum.IntEnum):
     EMPTY_MAP = 6
     PATH_BLOCKED = 7
     WAITING_FOR_MAP = 8
+    NO_GOAL = 9
 
 
 @dataclass(frozen=True)
@@ -183,9 +185,8 @@ class Replanner:
         pts = pts[np.all(np.isfinite(pts), axis=1)]
         far = np.any(np.abs(pts) > self.params.max_extent, axis=1)
         if np.any(far):
-            self.dropped_points += int(far.sum())
-            self._log(f'{int(far.sum())} obstacle points farther than max_extent '
-                      f'{self.params.max_extent} m from the map origin dropped')
+            self._dropped(int(far.sum()), f'obstacle points farther than max_extent '
+                                          f'{self.params.max_extent} m from the map origin')
             pts = pts[~far]
         if origin is not None and self.params.unknown_is_occupied:
             o = _point(origin)
@@ -203,13 +204,20 @@ class Replanner:
         self._keys = np.union1d(self._keys, new)
         if self.map is not None:
             centres = self._decode(new)
-            inside = self.map.raw_grid().contains_points(centres)
+            inside = self.map.contains_points(centres)
             if not np.all(inside) and self.params.bounds_min == self.params.bounds_max:
                 self.map = None             # the box must grow: rebuilt at the next use
             else:
                 self.map.add_points(centres[inside])
         self._map_dirty = True
         return int(len(new))
+
+    def _dropped(self, count: int, what: str) -> None:
+        """Count dropped points; log when the total first passes each power of two (a throttle
+        that does not depend on wall time)."""
+        before, self.dropped_points = self.dropped_points, self.dropped_points + count
+        if before == 0 or before.bit_length() < self.dropped_points.bit_length():
+            self._log(f'{count} {what} dropped ({self.dropped_points} so far)')
 
     def _encode(self, pts: np.ndarray) -> np.ndarray:
         idx = np.floor(pts / self.params.resolution).astype(np.int64) + _KEY_OFFSET
@@ -286,12 +294,10 @@ class Replanner:
         self.map = ObstacleMap(lo, hi, p.resolution, p.d_safe,
                                unknown_is_occupied=p.unknown_is_occupied, floor=self._floor())
         centres = self._decode(self._keys)
-        inside = self.map.raw_grid().contains_points(centres)
+        inside = self.map.contains_points(centres)
         if not np.all(inside):
-            outside = int((~inside).sum())
-            self.dropped_points += outside
-            self._log(f'{outside} obstacle voxels lie outside the largest map that max_cells '
-                      f'{p.max_cells} allows; not used')
+            self._dropped(int((~inside).sum()), f'obstacle voxels outside the largest map that '
+                                                f'max_cells {p.max_cells} allows (not used)')
         self.map.add_points(centres[inside])
         for origin in self._origins:
             self.map.add_points(np.zeros((0, 3)), origin, p.r_det)
@@ -300,11 +306,16 @@ class Replanner:
         return self.map
 
     def _remaining_path_free(self) -> bool:
+        """The path from the point nearest the vehicle on is free on the current map (a map
+        that cannot be built counts as blocked: the replan reports why)."""
         path = self.path
         if self.position is not None and len(path) > 1:
             k, foot = nearest_segment(self.position, path)
             path = np.vstack([foot, path[k + 1:]])
-        return self._ensure_map().path_free(path)
+        try:
+            return self._ensure_map().path_free(path)
+        except errors.PlanningError:
+            return False
 
     # --- planning ----------------------------------------------------------------------------
     def _plan(self) -> Outcome:
@@ -321,7 +332,8 @@ class Replanner:
                if p.algorithm == 'hlt_star' else {})
         try:
             result = plan(grid, self.position, self.goal, algorithm=p.algorithm,
-                          snap_radius=p.snap_radius, time_limit=p.time_limit, **hlt)
+                          snap_radius=p.snap_radius, time_limit=p.time_limit,
+                          component_factor=factor_for(p.d_safe, p.resolution), **hlt)
         except errors.PlanningError as exc:
             inside = bool(grid.contains_points(self.position[None])[0])
             return Outcome(_error_code(exc, inside), str(exc))
