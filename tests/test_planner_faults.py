@@ -245,7 +245,7 @@ def run_lockstep(ros_node, procs, order):
             newest_cloud = ns
         msgs = {'odom': (odom_pub, odom(position, ns)),
                 'status': (status_pub, SimStatus(header=header(ns), obstacles_stamp=stamp(
-                    newest_cloud)))}
+                    newest_cloud), obstacles_count=int(newest_cloud > 0)))}
         if cloud is not None:
             msgs['cloud'] = (cloud_pub, xyz_to_cloud(cloud, header(ns)))
         sequence = {'normal': ['cloud', 'odom', 'status'],

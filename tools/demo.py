@@ -36,6 +36,9 @@ DT = 0.05                                     # simulator step = control period 
 # topics with a message at every step of a lockstep run (relative to the stack's namespace)
 STEP_TOPICS = ('odom', 'sim_status', 'rotor_thrusts', 'mpc_status', 'planner_status')
 PLANNER_TOPICS = ('planner_status',)
+RESULTS = (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED, PlannerStatus.NO_PATH,
+           PlannerStatus.START_INVALID, PlannerStatus.GOAL_INVALID, PlannerStatus.INVALID_INPUT,
+           PlannerStatus.EMPTY_MAP)
 # the NMPC's bounds of Table 1 (mpc_pkg/config/nmpc_controller.yaml)
 LIMITS = {'du': MODEL.du_max, 'v': 5.0, 'omega': 2.0, 'err': 2.5}
 
@@ -78,10 +81,14 @@ class Flight:
         return max(self.odom) if self.odom else -1
 
     def results(self) -> list[PlannerStatus]:
-        """The planner's results (not its per-step acknowledgements, nor "waiting for a map" or
-        "blocked, replanning", which a result follows)."""
-        return [m for m in self.planner if not m.step_ack and m.result not in
-                (PlannerStatus.WAITING_FOR_MAP, PlannerStatus.PATH_BLOCKED)]
+        """The planner's results: its reports and step acknowledgements (which repeat the last
+        result) that are not "waiting for a map" or "blocked, replanning" (a result follows)."""
+        return [m for m in self.planner if m.result in RESULTS]
+
+    def report(self, result: PlannerStatus) -> PlannerStatus:
+        """The planner's own report of a result that an acknowledgement repeats (if received)."""
+        reports = [m for m in self.planner if not m.step_ack and m.result == result.result]
+        return reports[-1] if reports else result
 
     def goal_reached(self) -> bool:
         return bool(self.mpc) and self.mpc[max(self.mpc)].status == MpcStatus.GOAL_REACHED
@@ -163,7 +170,7 @@ def main() -> int:
             wait('the planner did not plan', lambda: flight.results(), planner, 60.0)
             result = flight.results()[-1]
             print(f'goal {goal.tolist()} in {args.world}: planner {result.algorithm}: '
-                  f'{result.message}')
+                  f'{flight.report(result).message}')
             if result.result not in (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED):
                 raise RuntimeError('no path to fly:\n' + planner.output())
         nmpc = start('mpc_pkg', 'nmpc_controller',
@@ -174,7 +181,7 @@ def main() -> int:
         wait('the NMPC did not start', lambda: flight.mpc, nmpc, 600.0)
         # every topic of step 0 is in the bag (the paused simulator re-announces the step and
         # every node answers it again), so the recording holds the flight from its first step
-        needed = ['/clock'] + [prefix + t for t in STEP_TOPICS
+        needed = ['/clock'] + [(prefix or '/') + t for t in STEP_TOPICS
                                if not (args.spiral and t in PLANNER_TOPICS)]
         wait('the recorder did not receive every topic of step 0',
              lambda: recorder_ready(flight.recorder[-1] if flight.recorder else None, needed),
@@ -231,8 +238,10 @@ def summarise(flight: Flight, goal, bag: Path, wall: float, codes: dict) -> bool
     pos = np.array([[flight.odom[k].pose.pose.position.x, flight.odom[k].pose.pose.position.y,
                      flight.odom[k].pose.pose.position.z] for k in steps])
     flown = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1))) if len(pos) > 1 else 0.0
-    results = flight.results()
-    planned = results[-1].path_length if results else float('nan')
+    paths = [np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z]
+                       for q in m.poses]) for m in flight.paths]
+    planned = (float(np.linalg.norm(np.diff(paths[-1], axis=0), axis=1).sum())
+               if paths and len(paths[-1]) > 1 else float('nan'))
     clearance = min(flight.sim[k].clearance for k in steps)
     collisions = flight.sim[steps[-1]].collision_count
     mpc = [flight.mpc[k] for k in sorted(flight.mpc)]

@@ -70,6 +70,7 @@ class NmpcNode(Node):
         self.odom_received_ns: Optional[int] = None      # node clock at the last odometry
         self.solved_ns: Optional[int] = None              # stamp of the last answered step
         self.last_command = self.loop.hover.copy()
+        self.last_status: Optional[MpcStatus] = None      # of the step answered last
         self.stale_reported = False
         self.waiting_reported = False
         # paths: the newest waiting one, the worker's job, counters for the planner's ack
@@ -84,7 +85,8 @@ class NmpcNode(Node):
         # lockstep inputs
         self.sim_status_ns: Optional[int] = None
         self.obstacles_stamp_ns = 0
-        self.cloud_ns = 0
+        self.cloud_ns = -1                # stamp of the newest obstacles cloud received
+        self.obstacles_count = 0
         self.planner_acks = False     # a planner acknowledges steps (until it misses one)
         self.ack_ns: Optional[int] = None
         self.ack_path_count = 0
@@ -230,6 +232,7 @@ class NmpcNode(Node):
     def _on_sim_status(self, msg: SimStatus) -> None:
         self.sim_status_ns = stamp_ns(msg.header.stamp)
         self.obstacles_stamp_ns = stamp_ns(msg.obstacles_stamp)
+        self.obstacles_count = msg.obstacles_count
         self._try_lockstep()
 
     def _on_planner_status(self, msg: PlannerStatus) -> None:
@@ -247,7 +250,11 @@ class NmpcNode(Node):
             self.get_logger().error(f'{exc}; ignored', throttle_duration_sec=2.0)
             return
         if self.solved_ns is not None and odom.stamp_ns == self.solved_ns:
-            self._publish_command(self.last_command, msg.header.stamp)   # re-announced step
+            # a re-announced step (a paused or waiting simulator): the same answer again, so a
+            # subscriber that joined late (a recorder) has the step too
+            self._publish_command(self.last_command, msg.header.stamp)
+            if self.last_status is not None:
+                self.status_pub.publish(self.last_status)
             return
         self.odom = odom
         self.odom_received_ns = self.get_clock().now().nanoseconds
@@ -272,7 +279,7 @@ class NmpcNode(Node):
         missing = []
         if self.sim_status_ns != k:
             missing.append('sim_status')
-        elif self.obstacles_stamp_ns and self.cloud_ns < self.obstacles_stamp_ns:
+        elif self.obstacles_count and self.cloud_ns < self.obstacles_stamp_ns:
             missing.append('obstacles cloud')
         if self.planner_acks:
             if self.ack_ns is None or self.ack_ns < k:
@@ -322,14 +329,15 @@ class NmpcNode(Node):
         self._publish_command(out.thrust, stamp)
         result = out.result
         err = odom.position - out.reference_position
-        self.status_pub.publish(MpcStatus(
+        self.last_status = MpcStatus(
             header=Header(stamp=stamp, frame_id=self.frame_id), status=int(out.status),
             message=out.message, solve_time_ms=float(result.solve_time_ms),
             sqp_iterations=int(result.sqp_iterations), cost=float(result.cost),
             max_slack=float(result.max_slack),
             nearest_obstacle_distance=self.loop.obstacles.nearest_distance(odom.position),
             tracking_error=Vector3(x=float(err[0]), y=float(err[1]), z=float(err[2])),
-            sync_timeouts=self.sync_timeouts))
+            sync_timeouts=self.sync_timeouts)
+        self.status_pub.publish(self.last_status)
         if out.predicted is not None:
             self.predicted_pub.publish(path_from_points(
                 out.predicted, Header(stamp=stamp, frame_id=self.frame_id)))

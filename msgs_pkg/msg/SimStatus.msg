@@ -21,4 +21,6 @@ bool command_lost                # real time: no valid command for command_timeo
 uint32 command_losses            # real time: times the command was lost so far [-]
 uint32 lockstep_timeouts         # lockstep steps advanced with the held command after a timeout [-]
 float64[4] applied_thrust        # rotor thrusts F1..F4 applied during the step that ended here [N]
-builtin_interfaces/Time obstacles_stamp  # newest obstacles cloud published so far (zero before)
+builtin_interfaces/Time obstacles_stamp  # newest obstacles cloud published so far
+uint32 obstacles_count           # obstacles clouds published so far; 0: none yet (then
+                                 # obstacles_stamp names no cloud; a cloud of step 0 is stamped 0)

@@ -82,6 +82,12 @@ class HltPlannerNode(Node):
         self.get_logger().info(f'map_cloud: {len(pts)} points, {added} new occupied voxels')
         if not self.lockstep:
             self._run()
+        elif self.sync.done >= 0 and self.replanner.goal is not None \
+                and self.replanner.path is None:
+            # the goal waited for this map at the step processed last (a paused simulator
+            # repeats that step and never steps on): plan as part of it, acknowledge it again
+            self._run(self.sync.done)
+            self._ack(self.sync.done)
 
     def _on_obstacles(self, msg: PointCloud2) -> None:
         pts = read_cloud(msg, self.frame_id, 'obstacles', self.get_logger())
@@ -153,7 +159,11 @@ class HltPlannerNode(Node):
 
     # --- lockstep ----------------------------------------------------------------------------
     def _on_sim_status(self, msg: SimStatus) -> None:
-        self.sync.status(stamp_ns(msg.header.stamp), stamp_ns(msg.obstacles_stamp))
+        if stamp_ns(msg.header.stamp) == self.sync.done:
+            self._ack(self.sync.done)      # a re-announced step: acknowledged again (recorders)
+            return
+        self.sync.status(stamp_ns(msg.header.stamp),
+                         stamp_ns(msg.obstacles_stamp) if msg.obstacles_count else None)
         self._advance()
 
     def _advance(self) -> None:
@@ -173,8 +183,12 @@ class HltPlannerNode(Node):
             if refused is not None:
                 self._status(refused, step.stamp)
         self._run(step.stamp)
+        self._ack(step.stamp)
+
+    def _ack(self, stamp: int) -> None:
+        """The step acknowledgement: every input up to `stamp` is handled, its path published."""
         code = Code.NO_GOAL if self.last_code is None else self.last_code
-        ack = PlannerStatus(header=self._header(step.stamp), step_ack=True,
+        ack = PlannerStatus(header=self._header(stamp), step_ack=True,
                             algorithm=self.params.values.algorithm, path_count=self.path_count,
                             result=int(code), message='step processed')
         self.status_pub.publish(ack)

@@ -4,9 +4,9 @@ The simulator's step k is announced by ``sim_status`` k (stamp t_k, published la
 names the newest obstacle cloud so far (``obstacles_stamp``). Messages of different topics may
 arrive in any order; ``StepSync`` hands out step k only when ``sim_status`` k, ``odom`` k and
 every cloud up to ``obstacles_stamp`` have arrived, strictly in stamp order, with the goals
-whose stamp is <= t_k (a zero stamp: the next step). An ``obstacles_stamp`` of zero means "no
-cloud yet" and waits for none (a cloud stamped zero, e.g. the simulator's step 0, is handed out
-with the first step after it arrived). A step that lacks its odometry or cloud
+whose stamp is <= t_k (a zero stamp: the next step). A step with ``obstacles_count`` 0 (passed
+as None) waits for no cloud; a cloud of step 0 is stamped 0 and waited for like any other.
+A step that lacks its odometry or cloud
 while a later step is complete is skipped (each topic arrives in order, so they never will).
 Stamps are integer nanoseconds of simulated time.
 """
@@ -36,7 +36,7 @@ class StepSync:
         self._history = history
         self._odom: dict[int, np.ndarray] = {}
         self._clouds: dict[int, np.ndarray] = {}
-        self._steps: dict[int, int] = {}             # sim_status stamp -> obstacles_stamp
+        self._steps: dict[int, Optional[int]] = {}   # sim_status stamp -> obstacles_stamp
         self._goals: list[tuple[int, int, np.ndarray]] = []   # (stamp, arrival, goal)
         self._arrivals = 0
         self.done = -1                               # stamp of the last step released
@@ -51,8 +51,9 @@ class StepSync:
             self._clouds[stamp] = points
             self._trim(self._clouds)
 
-    def status(self, stamp: int, obstacles_stamp: int) -> None:
-        """A sim_status; a re-announced step (paused simulator) is ignored."""
+    def status(self, stamp: int, obstacles_stamp: Optional[int]) -> None:
+        """A sim_status (obstacles_stamp None: no cloud published yet); a re-announced step
+        (paused simulator) is ignored."""
         if stamp > self.done:
             self._steps.setdefault(stamp, obstacles_stamp)
 
@@ -77,13 +78,14 @@ class StepSync:
 
     def _complete(self, stamp: int) -> bool:
         cloud = self._steps[stamp]
-        return stamp in self._odom and (cloud == 0 or cloud <= self.applied_cloud
+        return stamp in self._odom and (cloud is None or cloud <= self.applied_cloud
                                         or cloud in self._clouds)
 
-    def _release(self, stamp: int, cloud_stamp: int, skipped: list) -> Step:
+    def _release(self, stamp: int, cloud_stamp: Optional[int], skipped: list) -> Step:
         position = self._odom[stamp]
         step = Step(stamp, position, skipped=skipped)
-        for t in sorted(c for c in self._clouds if c <= cloud_stamp):
+        newest = -1 if cloud_stamp is None else cloud_stamp
+        for t in sorted(c for c in self._clouds if c <= newest):
             origin: Optional[np.ndarray] = self._odom.get(t, position)
             step.clouds.append((t, self._clouds.pop(t), origin))
             self.applied_cloud = max(self.applied_cloud, t)

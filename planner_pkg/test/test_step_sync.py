@@ -19,7 +19,7 @@ def publications(steps=9, cloud_every=4):
             newest = t
             step.append(('cloud', t, np.full((2, 3), float(k))))
         step.append(('odom', t, np.array([k, 0.0, 2.0])))
-        step.append(('status', t, newest))
+        step.append(('status', t, newest or None))    # None: no cloud published yet
         out.append(step)
     return out
 
@@ -86,3 +86,18 @@ def test_zero_stamped_goal_is_applied_at_the_next_step():
     for item in publications()[1]:
         feed(sync, item, log)
     assert log[0][3] == [] and log[1][3] == [(0, [1.0, 2.0, 3.0])]
+
+
+def test_a_cloud_of_step_0_is_waited_for():
+    """A lockstep simulator stamps its first step 0: sim_status 0 names the cloud stamped 0
+    (obstacles_count 1), which is not the same as "no cloud yet" (None)."""
+    sync, log = StepSync(), []
+    feed(sync, ('odom', 0, np.array([0.0, 0.0, 2.0])), log)
+    feed(sync, ('status', 0, 0), log)
+    assert log == []                                   # the cloud of step 0 is still missing
+    feed(sync, ('cloud', 0, np.ones((1, 3))), log)
+    assert [s[0] for s in log] == [0] and len(log[0][2]) == 1
+    sync2, log2 = StepSync(), []
+    feed(sync2, ('odom', 0, np.array([0.0, 0.0, 2.0])), log2)
+    feed(sync2, ('status', 0, None), log2)             # no cloud published: nothing to wait for
+    assert [s[0] for s in log2] == [0] and log2[0][2] == []

@@ -77,6 +77,7 @@ class QuadrotorSimNode(Node):
         self.sim_timeouts = 0
         self.stamp = self._stamp()
         self.obstacles_stamp = Time()
+        self.obstacles_count = 0
         self.command_publishers: list[str] = []
         self.foreign_publishers: list[str] = []
 
@@ -274,6 +275,8 @@ class QuadrotorSimNode(Node):
         if self._cloud_due():
             pts = self.world.points_within(self.sim.position_enu, p.r_det, p.obstacles_spacing)
             self.cloud_pub.publish(xyz_to_cloud(pts, Header(stamp=stamp, frame_id=p.frame_id)))
+            if not self.obstacles_count or stamp_ns(stamp) != stamp_ns(self.obstacles_stamp):
+                self.obstacles_count += 1          # not again for a re-announced step
             self.obstacles_stamp = stamp
         self.odom_pub.publish(odometry_msg(self.sim.state, stamp, p.frame_id, p.child_frame_id))
         self.status_pub.publish(self._status(stamp))
@@ -289,7 +292,7 @@ class QuadrotorSimNode(Node):
             command_lost=self.gate.lost, command_losses=g.losses,
             lockstep_timeouts=self.sim_timeouts,
             applied_thrust=[float(f) for f in self.sim.command],
-            obstacles_stamp=self.obstacles_stamp)
+            obstacles_stamp=self.obstacles_stamp, obstacles_count=self.obstacles_count)
 
     def _publish_map_cloud(self, spacing: float) -> None:
         pts = self.world.surface_points(spacing)
