@@ -31,6 +31,7 @@ from sim_pkg.ros_io.parameters import NodeParameters
 from sim_pkg.ros_io.path_msg import path_from_points
 from sim_pkg.ros_io.point_cloud import read_cloud
 
+
 class HltPlannerNode(Node):
     """Parameters: planner_params.PlannerParameters (planner_pkg/README.md)."""
 
@@ -49,16 +50,19 @@ class HltPlannerNode(Node):
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        # lockstep: nothing of a step may be lost (the simulator publishes reliably; a planner
+        # busy planning falls behind by many steps); real time: any publisher, latest wins
+        sensor = (QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE) if self.lockstep
+                  else qos_profile_sensor_data)
         self.path_pub = self.create_publisher(Path, 'planned_path', latched)
         self.status_pub = self.create_publisher(PlannerStatus, 'planner_status', reliable)
         self.create_subscription(PointCloud2, 'map_cloud', self._on_map_cloud, latched)
-        self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles,
-                                 qos_profile_sensor_data)
-        self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
+        self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles, sensor)
+        self.create_subscription(Odometry, 'odom', self._on_odom, sensor)
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, qos_profile_sensor_data)
         self.create_subscription(PoseStamped, 'active_goal', self._on_active_goal, latched)
         if self.lockstep:
-            self.create_subscription(SimStatus, 'sim_status', self._on_sim_status, reliable)
+            self.create_subscription(SimStatus, 'sim_status', self._on_sim_status, sensor)
         if p.use_goal_param:
             self.own_goal = True
             self._take_goal(0, np.asarray(p.goal, dtype=float))
@@ -140,6 +144,11 @@ class HltPlannerNode(Node):
 
     def _take_goal(self, stamp: int, goal: np.ndarray) -> None:
         if self.lockstep:
+            ahead = (stamp - self.sync.done) * 1e-9
+            if self.sync.done >= 0 and ahead > 10.0:
+                self.get_logger().warn(f'goal stamped {ahead:.0f} s ahead of the simulation: '
+                                       'applied when the simulation gets there (stamp goals '
+                                       'with the sim clock, or zero for "now")')
             self.sync.goal(stamp, goal)
             self._advance()
             return

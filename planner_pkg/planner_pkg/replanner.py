@@ -26,7 +26,7 @@ For a one-off plan (benchmarks, the NMPC benchmark's paper_obstacles flight) use
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Callable, Optional
 
 import numpy as np
@@ -38,6 +38,7 @@ from planner_pkg.occupancy_map import ObstacleMap, auto_bounds
 from planner_pkg.planner import PlanResult, plan
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.segment_check import nearest_segment
+from sim_pkg.ros_io import schema
 
 _KEY_OFFSET = 1 << 20          # voxel keys: 21 bits per axis in one int64
 
@@ -357,9 +358,10 @@ def plan_on_cloud(points: np.ndarray, start: np.ndarray, goal: np.ndarray,
                   params: PlannerParameters = PlannerParameters(), **overrides) -> Outcome:
     """Plan once from `start` to `goal` [m, map] on the obstacle cloud `points` ((N, 3) m, e.g.
     a simulator's map_cloud) exactly as the node does with `params` (its defaults unless given;
-    `overrides` replace single fields, e.g. d_safe=1.5). ``outcome.waypoints`` is the path (None
-    on failure: see ``outcome.code``), ``outcome.grid`` the inflated grid it was checked on."""
-    replanner = Replanner(replace(params, **overrides) if overrides else params)
+    `overrides` replace single fields, e.g. d_safe=1.5; a refused value raises ValueError with
+    the reason). ``outcome.waypoints`` is the path (None on failure: see ``outcome.code``),
+    ``outcome.grid`` the inflated grid it was checked on."""
+    replanner = Replanner(schema.build(PlannerParameters, overrides, base=params))
     replanner.add_map_points(points)
     replanner.set_position(start)
     refused = replanner.set_goal(goal)

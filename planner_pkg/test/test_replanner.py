@@ -119,6 +119,11 @@ def test_outlier_within_max_extent_is_bounded_by_max_cells():
     assert r.dropped_points >= 1
 
 
+def test_plan_on_cloud_refuses_bad_overrides():
+    with pytest.raises(ValueError, match='d_safe must be >= 0'):
+        plan_on_cloud(np.zeros((0, 3)), START, GOAL, d_safe=-1.0)
+
+
 def test_goal_beyond_max_extent_is_refused():
     r = Replanner()
     assert r.set_goal([5000.0, 0.0, 3.0]).code == Code.GOAL_INVALID
