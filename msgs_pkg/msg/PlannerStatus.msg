@@ -1,4 +1,5 @@
-# Result of one global planning request (published by planner_pkg/hlt_planner after every plan).
+# Result of one global planning request (published by planner_pkg/hlt_planner after every plan),
+# and, in lockstep, the acknowledgement of every simulated step (step_ack, see the last fields).
 
 # result codes
 uint8 SUCCESS = 0
@@ -12,7 +13,7 @@ uint8 PATH_BLOCKED = 7           # the current path is blocked by newly sensed o
 uint8 WAITING_FOR_MAP = 8        # a goal is known but no map_cloud yet; planned once a map arrives
 uint8 NO_GOAL = 9                # no goal yet (lockstep step acknowledgements before the first result)
 
-# stamp: time the plan was made; frame_id: map.
+# stamp: time the plan was made (lockstep: the step it was made at); frame_id: map.
 std_msgs/Header header
 
 uint8 result                     # one of the codes above

@@ -1,6 +1,6 @@
 """A growing voxel map of sensed obstacles, and its inflated grid for planning and smoothing.
 
-Used by the planner node (to plan on, and to check that a path is still free when new
+Used by the planner's Replanner (to plan on, and to check that a path is still free when new
 obstacles are sensed) and by the NMPC node (to keep the smoothed reference free on the same
 inflated map the planner used). Frame: map (ENU), metres.
 
