@@ -36,6 +36,8 @@ DT = 0.05                                     # simulator step = control period 
 # topics with a message at every step of a lockstep run (relative to the stack's namespace)
 STEP_TOPICS = ('odom', 'sim_status', 'rotor_thrusts', 'mpc_status', 'planner_status')
 PLANNER_TOPICS = ('planner_status',)
+PLANNER_CODES = {getattr(PlannerStatus, n): n for n in dir(PlannerStatus)
+                 if n.isupper() and isinstance(getattr(PlannerStatus, n), int)}
 RESULTS = (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED, PlannerStatus.NO_PATH,
            PlannerStatus.START_INVALID, PlannerStatus.GOAL_INVALID, PlannerStatus.INVALID_INPUT,
            PlannerStatus.EMPTY_MAP)
@@ -84,11 +86,6 @@ class Flight:
         """The planner's results: its reports and step acknowledgements (which repeat the last
         result) that are not "waiting for a map" or "blocked, replanning" (a result follows)."""
         return [m for m in self.planner if m.result in RESULTS]
-
-    def report(self, result: PlannerStatus) -> PlannerStatus:
-        """The planner's own report of a result that an acknowledgement repeats (if received)."""
-        reports = [m for m in self.planner if not m.step_ack and m.result == result.result]
-        return reports[-1] if reports else result
 
     def goal_reached(self) -> bool:
         return bool(self.mpc) and self.mpc[max(self.mpc)].status == MpcStatus.GOAL_REACHED
@@ -169,8 +166,10 @@ def main() -> int:
                                     'goal': goal.tolist()})
             wait('the planner did not plan', lambda: flight.results(), planner, 60.0)
             result = flight.results()[-1]
+            spin_until(node, lambda: flight.paths, 5.0)
             print(f'goal {goal.tolist()} in {args.world}: planner {result.algorithm}: '
-                  f'{flight.report(result).message}')
+                  f'{PLANNER_CODES.get(result.result, result.result)}, '
+                  f'{len(flight.paths[-1].poses) if flight.paths else 0} waypoints')
             if result.result not in (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED):
                 raise RuntimeError('no path to fly:\n' + planner.output())
         nmpc = start('mpc_pkg', 'nmpc_controller',
