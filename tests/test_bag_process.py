@@ -27,6 +27,23 @@ def wait_for_output(node, proc, text: str, timeout: float) -> bool:
                       timeout) and text in proc.output()
 
 
+def recorder_status(node, ns: str = '') -> list:
+    """bag_record's latched ~/recording statuses as they arrive (the last is the current one)."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    got = []
+    node.create_subscription(DiagnosticStatus, f'{ns}/bag_record/recording', got.append,
+                             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    return got
+
+
+def recording(statuses: list, *topics: str) -> bool:
+    """The recorder is up and subscribes to each of `topics` (absolute names)."""
+    from sim_pkg.bag.ros import recording_counts
+    return bool(statuses) and all(t in recording_counts(statuses[-1]) for t in topics)
+
+
 def stamp_ns(header) -> int:
     return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
@@ -47,7 +64,8 @@ def test_record_sim_run_and_decode_with_independent_readers(ros_node, procs, bag
 
     bag = tmp_path / 'run'
     rec = bag_procs('bag_record', [bag])
-    assert wait_for_output(ros_node, rec, 'recording all topics', 20.0), rec.output()
+    status = recorder_status(ros_node)
+    assert spin_until(ros_node, lambda: recording(status), 20.0), rec.output()
     # started after the recorder: its topics are found by the periodic rescan
     sim = procs('sim_pkg', 'quadrotor_sim', params=SIM_PARAMS)
     live, maps = {}, []
@@ -56,7 +74,7 @@ def test_record_sim_run_and_decode_with_independent_readers(ros_node, procs, bag
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     ros_node.create_subscription(PointCloud2, 'map_cloud', maps.append, latched)
-    assert wait_for_output(ros_node, rec, "subscribed to topic '/odom'", 30.0), \
+    assert spin_until(ros_node, lambda: recording(status, '/odom'), 30.0), \
         rec.output() + sim.output()
     n0 = len(live)
     assert spin_until(ros_node, lambda: len(live) >= n0 + 40 and maps, 30.0), sim.output()
@@ -130,7 +148,8 @@ def test_sigkill_leaves_a_bag_readable_up_to_its_last_chunk(ros_node, procs, bag
     assert spin_until(ros_node, lambda: live, 30.0), sim.output()
     rec = bag_procs('bag_record', [out, 'odom', 'sim_status'],
                     params={'chunk_size': 4096, 'flush_period': 0.25})
-    assert wait_for_output(ros_node, rec, 'all requested topics are subscribed', 20.0), \
+    status = recorder_status(ros_node)
+    assert spin_until(ros_node, lambda: recording(status, '/odom', '/sim_status'), 20.0), \
         rec.output()
     n0 = len(live)
     assert spin_until(ros_node, lambda: len(live) >= n0 + 40, 20.0)
@@ -327,7 +346,9 @@ def test_late_topics_relative_names_and_best_effort(ros_node, bag_procs, tmp_pat
 
     out = tmp_path / 'ns_bag'
     rec = bag_procs('bag_record', [out, 'chatter', '/abs'], ros_args=['-r', '__ns:=/ns1'])
-    assert wait_for_output(ros_node, rec, 'recording /abs, /ns1/chatter', 20.0), rec.output()
+    status = recorder_status(ros_node, '/ns1')
+    assert spin_until(ros_node, lambda: recording(status), 20.0), rec.output()
+    assert 'recording /abs, /ns1/chatter' in rec.output()
     spin_until(ros_node, lambda: False, 1.0)          # the recorder is up before the publishers
     be_pub = ros_node.create_publisher(String, '/ns1/chatter', QoSProfile(
         depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
@@ -339,7 +360,7 @@ def test_late_topics_relative_names_and_best_effort(ros_node, bag_procs, tmp_pat
 
     i = 0
     deadline = time.monotonic() + 30.0
-    while 'all requested topics are subscribed' not in rec.output():
+    while not recording(status, '/ns1/chatter', '/abs'):
         assert time.monotonic() < deadline, rec.output()
         publish(i)
         i += 1

@@ -226,15 +226,15 @@ def test_lockstep_waits_for_the_planners_ack_and_path_and_times_out_on_a_dead_pl
 
 def test_compiled_mode_without_gcc_starts_uncompiled_with_one_warning(ros_node, procs, tmp_path,
                                                                      monkeypatch):
-    from ros_processes import spin_until
+    from ros_processes import publishes, spin_until
 
     empty = tmp_path / 'no_compiler'
     empty.mkdir()
     monkeypatch.setenv('PATH', str(empty))               # no gcc (the node needs no other tool)
     nmpc = procs('mpc_pkg', 'nmpc_controller', params={
         'compiled': True, 'cache_dir': str(tmp_path / 'cache')})
-    assert spin_until(ros_node, lambda: 'NMPC ready' in nmpc.output(), timeout=60.0), \
-        nmpc.output()
+    assert spin_until(ros_node, lambda: publishes(ros_node, '/rotor_thrusts', 'nmpc_controller'),
+                      timeout=60.0), nmpc.output()
     out = nmpc.output()
     assert out.count('compiled NMPC unavailable') == 1, out
     assert '(uncompiled)' in out and 'Traceback' not in out and nmpc.proc.poll() is None
@@ -252,7 +252,7 @@ def test_a_bad_parameter_at_start_is_one_fatal_line_and_exit_1(procs, name, valu
 def test_odometry_of_an_answered_stamp_gets_the_same_command_again(ros_node, procs):
     """The simulator re-announces a step (same stamp): the answer must not change."""
     from msgs_pkg.msg import RotorThrust
-    from ros_processes import spin_until
+    from ros_processes import publishes, spin_until
     from sim_pkg.ros_io.odometry import odometry_msg
     from builtin_interfaces.msg import Time
 
@@ -262,7 +262,8 @@ def test_odometry_of_an_answered_stamp_gets_the_same_command_again(ros_node, pro
     nmpc = procs('mpc_pkg', 'nmpc_controller', params={
         'compiled': False, 'use_sim_time': True, 'lockstep_sync': False})
     assert spin_until(ros_node, lambda: odom_pub.get_subscription_count() > 0 and
-                      'NMPC ready' in nmpc.output(), 30.0), nmpc.output()
+                      publishes(ros_node, '/rotor_thrusts', 'nmpc_controller'), 30.0), \
+        nmpc.output()
     x = np.zeros(12)
     x[2], x[5] = -1.0, 0.3            # 1 m up, sinking at 0.3 m/s: the answer is not hover
     for k, repeat in ((1, 1), (1, 2), (2, 3)):

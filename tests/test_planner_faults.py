@@ -20,10 +20,19 @@ def latched():
 def listen(ros_node):
     from msgs_pkg.msg import PlannerStatus
     from nav_msgs.msg import Path
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     paths, status = [], []
     ros_node.create_subscription(Path, 'planned_path', paths.append, latched())
-    ros_node.create_subscription(PlannerStatus, 'planner_status', status.append, 100)
+    ros_node.create_subscription(PlannerStatus, 'planner_status', status.append, QoSProfile(
+        depth=100, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))       # also what came before we joined
     return paths, status
+
+
+def map_updated(status):
+    """The planner has taken in a map_cloud (its MAP_UPDATED status)."""
+    from msgs_pkg.msg import PlannerStatus
+    return any(s.result == PlannerStatus.MAP_UPDATED for s in status)
 
 
 def points_of(path):
@@ -90,7 +99,7 @@ def test_set_parameters_refuses_bad_values_and_applies_d_safe_live(ros_node, pro
                                                     'clock_mode': 'real_time'})
     planner = procs('planner_pkg', 'hlt_planner')
     paths, status = listen(ros_node)
-    assert spin_until(ros_node, lambda: 'map_cloud:' in planner.output(), 30.0), \
+    assert spin_until(ros_node, lambda: map_updated(status), 30.0), \
         sim.output() + planner.output()
     for values, reason in [({'d_safe': -1.0}, 'd_safe'),             # out of range
                            ({'d_safe': float('nan')}, 'd_safe'),
@@ -132,17 +141,20 @@ def test_no_map_cloud_is_waiting_for_map_not_a_straight_line(ros_node, procs):
     wait_matched(ros_node, [odom_pub, goal_pub, map_pub])
     malformed = PointCloud2(header=header(), width=10, height=1, point_step=12, row_step=120)
     map_pub.publish(malformed)                 # no fields, no data: not a map
-    assert spin_until(ros_node, lambda: 'malformed map_cloud' in planner.output(), 10.0)
+    assert spin_until(ros_node, lambda: any(s.result == PlannerStatus.INVALID_INPUT
+                                            for s in status), 10.0), planner.output()
+    assert 'malformed map_cloud' in planner.output()
     odom_pub.publish(odom(START))
     spin_until(ros_node, lambda: False, 0.3)
+    n = len(status)
     goal_pub.publish(pose([20.0, 15.0, 6.0]))
-    assert spin_until(ros_node, lambda: status, 10.0), planner.output()
+    assert spin_until(ros_node, lambda: len(status) > n, 10.0), planner.output()
     assert status[-1].result == PlannerStatus.WAITING_FOR_MAP and not paths
     spin_until(ros_node, lambda: False, 0.5)
     assert not paths
     map_pub.publish(paper_cloud())
-    assert spin_until(ros_node, lambda: paths and status[-1].result != 8, 10.0), planner.output()
-    assert status[-1].result == PlannerStatus.SUCCESS
+    assert spin_until(ros_node, lambda: paths and status[-1].result == PlannerStatus.SUCCESS,
+                      10.0), planner.output()
     pts = points_of(paths[-1])
     assert len(pts) > 2                       # around the obstacles, not the straight line
 
@@ -191,7 +203,7 @@ def test_far_outlier_in_map_cloud_keeps_the_planner_small(ros_node, procs):
     points = np.vstack([load_world('paper_obstacles').surface_points(0.25), [[1e6, 0.0, 3.0]]])
     map_pub.publish(xyz_to_cloud(points, header()))
     odom_pub.publish(odom(START))
-    assert spin_until(ros_node, lambda: 'map_cloud:' in planner.output(), 10.0)
+    assert spin_until(ros_node, lambda: map_updated(status), 10.0), planner.output()
     goal_pub.publish(pose([20.0, 15.0, 6.0]))
     assert spin_until(ros_node, lambda: paths, 20.0), planner.output()
     status_file = f'/proc/{planner.proc.pid}/status'
@@ -235,7 +247,7 @@ def run_lockstep(ros_node, procs, order):
     goal_pub = ros_node.create_publisher(PoseStamped, 'goal_pose', reliable)
     wait_matched(ros_node, [odom_pub, cloud_pub, status_pub, map_pub, goal_pub])
     map_pub.publish(xyz_to_cloud(np.zeros((0, 3)), header()))   # empty: the sensor finds all
-    assert spin_until(ros_node, lambda: 'map_cloud:' in planner.output(), 10.0)
+    assert spin_until(ros_node, lambda: map_updated(status), 10.0), planner.output()
     steps = fake_steps(24)
     goal_pub.publish(pose([20.0, 15.0, 6.0], ns=steps[2][0]))    # applied at step 3
     newest_cloud = 0

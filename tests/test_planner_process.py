@@ -21,8 +21,11 @@ def start_stack(ros_node, procs, planner_params=None):
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     ros_node.create_subscription(Path, 'planned_path', paths.append, latched)
-    ros_node.create_subscription(PlannerStatus, 'planner_status', status.append, 10)
-    ok = spin_until(ros_node, lambda: 'map_cloud:' in planner.output(), timeout=30.0)
+    ros_node.create_subscription(PlannerStatus, 'planner_status', status.append, QoSProfile(
+        depth=100, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))       # also what came before we joined
+    ok = spin_until(ros_node, lambda: any(s.result == PlannerStatus.MAP_UPDATED
+                                          for s in status), timeout=30.0)
     assert ok, sim.output() + planner.output()
     return sim, planner, paths, status
 

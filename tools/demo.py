@@ -23,6 +23,7 @@ from nav_msgs.msg import Odometry, Path as PathMsg
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from mpc_pkg.nmpc_params import NmpcParameters
 from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
 from ros_processes import RosProcess, executable, set_parameters, spin_until
 from sim_pkg.bag.ros import recorder_ready
@@ -31,6 +32,7 @@ from sim_pkg.sim.worlds import load_world
 
 REPO = Path(__file__).resolve().parent.parent
 MODEL = QuadrotorParams()                     # Table 1 (sim_pkg/model/quadrotor_model.yaml)
+NMPC = NmpcParameters()
 HOVER = MODEL.hover_thrust
 DT = 0.05                                     # simulator step = control period [s]
 # topics with a message at every step of a lockstep run (relative to the stack's namespace)
@@ -41,8 +43,9 @@ PLANNER_CODES = {getattr(PlannerStatus, n): n for n in dir(PlannerStatus)
 RESULTS = (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED, PlannerStatus.NO_PATH,
            PlannerStatus.START_INVALID, PlannerStatus.GOAL_INVALID, PlannerStatus.INVALID_INPUT,
            PlannerStatus.EMPTY_MAP)
-# the NMPC's bounds of Table 1 (mpc_pkg/config/nmpc_controller.yaml)
-LIMITS = {'du': MODEL.du_max, 'v': 5.0, 'omega': 2.0, 'err': 2.5}
+# the NMPC's bounds of Table 1, as its parameter schema has them
+LIMITS = {'du': MODEL.du_max, 'v': NMPC.v_max, 'omega': NMPC.omega_max,
+          'err': NMPC.tracking_error_max}
 
 
 def _config(package: str, name: str) -> Path:

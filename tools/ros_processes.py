@@ -104,6 +104,12 @@ def subscribed(node, topic: str, node_name: str) -> bool:
     return any(i.node_name == node_name for i in node.get_subscriptions_info_by_topic(topic))
 
 
+def publishes(node, topic: str, node_name: str) -> bool:
+    """The graph shows a publisher of the node called `node_name` on `topic` (e.g. a node whose
+    publishers are made once it is ready)."""
+    return any(i.node_name == node_name for i in node.get_publishers_info_by_topic(topic))
+
+
 def spin_until(node, condition, timeout: float) -> bool:
     """Spin `node` until condition() is true or `timeout` wall seconds passed."""
     import rclpy

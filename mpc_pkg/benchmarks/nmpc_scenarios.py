@@ -123,29 +123,26 @@ class PaperFlight:
 
 def paper_flight(d_safe: float = 1.0, resolution: float = 0.25) -> PaperFlight:
     """Section 4.2 without ROS, as the stack plans it: the world's surface points (the
-    simulator's map_cloud, 0.25 m apart) on a map built like hlt_planner's (bounds: points,
-    start and goal grown by 5 m, not below z = 0; inflated by d_safe), HLT* with the node's
-    defaults from the world's start to its goal, then the NMPC node's smoothing
-    (ReferenceManager.prepare_path, corners checked on the same inflated map) and speed
-    profile (the node's defaults: 2 m/s cruise)."""
-    from planner_pkg.occupancy_map import ObstacleMap, auto_bounds
-    from planner_pkg.planner import plan
+    simulator's map_cloud, 0.25 m apart) planned on by the planner node's own Replanner
+    (planner_pkg.replanner.plan_on_cloud: its map, bounds, ground and HLT* defaults) from the
+    world's start to its goal, then the NMPC node's smoothing (ReferenceManager.prepare_path,
+    corners checked on the same inflated map) and speed profile (its defaults: 2 m/s)."""
+    from mpc_pkg.nmpc_params import NmpcParameters
+    from planner_pkg.replanner import plan_on_cloud
     from planner_pkg.segment_check import segment_free
     from sim_pkg.sim.worlds import load_world
     world = load_world('paper_obstacles')
-    points = world.surface_points(0.25)
-    lo, hi = auto_bounds(np.vstack([points, world.start, world.goal]), 5.0, 0.0)
-    obstacle_map = ObstacleMap(lo, hi, resolution, d_safe)
-    obstacle_map.add_points(points)
-    grid = obstacle_map.inflated()
-    result = plan(grid, world.start, world.goal, algorithm='hlt_star', snap_radius=1.5,
-                  levels=3, cluster_size=2)
-    # the node's smoothing and timing (ReferenceManager with the node's defaults)
-    from mpc_pkg.nmpc_params import NmpcParameters
+    # the planner node's map and plan (Replanner with the node's defaults)
+    out = plan_on_cloud(world.surface_points(0.25), world.start, world.goal, d_safe=d_safe,
+                        resolution=resolution)
+    if not out.ok:
+        raise RuntimeError(f'paper_obstacles: the planner found no path: {out.message}')
+    grid = out.grid
+    # the NMPC node's smoothing and timing (ReferenceManager with the node's defaults)
     prepared = ReferenceManager(NmpcParameters(d_safe=d_safe)).prepare_path(
-        result.waypoints, world.start, np.zeros(3),
+        out.waypoints, world.start, np.zeros(3),
         lambda a, b: segment_free(grid, a, b, outside_blocked=False))
-    return PaperFlight(world, np.asarray(result.waypoints), prepared.timed, grid)
+    return PaperFlight(world, np.asarray(out.waypoints), prepared.timed, grid)
 
 
 def paper_obstacles_scenario(duration: Optional[float] = None) -> Scenario:

@@ -1,16 +1,10 @@
 # Parameters of mpc_pkg/nmpc_controller: exactly the defaults of mpc_pkg/nmpc_params.py
 # (NmpcParameters; a test checks it). Meaning, ranges and live flags: mpc_pkg/README.md.
-# Frames at the ROS interface: map = ENU, base_link = FLU.
+# Frames at the ROS interface: map = ENU, base_link = FLU. The model's parameters (Table 1:
+# mass, inertia, arm length, gamma, du_max) are in sim_pkg/config/quadrotor_model.yaml, shared
+# with the simulator: pass it after this file to fly another vehicle.
 /**/nmpc_controller:
   ros__parameters:
-    mass: 0.8                        # [kg]
-    gravity: 9.81                    # [m/s^2]
-    jx: 0.0244                       # [kg m^2]
-    jy: 0.0244                       # [kg m^2]
-    jz: 0.0436                       # [kg m^2]
-    arm_length: 0.162                # [m]
-    gamma: 0.00217                   # [m]
-    du_max: 1.96                     # [N]
     mode: 'path'
     horizon: 25
     dt: 0.05                         # [s]

@@ -22,7 +22,8 @@ REPO = PKG.parent
 def test_yaml_is_exactly_the_schema_defaults():
     doc = yaml.safe_load((PKG / 'config' / 'nmpc_controller.yaml').read_text())
     values = doc['/**/nmpc_controller']['ros__parameters']
-    defaults = schema.defaults(NmpcParameters)
+    model = schema.defaults(schema.ModelParameters)   # Table 1: quadrotor_model.yaml only
+    defaults = {k: v for k, v in schema.defaults(NmpcParameters).items() if k not in model}
     assert set(values) == set(defaults)
     for name, default in defaults.items():
         value = tuple(values[name]) if isinstance(values[name], list) else values[name]

@@ -12,6 +12,7 @@ uint8 EMPTY_MAP = 6              # the planning grid has no cells or every cell 
 uint8 PATH_BLOCKED = 7           # the current path is blocked by newly sensed obstacles; replanning
 uint8 WAITING_FOR_MAP = 8        # a goal is known but no map_cloud yet; planned once a map arrives
 uint8 NO_GOAL = 9                # no goal yet (lockstep step acknowledgements before the first result)
+uint8 MAP_UPDATED = 10           # a map_cloud was taken in (message: points, new voxels); no result
 
 # stamp: time the plan was made (lockstep: the step it was made at); frame_id: map.
 std_msgs/Header header

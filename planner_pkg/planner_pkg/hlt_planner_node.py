@@ -49,13 +49,15 @@ class HltPlannerNode(Node):
 
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         # lockstep: nothing of a step may be lost (the simulator publishes reliably; a planner
         # busy planning falls behind by many steps); real time: any publisher, latest wins
         sensor = (QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE) if self.lockstep
                   else qos_profile_sensor_data)
         self.path_pub = self.create_publisher(Path, 'planned_path', latched)
-        self.status_pub = self.create_publisher(PlannerStatus, 'planner_status', reliable)
+        # the last statuses stay readable for late subscribers (transient local)
+        self.status_pub = self.create_publisher(PlannerStatus, 'planner_status', QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_subscription(PointCloud2, 'map_cloud', self._on_map_cloud, latched)
         self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles, sensor)
         self.create_subscription(Odometry, 'odom', self._on_odom, sensor)
@@ -81,9 +83,11 @@ class HltPlannerNode(Node):
     def _on_map_cloud(self, msg: PointCloud2) -> None:
         pts = read_cloud(msg, self.frame_id, 'map_cloud', self.get_logger())
         if pts is None:
+            self._status(Outcome(Code.INVALID_INPUT, 'map_cloud in another frame or malformed; '
+                                                     'ignored'))
             return
         added = self.replanner.add_map_points(pts)
-        self.get_logger().info(f'map_cloud: {len(pts)} points, {added} new occupied voxels')
+        self._map_status(f'map_cloud: {len(pts)} points, {added} new occupied voxels')
         if not self.lockstep:
             self._run()
         elif self.sync.done >= 0 and self.replanner.goal is not None \
@@ -221,6 +225,13 @@ class HltPlannerNode(Node):
                     self.get_logger().warn(f'planned_path not acknowledged by every reliable '
                                            f'subscriber within {timeout} s')
             self._status(outcome, stamp)
+
+    def _map_status(self, text: str) -> None:
+        """MAP_UPDATED: a map was taken in (not a result: last_code stays)."""
+        self.get_logger().info(text)
+        self.status_pub.publish(PlannerStatus(
+            header=self._header(None), result=int(Code.MAP_UPDATED), message=text,
+            algorithm=self.params.values.algorithm, path_count=self.path_count))
 
     def _status(self, outcome: Outcome, stamp: Optional[int] = None) -> None:
         if outcome.ok:

@@ -56,6 +56,7 @@ class Code(enum.IntEnum):
     PATH_BLOCKED = 7
     WAITING_FOR_MAP = 8
     NO_GOAL = 9
+    MAP_UPDATED = 10
 
 
 @dataclass(frozen=True)
