@@ -80,4 +80,4 @@ def test_flight_survives_a_cut_link_between_the_hosts(hosts, tmp_path, clock):
         assert run['sim_status'][-1].lockstep_timeouts > 0, sim_log
     else:
         assert 'STALE_INPUT' in nmpc_log or 'no odometry' in nmpc_log, nmpc_log
-        assert max(s.command_timeouts for s in run['sim_status']) > 0, sim_log
+        assert max(s.command_losses for s in run['sim_status']) > 0, sim_log

@@ -178,7 +178,7 @@ def test_lockstep_holds_the_last_command_after_a_timeout(ros_node, procs):
 
     sim = procs('sim_pkg', 'quadrotor_sim', params={
         'world': 'empty', 'clock_mode': 'lockstep', 'lockstep_timeout': 0.2,
-        'obstacles_rate': 0.0})
+        'lockstep_give_up': 0.4, 'obstacles_rate': 0.0})
     status = []
     ros_node.create_subscription(SimStatus, 'sim_status', status.append, 10)
     pub = ros_node.create_publisher(RotorThrust, 'rotor_thrusts', 10)
@@ -186,9 +186,9 @@ def test_lockstep_holds_the_last_command_after_a_timeout(ros_node, procs):
     spin_until(ros_node, lambda: False, timeout=1.0)
     assert status[-1].step == 0        # waits for the first command: deterministic start
     pub.publish(RotorThrust(thrust=[2.0, 2.0, 2.0, 2.0]))
-    assert spin_until(ros_node, lambda: status[-1].lockstep_timeouts >= 3, timeout=10.0), \
+    assert spin_until(ros_node, lambda: status[-1].lockstep_holds >= 3, timeout=10.0), \
         sim.output()
-    assert status[-1].step >= 4
+    assert status[-1].step >= 4 and status[-1].lockstep_timeouts >= status[-1].lockstep_holds
     assert status[-1].applied_thrust == pytest.approx([2.0] * 4)
     assert 'holding the last command' in sim.output()
 

@@ -72,7 +72,8 @@ class Flight:
         node.create_subscription(SimStatus, prefix + 'sim_status', self._keyed(self.sim), 100)
         node.create_subscription(MpcStatus, prefix + 'mpc_status', self._keyed(self.mpc), 100)
         node.create_subscription(PlannerStatus, prefix + 'planner_status', self.planner.append,
-                                 100)
+                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
         node.create_subscription(PathMsg, prefix + 'planned_path', self.paths.append, latched)
         self.recorder: list[DiagnosticStatus] = []
         node.create_subscription(DiagnosticStatus, prefix + 'bag_record/recording',

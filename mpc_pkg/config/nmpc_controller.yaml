@@ -38,5 +38,5 @@
     jump_distance: 1.0               # [m]
     failsafe_after: 3
     lockstep_sync: true
-    sync_timeout: 1.0                # [s]
+    sync_timeout: 3.0                # [s]
     frame_id: 'map'

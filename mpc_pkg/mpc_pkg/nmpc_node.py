@@ -87,7 +87,10 @@ class NmpcNode(Node):
         self.obstacles_stamp_ns = 0
         self.cloud_ns = -1                # stamp of the newest obstacles cloud received
         self.obstacles_count = 0
-        self.planner_acks = False     # a planner acknowledges steps (until it misses one)
+        # a planner acknowledges steps (until it misses one): expected from the start when a
+        # planner is in the loop (path mode), so the first step waits for it whatever arrives
+        # first at start-up
+        self.planner_acks = self.params.values.mode == 'path'
         self.ack_ns: Optional[int] = None
         self.ack_path_count = 0
         self.wait_since: Optional[float] = None

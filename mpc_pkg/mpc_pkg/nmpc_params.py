@@ -90,7 +90,7 @@ class NmpcParameters(ModelParameters):
                                 'takes over', low=1, high=1000)
     lockstep_sync: bool = param(True, 'with use_sim_time: solve step k only with odom, '
                                 'sim_status, cloud and planner ack of step k (CONTRACT 4)')
-    sync_timeout: float = param(1.0, 'lockstep: wall time to wait for the inputs of a step '
+    sync_timeout: float = param(3.0, 'lockstep: wall time to wait for the inputs of a step '
                                 'before solving with what is there', 's', low=0.0,
                                 low_open=True)
     frame_id: str = param('map', 'world frame (ENU) expected on inputs and used on outputs')

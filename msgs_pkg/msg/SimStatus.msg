@@ -19,7 +19,10 @@ uint32 command_publishers        # publishers on rotor_thrusts now (more than 1 
 bool command_lost                # real time: no valid command for command_timeout; the failsafe
                                  # (level, brake, hold altitude) flies the vehicle
 uint32 command_losses            # real time: times the command was lost so far [-]
-uint32 lockstep_timeouts         # lockstep steps advanced with the held command after a timeout [-]
+uint32 lockstep_timeouts         # lockstep steps whose command came later than lockstep_timeout (the
+                                 # step was re-announced while waiting) [-]
+uint32 lockstep_holds            # lockstep steps advanced with the held command after
+                                 # lockstep_give_up without one [-]
 float64[4] applied_thrust        # rotor thrusts F1..F4 applied during the step that ended here [N]
 builtin_interfaces/Time obstacles_stamp  # newest obstacles cloud published so far
 uint32 obstacles_count           # obstacles clouds published so far; 0: none yet (then

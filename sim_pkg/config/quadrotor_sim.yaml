@@ -14,7 +14,8 @@
     substeps: 10                      # RK4 substeps per step
     duration: 0.0                     # [s] live; simulated time to run, 0 = until shutdown
     paused: false                     # live
-    lockstep_timeout: 0.5             # [s] wall
+    lockstep_timeout: 0.5             # [s] wall; a later command is late (re-announced, counted)
+    lockstep_give_up: 10.0            # [s] wall, live; then the held command steps (0 = never)
     lockstep_wait_first_command: true
     command_timeout: 0.5              # [s] live; real time: failsafe after this without commands
     command_source: ''                # live; '' = commands from any node

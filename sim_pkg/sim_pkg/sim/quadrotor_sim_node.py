@@ -74,7 +74,10 @@ class QuadrotorSimNode(Node):
         self.failsafe = Failsafe(self.sim.params)
         self.pending = None              # lockstep, paused: the command answering this step
         self.received_command = False
-        self.sim_timeouts = 0
+        self.sim_timeouts = 0            # lockstep steps whose command came later than timeout
+        self.sim_holds = 0               # lockstep steps advanced with the held command
+        self.step_began = time.monotonic()   # wall time the current step was first published
+        self.step_late = False
         self.stamp = self._stamp()
         self.obstacles_stamp = Time()
         self.obstacles_count = 0
@@ -217,12 +220,25 @@ class QuadrotorSimNode(Node):
             return
         if not self.lockstep:
             return
-        self.sim_timeouts += 1
+        # the command of this step is late: say so (once per step, counted) and re-announce
+        # the step; step on with the held command only after lockstep_give_up
+        late = time.monotonic() - self.step_began
+        if not self.step_late:
+            self.step_late = True
+            self.sim_timeouts += 1
+        if p.lockstep_give_up > 0.0 and late >= p.lockstep_give_up:
+            self.sim_holds += 1
+            self.get_logger().warn(
+                f'lockstep: no rotor_thrusts for {late:.2f} s at t = {self.sim.time:.2f} s; '
+                f'holding the last command ({self.sim_holds} steps held so far)',
+                throttle_duration_sec=2.0)
+            self._advance()
+            return
         self.get_logger().warn(
-            f'lockstep: no rotor_thrusts for {waited:.2f} s at t = {self.sim.time:.2f} s; '
-            f'holding the last command ({self.sim_timeouts} timeouts so far)',
+            f'lockstep: waiting {late:.2f} s for the rotor_thrusts of t = {self.sim.time:.2f} s '
+            f'({self.sim_timeouts} late steps so far); re-announcing the step',
             throttle_duration_sec=2.0)
-        self._advance()
+        self._publish_state()
 
     def _real_time_step(self) -> None:
         if self.params.values.paused:
@@ -249,6 +265,7 @@ class QuadrotorSimNode(Node):
             self.get_logger().error('integration produced a non-finite state (attitude at the '
                                     'Euler singularity?); state held', throttle_duration_sec=2.0)
         self.stamp = self._stamp()
+        self.step_began, self.step_late = time.monotonic(), False
         self._publish_state()
 
     # --- publishing --------------------------------------------------------------------------
@@ -290,7 +307,7 @@ class QuadrotorSimNode(Node):
             clamped_commands=c.clamped_commands, ignored_commands=g.ignored,
             foreign_commands=g.foreign, command_publishers=len(self.command_publishers),
             command_lost=self.gate.lost, command_losses=g.losses,
-            lockstep_timeouts=self.sim_timeouts,
+            lockstep_timeouts=self.sim_timeouts, lockstep_holds=self.sim_holds,
             applied_thrust=[float(f) for f in self.sim.command],
             obstacles_stamp=self.obstacles_stamp, obstacles_count=self.obstacles_count)
 

@@ -33,10 +33,13 @@ class SimParameters(ModelParameters):
     paused: bool = param(False, 'do not step; lockstep re-announces the current step every '
                          'lockstep_timeout and holds the command answering it until unpaused',
                          live=True)
-    lockstep_timeout: float = param(0.5, 'lockstep: wall time to wait for the command of a step '
-                                    'before stepping with the held one (counted); also the '
-                                    're-announce period while waiting or paused', 's', low=0.0,
+    lockstep_timeout: float = param(0.5, 'lockstep: a command later than this is late (the step '
+                                    'is counted and re-announced, again every lockstep_timeout); '
+                                    'also the re-announce period while paused', 's', low=0.0,
                                     low_open=True)
+    lockstep_give_up: float = param(10.0, 'lockstep: wall time after which a step without its '
+                                    'command is taken with the held one (counted); 0 = wait for '
+                                    'ever', 's', low=0.0, live=True)
     lockstep_wait_first_command: bool = param(True, 'lockstep: do not advance before the first '
                                               'command arrives (deterministic start)')
     command_timeout: float = param(0.5, 'real_time: wall time without a valid command after '
