@@ -59,8 +59,11 @@ def _t(header) -> float:
 class Flight:
     """Collects what the stack publishes during the flight (keyed by simulated step)."""
 
-    def __init__(self, node, prefix: str, dt: float) -> None:
+    def __init__(self, node, prefix: str, dt: float, sim_time: bool) -> None:
         self.dt = dt
+        # steps count from simulated time 0 (lockstep) or from the first odometry (real time:
+        # wall-clock stamps)
+        self.t0: float | None = 0.0 if sim_time else None
         self.odom: dict[int, Odometry] = {}
         self.sim: dict[int, SimStatus] = {}
         self.mpc: dict[int, MpcStatus] = {}
@@ -80,7 +83,11 @@ class Flight:
                                  self.recorder.append, latched)
 
     def _keyed(self, store):
-        return lambda m: store.setdefault(int(round(_t(m.header) / self.dt)), m)
+        def keep(m):
+            if self.t0 is None:
+                self.t0 = _t(m.header)
+            store.setdefault(int(round((_t(m.header) - self.t0) / self.dt)), m)
+        return keep
 
     @property
     def last_step(self) -> int:
@@ -131,7 +138,7 @@ def main() -> int:
 
     rclpy.init()
     node = rclpy.create_node('demo_monitor')
-    flight = Flight(node, prefix, dt=DT)
+    flight = Flight(node, prefix, dt=DT, sim_time=sim_time)
     procs: list[RosProcess] = []
 
     def start(package, name, **kw):
@@ -182,13 +189,15 @@ def main() -> int:
                              'mode': 'spiral' if args.spiral else 'path',
                              'spiral_duration': args.duration})
         wait('the NMPC did not start', lambda: flight.mpc, nmpc, 600.0)
-        # every topic of step 0 is in the bag (the paused simulator re-announces the step and
-        # every node answers it again), so the recording holds the flight from its first step
-        needed = ['/clock'] + [(prefix or '/') + t for t in STEP_TOPICS
-                               if not (args.spiral and t in PLANNER_TOPICS)]
-        wait('the recorder did not receive every topic of step 0',
-             lambda: recorder_ready(flight.recorder[-1] if flight.recorder else None, needed),
-             recorder, 30.0)
+        # lockstep: every topic of step 0 is in the bag (the paused simulator re-announces the
+        # step and every node answers it again), so the recording holds the flight from its
+        # first step; real time (nothing is published while paused): subscribed to every topic
+        needed = [(prefix or '/') + t for t in STEP_TOPICS
+                  if not (args.spiral and t in PLANNER_TOPICS)]
+        received, subscribed = (['/clock'] + needed, []) if sim_time else ([], needed)
+        wait('the recorder did not subscribe to every topic of the stack',
+             lambda: recorder_ready(flight.recorder[-1] if flight.recorder else None, received,
+                                    subscribed), recorder, 30.0)
         if args.spiral:
             print(f'spiral (Section 4.1) for {args.duration} s in the empty world')
         wall0 = time.monotonic()

@@ -245,8 +245,9 @@ class Replanner:
 
         def aligned(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             base = np.array([0.0, 0.0, p.ground_z])
-            lo = base + np.floor((lo - base) / step - 1e-9) * step
-            hi = base + np.ceil((hi - base) / step + 1e-9) * step
+            # outward to the lattice; a bound already on it stays (so growing is idempotent)
+            lo = base + np.floor((lo - base) / step + 1e-9) * step
+            hi = base + np.ceil((hi - base) / step - 1e-9) * step
             lo[2] = max(lo[2], p.ground_z)
             return lo, hi
 

@@ -201,3 +201,24 @@ def test_sensed_obstacle_on_the_path_replans():
     assert r.map.path_free(out[1].waypoints)
     r.add_sensed_points(wall_points(25.0, (10.0, 12.0), (0.0, 3.0)), START)  # off the path
     assert r.step() == []
+
+
+def test_sensed_clouds_do_not_grow_the_map_for_ever():
+    """The automatic box is aligned to the coarsest lattice: aligning a box that is already
+    aligned must not move it (it grew by one lattice step per cloud, to 2.3e7 cells in 16 s)."""
+    from planner_pkg.planner_params import PlannerParameters
+    from planner_pkg.replanner import Replanner
+    from sim_pkg.sim.worlds import load_world
+    world = load_world('paper_obstacles')
+    r = Replanner(PlannerParameters())
+    r.add_map_points(world.surface_points(0.25))
+    r.set_position(world.start)
+    r.set_goal(world.goal)
+    assert r.step()[0].ok
+    cells = r.map.cell_count
+    for k in range(5):
+        position = world.start + [2.0 * k, 1.5 * k, 0.5 * k]
+        r.add_sensed_points(world.points_within(position, 10.0, 0.25), position)
+        r.set_position(position)
+        r.step()
+    assert r.map.cell_count == cells

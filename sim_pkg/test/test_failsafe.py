@@ -56,3 +56,20 @@ def test_failsafe_at_hover_is_hover_thrust():
     assert failsafe.thrust(x0) == pytest.approx([P.hover_thrust] * 4)
     x0[EULER] = (0.0, 0.0, math.pi / 3)          # heading does not matter
     assert failsafe.thrust(x0) == pytest.approx([P.hover_thrust] * 4)
+
+
+def test_failsafe_thrusts_stay_within_table_1():
+    """Like the NMPC, the failsafe keeps every rotor within m g / 4 +- du_max (Table 1), even
+    braking hard from a fast, tilted state."""
+    import numpy as np
+    from sim_pkg.model.quadrotor_model import QuadrotorParams
+    from sim_pkg.sim.failsafe import Failsafe
+    params = QuadrotorParams()
+    x = np.zeros(12)
+    x[2], x[3], x[6], x[7], x[9:12] = -5.0, 4.0, 0.5, -0.6, [2.0, -2.0, 1.0]
+    failsafe = Failsafe(params)
+    failsafe.engage(x)
+    for vz in (-3.0, 0.0, 3.0):
+        x[5] = vz
+        f = failsafe.thrust(x)
+        assert np.all(np.abs(f - params.hover_thrust) <= params.du_max + 1e-12), f

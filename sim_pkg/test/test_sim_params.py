@@ -60,4 +60,4 @@ def test_bad_values_are_refused_with_the_reason(update, reason):
 def test_live_parameters():
     assert sch.live_names(SimParameters) == {
         'paused', 'duration', 'command_timeout', 'command_source', 'vehicle_radius', 'r_det',
-        'obstacles_rate', 'obstacles_spacing'}
+        'obstacles_rate', 'obstacles_spacing', 'lockstep_give_up'}

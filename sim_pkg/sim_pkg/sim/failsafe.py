@@ -40,7 +40,8 @@ class Failsafe:
         self.altitude_ned = float(np.asarray(x, dtype=float)[POSITION][2])
 
     def thrust(self, x) -> np.ndarray:
-        """Rotor thrusts [N] for state x, clamped to [0, F_max]."""
+        """Rotor thrusts [N] for state x, within Table 1's m g / 4 +- du_max (the range the
+        NMPC keeps too; the rotor's own [0, F_max] is wider below)."""
         x = np.asarray(x, dtype=float)
         p = self.params
         phi, theta, psi = x[EULER]
@@ -65,4 +66,4 @@ class Failsafe:
                         p.jy * (kp * (theta_ref - x[THETA]) - kd * rates[1]),
                         -p.jz * YAW_RATE_GAIN * rates[2]])
         thrusts = self.mixer_inverse @ np.concatenate([[-collective], tau])
-        return np.clip(thrusts, 0.0, p.thrust_max)
+        return np.clip(thrusts, max(0.0, p.hover_thrust - p.du_max), p.thrust_max)
