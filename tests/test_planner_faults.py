@@ -29,6 +29,21 @@ def listen(ros_node):
     return paths, status
 
 
+def planner_fed_by_us(ros_node, procs):
+    """A planner whose odom, goal_pose and map_cloud come from the test node (matched):
+    (process, paths, statuses, odom, goal and map publishers)."""
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import PointCloud2
+    planner = procs('planner_pkg', 'hlt_planner')
+    paths, status = listen(ros_node)
+    odom_pub = ros_node.create_publisher(Odometry, 'odom', 10)
+    goal_pub = ros_node.create_publisher(PoseStamped, 'goal_pose', 10)
+    map_pub = ros_node.create_publisher(PointCloud2, 'map_cloud', latched())
+    wait_matched(ros_node, [odom_pub, goal_pub, map_pub])
+    return planner, paths, status, odom_pub, goal_pub, map_pub
+
+
 def map_updated(status):
     """The planner has taken in a map_cloud (its MAP_UPDATED status)."""
     from msgs_pkg.msg import PlannerStatus
@@ -128,17 +143,10 @@ def test_set_parameters_refuses_bad_values_and_applies_d_safe_live(ros_node, pro
 
 
 def test_no_map_cloud_is_waiting_for_map_not_a_straight_line(ros_node, procs):
-    from geometry_msgs.msg import PoseStamped
     from msgs_pkg.msg import PlannerStatus
-    from nav_msgs.msg import Odometry
     from ros_processes import spin_until
     from sensor_msgs.msg import PointCloud2
-    planner = procs('planner_pkg', 'hlt_planner')
-    paths, status = listen(ros_node)
-    odom_pub = ros_node.create_publisher(Odometry, 'odom', 10)
-    goal_pub = ros_node.create_publisher(PoseStamped, 'goal_pose', 10)
-    map_pub = ros_node.create_publisher(PointCloud2, 'map_cloud', latched())
-    wait_matched(ros_node, [odom_pub, goal_pub, map_pub])
+    planner, paths, status, odom_pub, goal_pub, map_pub = planner_fed_by_us(ros_node, procs)
     malformed = PointCloud2(header=header(), width=10, height=1, point_step=12, row_step=120)
     map_pub.publish(malformed)                 # no fields, no data: not a map
     assert spin_until(ros_node, lambda: any(s.result == PlannerStatus.INVALID_INPUT
@@ -188,18 +196,10 @@ def test_restarted_planner_adopts_the_active_goal(ros_node, procs):
 
 
 def test_far_outlier_in_map_cloud_keeps_the_planner_small(ros_node, procs):
-    from geometry_msgs.msg import PoseStamped
-    from nav_msgs.msg import Odometry
     from ros_processes import spin_until
-    from sensor_msgs.msg import PointCloud2
     from sim_pkg.ros_io.point_cloud import xyz_to_cloud
     from sim_pkg.sim.worlds import load_world
-    planner = procs('planner_pkg', 'hlt_planner')
-    paths, status = listen(ros_node)
-    odom_pub = ros_node.create_publisher(Odometry, 'odom', 10)
-    goal_pub = ros_node.create_publisher(PoseStamped, 'goal_pose', 10)
-    map_pub = ros_node.create_publisher(PointCloud2, 'map_cloud', latched())
-    wait_matched(ros_node, [odom_pub, goal_pub, map_pub])
+    planner, paths, status, odom_pub, goal_pub, map_pub = planner_fed_by_us(ros_node, procs)
     points = np.vstack([load_world('paper_obstacles').surface_points(0.25), [[1e6, 0.0, 3.0]]])
     map_pub.publish(xyz_to_cloud(points, header()))
     odom_pub.publish(odom(START))

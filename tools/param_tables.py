@@ -6,14 +6,13 @@ schema, run (in a sourced workspace): `python tools/param_tables.py`.
 """
 from __future__ import annotations
 
-import re
 import sys
 from pathlib import Path
 
 from mpc_pkg.nmpc_params import NmpcParameters
 from planner_pkg.planner_params import PlannerParameters
 from sim_pkg.bag.params import PlayParameters, RecordParameters
-from sim_pkg.ros_io.schema import markdown_table
+from sim_pkg.ros_io.schema import markdown_table, table_pattern
 from sim_pkg.sim.sim_params import SimParameters
 
 REPO = Path(__file__).resolve().parent.parent
@@ -30,12 +29,11 @@ def main() -> int:
         path = REPO / readme
         text = path.read_text()
         for node, schema in nodes.items():
-            pattern = re.compile(rf'(<!-- parameters: {node} -->\n).*?(\n<!-- /parameters -->)',
-                                 re.S)
+            pattern = table_pattern(node)
             if not pattern.search(text):
                 print(f'{readme}: no markers for {node}', file=sys.stderr)
                 return 1
-            text = pattern.sub(lambda m: m.group(1) + markdown_table(schema) + m.group(2), text)
+            text = pattern.sub(lambda m: m.group(1) + markdown_table(schema) + m.group(3), text)
         path.write_text(text)
         print(f'{readme}: {", ".join(nodes)}')
     return 0

@@ -2,11 +2,55 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 19200000000
+    nanoseconds: 15900000000
   starting_time:
-    nanoseconds_since_epoch: 550000000
-  message_count: 2450
+    nanoseconds_since_epoch: 0
+  message_count: 2426
   topics_with_message_count:
+    - topic_metadata:
+        name: /parameter_events
+        type: rcl_interfaces/msg/ParameterEvent
+        serialization_format: cdr
+        offered_qos_profiles:
+          - history: unknown
+            depth: 0
+            reliability: reliable
+            durability: volatile
+            deadline:
+              sec: 9223372036
+              nsec: 854775807
+            lifespan:
+              sec: 9223372036
+              nsec: 854775807
+            liveliness: automatic
+            liveliness_lease_duration:
+              sec: 9223372036
+              nsec: 854775807
+            avoid_ros_namespace_conventions: false
+        type_description_hash: RIHS01_043e627780fcad87a22d225bc2a037361dba713fca6a6b9f4b869a5aa0393204
+      message_count: 1
+    - topic_metadata:
+        name: /rosout
+        type: rcl_interfaces/msg/Log
+        serialization_format: cdr
+        offered_qos_profiles:
+          - history: unknown
+            depth: 0
+            reliability: reliable
+            durability: transient_local
+            deadline:
+              sec: 9223372036
+              nsec: 854775807
+            lifespan:
+              sec: 10
+              nsec: 0
+            liveliness: automatic
+            liveliness_lease_duration:
+              sec: 9223372036
+              nsec: 854775807
+            avoid_ros_namespace_conventions: false
+        type_description_hash: RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac
+      message_count: 40
     - topic_metadata:
         name: /clock
         type: rosgraph_msgs/msg/Clock
@@ -28,7 +72,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-      message_count: 392
+      message_count: 330
     - topic_metadata:
         name: /map_cloud
         type: sensor_msgs/msg/PointCloud2
@@ -52,28 +96,6 @@ rosbag2_bagfile_information:
         type_description_hash: RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
       message_count: 1
     - topic_metadata:
-        name: /mpc_status
-        type: msgs_pkg/msg/MpcStatus
-        serialization_format: cdr
-        offered_qos_profiles:
-          - history: unknown
-            depth: 0
-            reliability: reliable
-            durability: volatile
-            deadline:
-              sec: 9223372036
-              nsec: 854775807
-            lifespan:
-              sec: 9223372036
-              nsec: 854775807
-            liveliness: automatic
-            liveliness_lease_duration:
-              sec: 9223372036
-              nsec: 854775807
-            avoid_ros_namespace_conventions: false
-        type_description_hash: RIHS01_0219601a26666bddb5ff3f662d8cb664e283795e4834cdf8a784e49262a1f58b
-      message_count: 388
-    - topic_metadata:
         name: /obstacles
         type: sensor_msgs/msg/PointCloud2
         serialization_format: cdr
@@ -94,7 +116,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-      message_count: 97
+      message_count: 91
     - topic_metadata:
         name: /odom
         type: nav_msgs/msg/Odometry
@@ -116,10 +138,10 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-      message_count: 387
+      message_count: 330
     - topic_metadata:
-        name: /parameter_events
-        type: rcl_interfaces/msg/ParameterEvent
+        name: /sim_status
+        type: msgs_pkg/msg/SimStatus
         serialization_format: cdr
         offered_qos_profiles:
           - history: unknown
@@ -137,68 +159,8 @@ rosbag2_bagfile_information:
               sec: 9223372036
               nsec: 854775807
             avoid_ros_namespace_conventions: false
-          - history: unknown
-            depth: 0
-            reliability: reliable
-            durability: volatile
-            deadline:
-              sec: 9223372036
-              nsec: 854775807
-            lifespan:
-              sec: 9223372036
-              nsec: 854775807
-            liveliness: automatic
-            liveliness_lease_duration:
-              sec: 9223372036
-              nsec: 854775807
-            avoid_ros_namespace_conventions: false
-          - history: unknown
-            depth: 0
-            reliability: reliable
-            durability: volatile
-            deadline:
-              sec: 9223372036
-              nsec: 854775807
-            lifespan:
-              sec: 9223372036
-              nsec: 854775807
-            liveliness: automatic
-            liveliness_lease_duration:
-              sec: 9223372036
-              nsec: 854775807
-            avoid_ros_namespace_conventions: false
-          - history: unknown
-            depth: 0
-            reliability: reliable
-            durability: volatile
-            deadline:
-              sec: 9223372036
-              nsec: 854775807
-            lifespan:
-              sec: 9223372036
-              nsec: 854775807
-            liveliness: automatic
-            liveliness_lease_duration:
-              sec: 9223372036
-              nsec: 854775807
-            avoid_ros_namespace_conventions: false
-          - history: unknown
-            depth: 0
-            reliability: reliable
-            durability: volatile
-            deadline:
-              sec: 9223372036
-              nsec: 854775807
-            lifespan:
-              sec: 9223372036
-              nsec: 854775807
-            liveliness: automatic
-            liveliness_lease_duration:
-              sec: 9223372036
-              nsec: 854775807
-            avoid_ros_namespace_conventions: false
-        type_description_hash: RIHS01_043e627780fcad87a22d225bc2a037361dba713fca6a6b9f4b869a5aa0393204
-      message_count: 0
+        type_description_hash: RIHS01_5e7ff8e4ca8e4516c927ebb5d82903eda465d58536c25b24eb73421f608c3139
+      message_count: 330
     - topic_metadata:
         name: /planned_path
         type: nav_msgs/msg/Path
@@ -220,10 +182,54 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-      message_count: 2
+      message_count: 1
     - topic_metadata:
         name: /planner_status
         type: msgs_pkg/msg/PlannerStatus
+        serialization_format: cdr
+        offered_qos_profiles:
+          - history: unknown
+            depth: 0
+            reliability: reliable
+            durability: transient_local
+            deadline:
+              sec: 9223372036
+              nsec: 854775807
+            lifespan:
+              sec: 9223372036
+              nsec: 854775807
+            liveliness: automatic
+            liveliness_lease_duration:
+              sec: 9223372036
+              nsec: 854775807
+            avoid_ros_namespace_conventions: false
+        type_description_hash: RIHS01_418ec047467f1ca1cbd64f66c1d3820f42e77c008ea13fbb497d381c61f6e7ce
+      message_count: 332
+    - topic_metadata:
+        name: /active_goal
+        type: geometry_msgs/msg/PoseStamped
+        serialization_format: cdr
+        offered_qos_profiles:
+          - history: unknown
+            depth: 0
+            reliability: reliable
+            durability: transient_local
+            deadline:
+              sec: 9223372036
+              nsec: 854775807
+            lifespan:
+              sec: 9223372036
+              nsec: 854775807
+            liveliness: automatic
+            liveliness_lease_duration:
+              sec: 9223372036
+              nsec: 854775807
+            avoid_ros_namespace_conventions: false
+        type_description_hash: RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
+      message_count: 1
+    - topic_metadata:
+        name: /mpc_status
+        type: msgs_pkg/msg/MpcStatus
         serialization_format: cdr
         offered_qos_profiles:
           - history: unknown
@@ -241,8 +247,8 @@ rosbag2_bagfile_information:
               sec: 9223372036
               nsec: 854775807
             avoid_ros_namespace_conventions: false
-        type_description_hash: RIHS01_be143b39fbc304fc98adfb0f37455f66fe70bfb2686028c9c0ce3aa6953777a7
-      message_count: 3
+        type_description_hash: RIHS01_553648cb1d07051cefc520f8192e42a663f3b1a6d291dfbce3008932d7fc18a7
+      message_count: 325
     - topic_metadata:
         name: /predicted_path
         type: nav_msgs/msg/Path
@@ -264,7 +270,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-      message_count: 386
+      message_count: 319
     - topic_metadata:
         name: /reference_path
         type: nav_msgs/msg/Path
@@ -286,89 +292,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-      message_count: 2
-    - topic_metadata:
-        name: /rosout
-        type: rcl_interfaces/msg/Log
-        serialization_format: cdr
-        offered_qos_profiles:
-          - history: unknown
-            depth: 0
-            reliability: reliable
-            durability: transient_local
-            deadline:
-              sec: 9223372036
-              nsec: 854775807
-            lifespan:
-              sec: 10
-              nsec: 0
-            liveliness: automatic
-            liveliness_lease_duration:
-              sec: 9223372036
-              nsec: 854775807
-            avoid_ros_namespace_conventions: false
-          - history: unknown
-            depth: 0
-            reliability: reliable
-            durability: transient_local
-            deadline:
-              sec: 9223372036
-              nsec: 854775807
-            lifespan:
-              sec: 10
-              nsec: 0
-            liveliness: automatic
-            liveliness_lease_duration:
-              sec: 9223372036
-              nsec: 854775807
-            avoid_ros_namespace_conventions: false
-          - history: unknown
-            depth: 0
-            reliability: reliable
-            durability: transient_local
-            deadline:
-              sec: 9223372036
-              nsec: 854775807
-            lifespan:
-              sec: 10
-              nsec: 0
-            liveliness: automatic
-            liveliness_lease_duration:
-              sec: 9223372036
-              nsec: 854775807
-            avoid_ros_namespace_conventions: false
-          - history: unknown
-            depth: 0
-            reliability: reliable
-            durability: transient_local
-            deadline:
-              sec: 9223372036
-              nsec: 854775807
-            lifespan:
-              sec: 10
-              nsec: 0
-            liveliness: automatic
-            liveliness_lease_duration:
-              sec: 9223372036
-              nsec: 854775807
-            avoid_ros_namespace_conventions: false
-          - history: unknown
-            depth: 0
-            reliability: reliable
-            durability: transient_local
-            deadline:
-              sec: 9223372036
-              nsec: 854775807
-            lifespan:
-              sec: 10
-              nsec: 0
-            liveliness: automatic
-            liveliness_lease_duration:
-              sec: 9223372036
-              nsec: 854775807
-            avoid_ros_namespace_conventions: false
-        type_description_hash: RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac
-      message_count: 21
+      message_count: 1
     - topic_metadata:
         name: /rotor_thrusts
         type: msgs_pkg/msg/RotorThrust
@@ -390,51 +314,7 @@ rosbag2_bagfile_information:
               nsec: 854775807
             avoid_ros_namespace_conventions: false
         type_description_hash: RIHS01_1365e5c8b575ea118faaf640b48914bc15e177ef1950856b22786e03678def3d
-      message_count: 385
-    - topic_metadata:
-        name: /sim_status
-        type: msgs_pkg/msg/SimStatus
-        serialization_format: cdr
-        offered_qos_profiles:
-          - history: unknown
-            depth: 0
-            reliability: reliable
-            durability: volatile
-            deadline:
-              sec: 9223372036
-              nsec: 854775807
-            lifespan:
-              sec: 9223372036
-              nsec: 854775807
-            liveliness: automatic
-            liveliness_lease_duration:
-              sec: 9223372036
-              nsec: 854775807
-            avoid_ros_namespace_conventions: false
-        type_description_hash: RIHS01_6eca95327cc67237320dbe746ad3979634a4c751792d499921d0c576db2e12eb
-      message_count: 385
-    - topic_metadata:
-        name: /goal_pose
-        type: geometry_msgs/msg/PoseStamped
-        serialization_format: cdr
-        offered_qos_profiles:
-          - history: unknown
-            depth: 0
-            reliability: reliable
-            durability: volatile
-            deadline:
-              sec: 9223372036
-              nsec: 854775807
-            lifespan:
-              sec: 9223372036
-              nsec: 854775807
-            liveliness: automatic
-            liveliness_lease_duration:
-              sec: 9223372036
-              nsec: 854775807
-            avoid_ros_namespace_conventions: false
-        type_description_hash: RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-      message_count: 1
+      message_count: 324
   compression_format: ""
   compression_mode: ""
   relative_file_paths:
@@ -442,9 +322,31 @@ rosbag2_bagfile_information:
   files:
     - path: paper_obstacles_0.mcap
       starting_time:
-        nanoseconds_since_epoch: 550000000
+        nanoseconds_since_epoch: 0
       duration:
-        nanoseconds: 19200000000
-      message_count: 2450
-  custom_data: ~
+        nanoseconds: 15900000000
+      message_count: 2426
+  custom_data:
+    bag_record.received./active_goal: "1"
+    bag_record.received./clock: "330"
+    bag_record.missing_steps./clock: "0"
+    bag_record.received./map_cloud: "1"
+    bag_record.received./mpc_status: "325"
+    bag_record.missing_steps./mpc_status: "0"
+    bag_record.received./obstacles: "91"
+    bag_record.missing_steps./obstacles: "0"
+    bag_record.received./odom: "330"
+    bag_record.missing_steps./odom: "0"
+    bag_record.received./parameter_events: "1"
+    bag_record.received./planned_path: "1"
+    bag_record.received./planner_status: "332"
+    bag_record.missing_steps./planner_status: "0"
+    bag_record.received./predicted_path: "319"
+    bag_record.missing_steps./predicted_path: "0"
+    bag_record.received./reference_path: "1"
+    bag_record.received./rosout: "40"
+    bag_record.received./rotor_thrusts: "324"
+    bag_record.missing_steps./rotor_thrusts: "0"
+    bag_record.received./sim_status: "330"
+    bag_record.missing_steps./sim_status: "0"
   ros_distro: jazzy

@@ -39,7 +39,7 @@ from mpc_pkg.nmpc_params import NmpcParameters
 from mpc_pkg.path_cdr import PathFormatError, path_points
 from mpc_pkg.tracking import PreparedPath
 from sim_pkg.ros_io.node_main import run_node
-from sim_pkg.ros_io.odometry import OdometryError, OdometryState, odometry_state, stamp_ns
+from sim_pkg.ros_io.odometry import OdometryState, read_odometry, stamp_ns
 from sim_pkg.ros_io.parameters import NodeParameters
 from sim_pkg.ros_io.path_msg import path_from_points
 from sim_pkg.ros_io.point_cloud import read_cloud
@@ -247,10 +247,8 @@ class NmpcNode(Node):
         self._try_lockstep()
 
     def _on_odom(self, msg: Odometry) -> None:
-        try:
-            odom = odometry_state(msg, self.frame_id)
-        except OdometryError as exc:
-            self.get_logger().error(f'{exc}; ignored', throttle_duration_sec=2.0)
+        odom = read_odometry(msg, self.frame_id, self.get_logger())
+        if odom is None:
             return
         if self.solved_ns is not None and odom.stamp_ns == self.solved_ns:
             # a re-announced step (a paused or waiting simulator): the same answer again, so a

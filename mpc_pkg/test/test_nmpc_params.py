@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from mpc_pkg import codegen, hpipm_qp, ocp
 from mpc_pkg.nmpc import NmpcController
@@ -20,22 +19,14 @@ REPO = PKG.parent
 
 
 def test_yaml_is_exactly_the_schema_defaults():
-    doc = yaml.safe_load((PKG / 'config' / 'nmpc_controller.yaml').read_text())
-    values = doc['/**/nmpc_controller']['ros__parameters']
-    model = schema.defaults(schema.ModelParameters)   # Table 1: quadrotor_model.yaml only
-    defaults = {k: v for k, v in schema.defaults(NmpcParameters).items() if k not in model}
-    assert set(values) == set(defaults)
-    for name, default in defaults.items():
-        value = tuple(values[name]) if isinstance(values[name], list) else values[name]
-        assert value == default and type(value) is type(default), name
+    text = (PKG / 'config' / 'nmpc_controller.yaml').read_text()
+    assert schema.yaml_differences(NmpcParameters, text, 'nmpc_controller',
+                                   elsewhere=(schema.ModelParameters,)) == []
 
 
 def test_readme_table_is_generated_from_the_schema():
     text = (PKG / 'README.md').read_text()
-    m = re.search(r'<!-- parameters: nmpc_controller -->\n(.*?)\n<!-- /parameters -->', text,
-                  re.S)
-    assert m, 'parameter markers missing in mpc_pkg/README.md'
-    assert m.group(1).strip() == schema.markdown_table(NmpcParameters)
+    assert schema.readme_differences(NmpcParameters, text, 'nmpc_controller') == []
 
 
 def test_status_constants_match_the_message():

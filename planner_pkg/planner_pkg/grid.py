@@ -63,7 +63,26 @@ def _sample_cells(fn, bmin, res, lo, hi, subsamples, chunk_points):
     return occ
 
 
-class OccupancyGrid:
+class GridBox:
+    """The metric box of a voxel array: ``origin`` (its minimum corner, m, map frame),
+    ``shape`` (cells per axis) and ``resolution`` (m), set by the subclass."""
+
+    origin: np.ndarray
+    shape: tuple
+    resolution: float
+
+    @property
+    def bounds_min(self) -> np.ndarray:
+        """Minimum corner of the grid box (m, map frame)."""
+        return self.origin.copy()
+
+    @property
+    def bounds_max(self) -> np.ndarray:
+        """Maximum corner of the grid box (m, map frame)."""
+        return self.origin + np.array(self.shape) * self.resolution
+
+
+class OccupancyGrid(GridBox):
     """Boolean voxel grid with metric placement; see the module docstring for conventions."""
 
     def __init__(self, occupied: np.ndarray, origin: tuple = (0.0, 0.0, 0.0),
@@ -101,16 +120,6 @@ class OccupancyGrid:
         self.cache = {}
 
     # -- geometry ---------------------------------------------------------------------
-    @property
-    def bounds_min(self) -> np.ndarray:
-        """Minimum corner of the grid box (m, map frame)."""
-        return self.origin.copy()
-
-    @property
-    def bounds_max(self) -> np.ndarray:
-        """Maximum corner of the grid box (m, map frame)."""
-        return self.origin + np.array(self.shape) * self.resolution
-
     def world_to_cell(self, points: np.ndarray) -> np.ndarray:
         """Cell indices (N, 3) int64 of points (N, 3) m; points on the max face go to the last cell.
 

@@ -26,7 +26,7 @@ from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Code, Outcome, Replanner
 from planner_pkg.step_sync import Step, StepSync
 from sim_pkg.ros_io.node_main import run_node
-from sim_pkg.ros_io.odometry import OdometryError, odometry_state, stamp_ns
+from sim_pkg.ros_io.odometry import read_odometry, stamp_ns
 from sim_pkg.ros_io.parameters import NodeParameters
 from sim_pkg.ros_io.path_msg import path_from_points
 from sim_pkg.ros_io.point_cloud import read_cloud
@@ -109,10 +109,8 @@ class HltPlannerNode(Node):
         self._run()
 
     def _on_odom(self, msg: Odometry) -> None:
-        try:
-            state = odometry_state(msg, self.frame_id)
-        except OdometryError as exc:
-            self.get_logger().error(f'{exc}; ignored', throttle_duration_sec=5.0)
+        state = read_odometry(msg, self.frame_id, self.get_logger())
+        if state is None:
             return
         if self.lockstep:
             self.sync.odom(state.stamp_ns, state.position)

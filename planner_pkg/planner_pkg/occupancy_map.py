@@ -21,7 +21,7 @@ from typing import Optional
 import numpy as np
 
 from planner_pkg.errors import InvalidInputError
-from planner_pkg.grid import OccupancyGrid
+from planner_pkg.grid import GridBox, OccupancyGrid
 from planner_pkg.segment_check import path_free, segment_free
 
 
@@ -37,7 +37,7 @@ def auto_bounds(points: np.ndarray, margin: float,
     return lo, hi
 
 
-class ObstacleMap:
+class ObstacleMap(GridBox):
     """Occupancy over fixed bounds at a fixed resolution; inflated by d_safe on demand (cached)."""
 
     def __init__(self, bounds_min: np.ndarray, bounds_max: np.ndarray, resolution: float,
@@ -61,14 +61,6 @@ class ObstacleMap:
         m = cls(grid.bounds_min, grid.bounds_max, grid.resolution, d_safe)
         m._occupied[...] = grid.occupied
         return m
-
-    @property
-    def bounds_min(self) -> np.ndarray:
-        return self.origin.copy()
-
-    @property
-    def bounds_max(self) -> np.ndarray:
-        return self.origin + np.array(self.shape) * self.resolution
 
     @property
     def cell_count(self) -> int:

@@ -4,7 +4,6 @@ import re
 from pathlib import Path
 
 import pytest
-import yaml
 
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Code
@@ -15,21 +14,13 @@ MSG = PKG.parent / 'msgs_pkg' / 'msg' / 'PlannerStatus.msg'
 
 
 def test_config_yaml_is_exactly_the_schema_defaults():
-    data = yaml.safe_load((PKG / 'config' / 'hlt_planner.yaml').read_text())
-    values = data['/**/hlt_planner']['ros__parameters']
-    defaults = schema.defaults(PlannerParameters)
-    assert set(values) == set(defaults)
-    for name, default in defaults.items():
-        value = tuple(values[name]) if isinstance(default, tuple) else values[name]
-        assert value == default and type(value) is type(default), name
+    text = (PKG / 'config' / 'hlt_planner.yaml').read_text()
+    assert schema.yaml_differences(PlannerParameters, text, 'hlt_planner') == []
 
 
 def test_readme_table_is_generated_from_the_schema():
     text = (PKG / 'README.md').read_text()
-    found = re.search(r'<!-- parameters: hlt_planner -->\n(.*?)\n<!-- /parameters -->', text,
-                      re.S)
-    assert found, 'README lacks the parameter table markers'
-    assert found.group(1).strip() == schema.markdown_table(PlannerParameters)
+    assert schema.readme_differences(PlannerParameters, text, 'hlt_planner') == []
 
 
 @pytest.mark.parametrize('values, reason', [

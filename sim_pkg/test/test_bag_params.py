@@ -1,12 +1,11 @@
 """The parameter schemas of bag_record and bag_play (no rclpy): ranges and choices refuse what
 the nodes cannot use, and the README tables are exactly the schemas' markdown_table."""
-import re
 from pathlib import Path
 
 import pytest
 
 from sim_pkg.bag.params import PlayParameters, RecordParameters
-from sim_pkg.ros_io.schema import build, markdown_table
+from sim_pkg.ros_io.schema import build, readme_differences
 
 README = Path(__file__).resolve().parents[1] / 'README.md'
 
@@ -14,10 +13,7 @@ README = Path(__file__).resolve().parents[1] / 'README.md'
 @pytest.mark.parametrize('node, schema', [('bag_record', RecordParameters),
                                           ('bag_play', PlayParameters)])
 def test_readme_table_is_the_schema(node, schema):
-    match = re.search(rf'<!-- parameters: {node} -->\n(.*?)\n<!-- /parameters -->',
-                      README.read_text(), re.S)
-    assert match, f'no parameter table markers for {node} in {README}'
-    assert match.group(1) == markdown_table(schema)
+    assert readme_differences(schema, README.read_text(), node) == []
 
 
 @pytest.mark.parametrize('values, reason', [

@@ -1,10 +1,8 @@
 """quadrotor_sim's parameter schema: the YAML and the README table are the schema, bad values
 are refused with a reason."""
-import re
 from pathlib import Path
 
 import pytest
-import yaml
 
 from sim_pkg.ros_io import schema as sch
 from sim_pkg.ros_io.schema import ModelParameters
@@ -14,22 +12,14 @@ PKG = Path(__file__).resolve().parents[1]
 
 
 def test_config_yaml_is_exactly_the_schema_defaults():
-    doc = yaml.safe_load((PKG / 'config' / 'quadrotor_sim.yaml').read_text())
-    values = doc['/**/quadrotor_sim']['ros__parameters']
-    model = sch.defaults(ModelParameters)      # Table 1 lives in quadrotor_model.yaml only
-    defaults = {k: v for k, v in sch.defaults(SimParameters).items() if k not in model}
-    assert set(values) == set(defaults)
-    for name, default in defaults.items():
-        value = tuple(values[name]) if isinstance(values[name], list) else values[name]
-        assert value == default and type(value) is type(default), name
+    text = (PKG / 'config' / 'quadrotor_sim.yaml').read_text()
+    assert sch.yaml_differences(SimParameters, text, 'quadrotor_sim',
+                                elsewhere=(ModelParameters,)) == []
 
 
 def test_readme_parameter_table_is_generated_from_the_schema():
     text = (PKG / 'README.md').read_text()
-    found = re.search(r'<!-- parameters: quadrotor_sim -->\n(.*?)\n<!-- /parameters -->', text,
-                      re.S)
-    assert found, 'README lacks the quadrotor_sim parameter markers'
-    assert found.group(1) == sch.markdown_table(SimParameters)
+    assert sch.readme_differences(SimParameters, text, 'quadrotor_sim') == []
 
 
 def test_model_defaults_are_table_1_with_du_max():

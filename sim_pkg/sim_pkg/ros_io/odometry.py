@@ -58,6 +58,16 @@ def odometry_msg(x, stamp, frame_id: str = 'map', child_frame_id: str = 'base_li
     return msg
 
 
+def read_odometry(msg: Odometry, frame_id: str, logger) -> 'OdometryState | None':
+    """The state of an Odometry message, or None (with a throttled error on `logger`) when it
+    cannot be used: nodes ignore such input, never crash."""
+    try:
+        return odometry_state(msg, frame_id)
+    except OdometryError as exc:
+        logger.error(f'{exc}; ignored', throttle_duration_sec=2.0)
+        return None
+
+
 def odometry_state(msg: Odometry, frame_id: str = 'map') -> OdometryState:
     """The state an Odometry message carries; raises OdometryError (with the reason) for a
     message in another frame than `frame_id`, with non-finite values or a zero quaternion."""

@@ -198,6 +198,39 @@ def markdown_table(schema) -> str:
     return '\n'.join(rows)
 
 
+def table_pattern(node: str):
+    """The README section that holds a node's parameter table (between its two markers)."""
+    import re
+    return re.compile(rf'(<!-- parameters: {node} -->\n)(.*?)(\n<!-- /parameters -->)', re.S)
+
+
+def readme_differences(schema, readme_text: str, node: str) -> list[str]:
+    """Why a README's parameter table of `node` is not `markdown_table(schema)` ([] if it is)."""
+    found = table_pattern(node).search(readme_text)
+    if not found:
+        return [f'no <!-- parameters: {node} --> ... <!-- /parameters --> markers']
+    return [] if found.group(2) == markdown_table(schema) else [
+        f'the {node} table differs from markdown_table({schema.__name__}) '
+        '(python tools/param_tables.py rewrites it)']
+
+
+def yaml_differences(schema, yaml_text: str, node: str, elsewhere: tuple = ()) -> list[str]:
+    """Why a node's parameter YAML is not exactly the schema's defaults ([] if it is); the
+    fields of the schemas in `elsewhere` live in another file (e.g. ModelParameters)."""
+    import yaml
+    values = yaml.safe_load(yaml_text)[f'/**/{node}']['ros__parameters']
+    skip = {name for other in elsewhere for name in defaults(other)}
+    wanted = {k: v for k, v in defaults(schema).items() if k not in skip}
+    out = [f'{k} is not a parameter here' for k in sorted(set(values) - set(wanted))]
+    out += [f'{k} is missing' for k in sorted(set(wanted) - set(values))]
+    for name, default in wanted.items():
+        if name in values:
+            value = tuple(values[name]) if isinstance(values[name], list) else values[name]
+            if value != default or type(value) is not type(default):
+                out.append(f'{name}: {values[name]!r} is not the default {default!r}')
+    return out
+
+
 @dataclass(frozen=True)
 class ModelParameters:
     """The paper's Table 1, as parameters of every node that models the vehicle (simulator,
