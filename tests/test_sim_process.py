@@ -102,6 +102,17 @@ def test_sim_process_exits_cleanly_on_sigint(procs, ros_node):
     assert seconds < 2.0
 
 
+def publish_until(node, pub, msg, condition, timeout: float = 10.0) -> bool:
+    """Publish `msg` every 0.1 s until `condition` holds (or `timeout` s pass)."""
+    import time
+    from ros_processes import spin_until
+    deadline = time.monotonic() + timeout
+    while not condition() and time.monotonic() < deadline:
+        pub.publish(msg)
+        spin_until(node, condition, 0.1)
+    return condition()
+
+
 def test_sim_process_clouds_status_and_bad_commands(ros_node, procs):
     """map_cloud reaches a late transient-local subscriber; the obstacle cloud holds only points
     within r_det and shows every obstacle within range; NaN commands are counted, never applied."""
@@ -148,10 +159,9 @@ def test_sim_process_clouds_status_and_bad_commands(ros_node, procs):
     pub = ros_node.create_publisher(RotorThrust, 'rotor_thrusts', 10)
     # a message published before discovery matched the simulator's subscription is lost
     assert spin_until(ros_node, lambda: pub.get_subscription_count() > 0, timeout=10.0)
-    for _ in range(3):
-        pub.publish(RotorThrust(thrust=[float('nan'), 1.0, 1.0, 1.0]))
-        spin_until(ros_node, lambda: False, timeout=0.1)
-    assert spin_until(ros_node, lambda: status[-1].rejected_commands >= 3, timeout=5.0)
+    # (the first ones may still be lost while the simulator's side matches us: keep sending)
+    assert publish_until(ros_node, pub, RotorThrust(thrust=[float('nan'), 1.0, 1.0, 1.0]),
+                         lambda: status[-1].rejected_commands >= 3), sim.output()
     last = odom[-1].pose.pose
     assert all(np.isfinite([last.position.x, last.position.y, last.position.z,
                             last.orientation.w]))
@@ -159,10 +169,9 @@ def test_sim_process_clouds_status_and_bad_commands(ros_node, procs):
     assert 'rejected non-finite rotor_thrusts' in sim.output()
 
     # A finite command in another frame than base_link is rejected too (old code applied it).
-    for _ in range(3):
-        pub.publish(RotorThrust(header=Header(frame_id='map'), thrust=[1.0, 1.0, 1.0, 1.0]))
-        spin_until(ros_node, lambda: False, timeout=0.1)
-    assert spin_until(ros_node, lambda: status[-1].rejected_commands >= 6, timeout=5.0)
+    assert publish_until(ros_node, pub, RotorThrust(header=Header(frame_id='map'),
+                                                    thrust=[1.0, 1.0, 1.0, 1.0]),
+                         lambda: status[-1].rejected_commands >= 6), sim.output()
     assert status[-1].applied_thrust == pytest.approx([M * G / 4] * 4)
     assert "rejected rotor_thrusts in frame 'map'" in sim.output()
     # sim_status names the newest cloud published so far (no later than its own stamp)
