@@ -8,6 +8,9 @@ pytestmark = pytest.mark.ros
 
 HOVER = 0.8 * 9.81 / 4
 R, W, CLIMB, DT = 3.0, 0.4, 0.1, 0.05
+# every step of the flight fits the readers' history: a lockstep simulator runs ahead of a test
+# process that a loaded machine descheduled (depth 50 lost 52 steps once under a CPU hog)
+DEPTH = 5000
 
 
 def fly_spiral(ros_node, procs, seconds, extra_nmpc=None, namespace=None):
@@ -27,9 +30,9 @@ def fly_spiral(ros_node, procs, seconds, extra_nmpc=None, namespace=None):
             store.setdefault(round((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) / DT), m)
         return add
 
-    ros_node.create_subscription(Odometry, prefix + 'odom', keyed(odom), 50)
-    ros_node.create_subscription(SimStatus, prefix + 'sim_status', keyed(status), 50)
-    ros_node.create_subscription(MpcStatus, prefix + 'mpc_status', keyed(mpc), 50)
+    ros_node.create_subscription(Odometry, prefix + 'odom', keyed(odom), DEPTH)
+    ros_node.create_subscription(SimStatus, prefix + 'sim_status', keyed(status), DEPTH)
+    ros_node.create_subscription(MpcStatus, prefix + 'mpc_status', keyed(mpc), DEPTH)
     # The simulator holds step 0 until the first command: start the controller once we hear it.
     assert spin_until(ros_node, lambda: 0 in odom and 0 in status, timeout=20.0), sim.output()
     nmpc = procs('mpc_pkg', 'nmpc_controller', params={

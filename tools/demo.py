@@ -35,6 +35,7 @@ MODEL = QuadrotorParams()                     # Table 1 (sim_pkg/model/quadrotor
 NMPC = NmpcParameters()
 HOVER = MODEL.hover_thrust
 DT = 0.05                                     # simulator step = control period [s]
+HISTORY = 5000                                # reader depth: a lockstep run may run ahead of us
 # topics with a message at every step of a lockstep run (relative to the stack's namespace)
 STEP_TOPICS = ('odom', 'sim_status', 'rotor_thrusts', 'mpc_status', 'planner_status')
 PLANNER_TOPICS = ('planner_status',)
@@ -71,9 +72,9 @@ class Flight:
         self.paths: list[PathMsg] = []
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        node.create_subscription(Odometry, prefix + 'odom', self._keyed(self.odom), 100)
-        node.create_subscription(SimStatus, prefix + 'sim_status', self._keyed(self.sim), 100)
-        node.create_subscription(MpcStatus, prefix + 'mpc_status', self._keyed(self.mpc), 100)
+        node.create_subscription(Odometry, prefix + 'odom', self._keyed(self.odom), HISTORY)
+        node.create_subscription(SimStatus, prefix + 'sim_status', self._keyed(self.sim), HISTORY)
+        node.create_subscription(MpcStatus, prefix + 'mpc_status', self._keyed(self.mpc), HISTORY)
         node.create_subscription(PlannerStatus, prefix + 'planner_status', self.planner.append,
                                  QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL))

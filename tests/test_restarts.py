@@ -1,0 +1,45 @@
+"""A node of the stack killed mid-flight and started again, as a user's launch system would
+restart it: the flight goes on to the goal without any other action (lockstep: the simulator
+waits for the new controller; the planner re-acknowledges the step it is at)."""
+import signal
+
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+GOAL = [20.0, 15.0, 6.0]
+
+
+def test_controller_killed_and_restarted_mid_flight_reaches_the_goal(ros_node, procs):
+    from msgs_pkg.msg import MpcStatus, SimStatus
+    from nav_msgs.msg import Odometry
+    from ros_processes import spin_until
+    odom, mpc, sim_status = [], [], []
+    ros_node.create_subscription(Odometry, 'odom', odom.append, 100)
+    ros_node.create_subscription(MpcStatus, 'mpc_status', mpc.append, 100)
+    ros_node.create_subscription(SimStatus, 'sim_status', sim_status.append, 100)
+    procs('sim_pkg', 'quadrotor_sim', params={'world': 'paper_obstacles',
+                                              'clock_mode': 'lockstep'})
+    planner = procs('planner_pkg', 'hlt_planner', params={
+        'use_sim_time': True, 'use_goal_param': True, 'goal': GOAL})
+    nmpc_params = {'use_sim_time': True}
+    first = procs('mpc_pkg', 'nmpc_controller', params=nmpc_params)
+
+    def x():
+        p = odom[-1].pose.pose.position
+        return np.array([p.x, p.y, p.z])
+    assert spin_until(ros_node, lambda: odom and x()[0] > 2.0, 120.0), \
+        first.output() + planner.output()
+    first.stop(signal.SIGKILL)                       # mid-flight, without warning
+    killed_at = x()
+    second = procs('mpc_pkg', 'nmpc_controller', params=nmpc_params)
+    n = len(mpc)
+    assert spin_until(ros_node, lambda: any(m.status == MpcStatus.GOAL_REACHED
+                                            for m in mpc[n:]), 180.0), \
+        second.output() + planner.output()
+    assert np.linalg.norm(x() - GOAL) <= 0.5
+    # it really was mid-flight (the lockstep run goes on fast until the kill lands)
+    assert np.linalg.norm(killed_at - GOAL) > 3.0
+    assert sim_status[-1].collision_count == 0
+    assert 'new path' in second.output()             # it took up the planner's latched path
