@@ -28,11 +28,12 @@ def hosts():
         yield made
 
 
-def fly_across_hosts(hosts, tmp_path, clock: str, cut_at: float | None = None,
+def fly_across_hosts(hosts, tmp_path, clock: str, cut_within: float | None = None,
                      cut_for: float = 2.0):
     """Run the demo on the monitor host with the nodes on their hosts; cut the drone's link for
-    `cut_for` wall seconds once the demo reports simulated time `cut_at`. Returns (exit code,
-    output, bag, log dir)."""
+    `cut_for` wall seconds once the demo reports the vehicle within `cut_within` m of the goal
+    (mid-flight: it starts 25.3 m away; a time would not do, the real-time clock runs before the
+    start). Returns (exit code, output, bag, log dir)."""
     bag = tmp_path / 'bag'
     env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET',
            'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}       # no shared memory between "hosts"
@@ -44,12 +45,12 @@ def fly_across_hosts(hosts, tmp_path, clock: str, cut_at: float | None = None,
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=env)
     lines = []
-    cut_done = cut_at is None
+    cut_done = cut_within is None
     deadline = time.monotonic() + 600
     for line in proc.stdout:
         lines.append(line)
-        if not cut_done and line.strip().startswith('t=') and \
-                float(line.split('t=')[1].split('s')[0]) >= cut_at:
+        if not cut_done and 'to goal' in line and \
+                float(line.split('to goal')[1].split('m')[0]) <= cut_within:
             hosts.link_down('drone')
             time.sleep(cut_for)
             hosts.link_up('drone')
@@ -66,7 +67,7 @@ def flight(bag):
 
 @pytest.mark.parametrize('clock', ['lockstep', 'real_time'])
 def test_flight_survives_a_cut_link_between_the_hosts(hosts, tmp_path, clock):
-    code, out, bag, logs = fly_across_hosts(hosts, tmp_path, clock, cut_at=4.0)
+    code, out, bag, logs = fly_across_hosts(hosts, tmp_path, clock, cut_within=20.0)
     assert 'goal reached          yes' in out and 'collisions 0' in out, out
     if clock == 'lockstep':
         assert code == 0, out     # the same flight as without the cut: every bound held

@@ -170,7 +170,7 @@ def test_odometry_at_ten_times_the_control_rate_tracks_as_at_the_control_rate(ro
 
 def test_lockstep_waits_for_the_planners_ack_and_path_and_times_out_on_a_dead_planner(
         ros_node, procs):
-    """CONTRACT interface 4 with the test as the planner: it acknowledges every step; at step
+    """Lockstep sync with the test as the planner: it acknowledges every step; at step
     20 the ack counts a path that is published 0.3 s (wall) later: step 20 is solved with it
     (deterministic, whatever the delay). It stops acknowledging after step 40: the NMPC waits
     sync_timeout once, counts it and goes on without the planner."""

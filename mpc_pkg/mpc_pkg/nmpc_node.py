@@ -8,7 +8,7 @@ obstacle memory of ``tracking``, the NMPC, the safety layer); this node converts
 
 - real time (no use_sim_time): a timer every dt on the node clock, one solve per period on
   the latest odometry (a faster odometry does not run the reference faster);
-- use_sim_time with lockstep_sync (CONTRACT interface 4): step k is solved once odom k,
+- use_sim_time with lockstep_sync (the lockstep protocol, top README): step k is solved once odom k,
   sim_status k, the cloud sim_status names and (once a planner acknowledges steps) the
   planner's step_ack k and the path it counts are in, and a path received is smoothed;
   bounded by sync_timeout (wall time);

@@ -89,7 +89,7 @@ class NmpcParameters(ModelParameters):
     failsafe_after: int = param(3, 'consecutive solver failures before the hover failsafe '
                                 'takes over', low=1, high=1000)
     lockstep_sync: bool = param(True, 'with use_sim_time: solve step k only with odom, '
-                                'sim_status, cloud and planner ack of step k (CONTRACT 4)')
+                                'sim_status, cloud and planner ack of step k (README: lockstep)')
     sync_timeout: float = param(3.0, 'lockstep: wall time to wait for the inputs of a step '
                                 'before solving with what is there', 's', low=0.0,
                                 low_open=True)

@@ -29,5 +29,5 @@ float64 nearest_obstacle_distance
 # Tracking error p - p_ref at the current step [m], expressed in map (ENU): x east, y north, z up.
 geometry_msgs/Vector3 tracking_error
 
-# Lockstep steps solved without all of their inputs after sync_timeout (CONTRACT interface 4) [-]
+# Lockstep steps solved without all of their inputs after sync_timeout (README: lockstep) [-]
 uint32 sync_timeouts

@@ -4,8 +4,8 @@ Lazy Theta* / A* baselines) on the inflated voxel map, from the vehicle to the g
 Thin by design: the map upkeep and the replanning policy are ``replanner.Replanner``; the node
 converts messages (map frame = ENU), holds the parameters (``planner_params``) and publishes.
 With use_sim_time and ``lockstep_sync`` it feeds the Replanner in simulated-time order, one step
-per ``sim_status`` (``step_sync.StepSync``, CONTRACT interface 3), and acknowledges every step
-on ``planner_status``.
+per ``sim_status`` (``step_sync.StepSync``; the lockstep protocol of the top README), and
+acknowledges every step on ``planner_status``.
 """
 from __future__ import annotations
 
@@ -140,7 +140,7 @@ class HltPlannerNode(Node):
             self._take_goal(stamp_ns(msg.header.stamp), goal)
 
     def _on_active_goal(self, msg: PoseStamped) -> None:
-        """CONTRACT interface 5: a (re)started planner adopts the controller's goal."""
+        """A (re)started planner adopts the goal the controller flies to (active_goal)."""
         if self.own_goal:
             return
         goal = self._goal_of(msg, 'active_goal')

@@ -1,4 +1,4 @@
-"""Lockstep ordering of the planner's inputs (CONTRACT interface 3), without ROS.
+"""Lockstep ordering of the planner's inputs (the lockstep protocol of the top README), no ROS.
 
 The simulator's step k is announced by ``sim_status`` k (stamp t_k, published last), which
 names the newest obstacle cloud so far (``obstacles_stamp``). Messages of different topics may
