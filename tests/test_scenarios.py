@@ -150,16 +150,20 @@ def test_replay_into_a_fresh_controller_reproduces_the_thrusts(paper_flight, ros
     worst, compared = 0.0, 0
     for k in sorted(by_step):
         clock_pub.publish(Clock(clock=Time(sec=k // 1_000_000_000, nanosec=k % 1_000_000_000)))
-        seen = set()
+        step = []
         for _order, topic, raw in sorted(by_step[k]):
-            if (topic, raw) in seen:        # re-announced while paused: once is enough
-                continue
-            seen.add((topic, raw))
-            pubs[topic].publish(raw)
+            if (topic, raw) not in step:    # re-announced while paused: once is enough
+                step.append((topic, raw))
+        # the step's inputs again until answered: a first message can be lost while the
+        # controller's side still matches our publishers (it dedupes by stamp)
+        for _attempt in range(20):
+            for topic, raw in step:
+                pubs[topic].publish(raw)
+            if k not in expected or spin_until(ros_node, lambda: k in got, 1.0):
+                break
         if k not in expected:
             continue
-        assert spin_until(ros_node, lambda: k in got, 20.0), f'no command for {k}: ' + \
-            nmpc.output()[-3000:]
+        assert k in got, f'no command for {k}: ' + nmpc.output()[-3000:]
         worst = max(worst, float(np.abs(got[k] - expected[k]).max()))
         compared += 1
     assert compared > 250
