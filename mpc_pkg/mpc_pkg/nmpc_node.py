@@ -24,6 +24,7 @@ from typing import Optional
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Vector3
 from msgs_pkg.msg import MpcStatus, PlannerStatus, RotorThrust, SimStatus
 from nav_msgs.msg import Odometry, Path
@@ -32,12 +33,16 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
+from visualization_msgs.msg import MarkerArray
 
+from mpc_pkg import nmpc_health
 from mpc_pkg.control_loop import ControlLoop, StepOutput
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_params import NmpcParameters
 from mpc_pkg.path_cdr import PathFormatError, path_points
 from mpc_pkg.tracking import PreparedPath
+from sim_pkg.ros_io import diagnostics_msg, marker_geometry, markers
+from sim_pkg.ros_io.health import PERIOD, Health
 from sim_pkg.ros_io.node_main import run_node
 from sim_pkg.ros_io.odometry import OdometryState, read_odometry, stamp_ns
 from sim_pkg.ros_io.parameters import NodeParameters
@@ -46,6 +51,7 @@ from sim_pkg.ros_io.point_cloud import read_cloud
 
 
 REFERENCE_POSES = 1000     # reference_path is thinned to about this many poses (publish cost)
+HORIZON_MARKER_PERIOD = 0.1   # wall seconds between two ~/markers/horizon (publish cost)
 
 
 class NmpcNode(Node):
@@ -121,6 +127,7 @@ class NmpcNode(Node):
             self.create_timer(v.dt, self._on_control_timer)
         self.create_timer(0.01, self._poll, clock=steady)
         self.create_timer(0.1, self._watchdog, clock=steady)
+        self._setup_health(v, steady)
 
     # --- parameters ----------------------------------------------------------------------------
     def _on_params(self, old, new, names) -> None:
@@ -128,6 +135,7 @@ class NmpcNode(Node):
 
     # --- inputs --------------------------------------------------------------------------------
     def _on_obstacles(self, msg: PointCloud2) -> None:
+        self._heard('obstacles', msg.header.stamp)
         pts = read_cloud(msg, self.frame_id, 'obstacles', self.get_logger())
         if pts is not None:
             self.loop.obstacles.add_sensed(pts)
@@ -142,6 +150,7 @@ class NmpcNode(Node):
     def _on_path(self, data: bytes) -> None:
         """planned_path arrives serialized (raw subscription): reading a long path is the
         worker's job (path_cdr): rclpy's deserialization of a long path holds the GIL."""
+        self._heard('planned_path', None)
         if self.params.values.mode != 'path':
             return
         self.paths_received += 1
@@ -220,6 +229,7 @@ class NmpcNode(Node):
         every = max(4, int(np.ceil(len(pts) / REFERENCE_POSES)))
         self.reference_pub.publish(path_from_points(
             pts[::every].tolist() + [pts[-1].tolist()], header))
+        self._publish_reference_markers(np.vstack([pts[::every], pts[-1:]]), header)
         goal = PoseStamped(header=header)
         last = prepared.waypoints[-1]
         goal.pose.position.x, goal.pose.position.y, goal.pose.position.z = (float(c)
@@ -233,12 +243,14 @@ class NmpcNode(Node):
             f'(smoothing {prepared.smoothing_ms:.0f} ms, in the worker)')
 
     def _on_sim_status(self, msg: SimStatus) -> None:
+        self._heard('sim_status', msg.header.stamp)
         self.sim_status_ns = stamp_ns(msg.header.stamp)
         self.obstacles_stamp_ns = stamp_ns(msg.obstacles_stamp)
         self.obstacles_count = msg.obstacles_count
         self._try_lockstep()
 
     def _on_planner_status(self, msg: PlannerStatus) -> None:
+        self._heard('planner_status', msg.header.stamp)
         if not msg.step_ack:
             return
         self.planner_acks = True
@@ -247,6 +259,7 @@ class NmpcNode(Node):
         self._try_lockstep()
 
     def _on_odom(self, msg: Odometry) -> None:
+        self._heard('odom', msg.header.stamp)
         odom = read_odometry(msg, self.frame_id, self.get_logger())
         if odom is None:
             return
@@ -342,6 +355,7 @@ class NmpcNode(Node):
         if out.predicted is not None:
             self.predicted_pub.publish(path_from_points(
                 out.predicted, Header(stamp=stamp, frame_id=self.frame_id)))
+        self._stepped(out, stamp)
 
     @staticmethod
     def _stamp_of(ns: int) -> Time:
@@ -357,6 +371,7 @@ class NmpcNode(Node):
         self.last_command = thrust
         self.thrust_pub.publish(RotorThrust(header=Header(stamp=stamp, frame_id='base_link'),
                                             thrust=[float(f) for f in thrust]))
+        self._heard('rotor_thrusts', stamp)
 
     def _odom_age(self) -> float:
         return (self.get_clock().now().nanoseconds - self.odom_received_ns) * 1e-9
@@ -388,6 +403,49 @@ class NmpcNode(Node):
             header=Header(stamp=now.to_msg(), frame_id=self.frame_id),
             status=MpcStatus.STALE_INPUT, message=f'no odometry for {waited:.1f} s: hover command',
             nearest_obstacle_distance=float('inf'), sync_timeouts=self.sync_timeouts))
+
+    # --- diagnostics and markers (interfaces C and D) ----------------------------------------
+    def _setup_health(self, v: NmpcParameters, steady: Clock) -> None:
+        self.health = Health(self.get_fully_qualified_name(), self.get_namespace(),
+                             nmpc_health.inputs(v.odom_timeout, self.lockstep),
+                             nmpc_health.OUTPUTS)
+        self.nmpc_health = nmpc_health.NmpcHealth(v.dt)
+        self.horizon_marker_sent = 0.0
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, diagnostics_msg.TOPIC,
+                                                     diagnostics_msg.QOS)
+        self.horizon_markers_pub = self.create_publisher(MarkerArray, '~/markers/horizon',
+                                                         markers.QOS)
+        self.reference_markers_pub = self.create_publisher(MarkerArray, '~/markers/reference',
+                                                           markers.LATCHED)
+        self.create_timer(PERIOD, self._publish_diagnostics, clock=steady)
+
+    def _heard(self, topic: str, stamp: Optional[Time]) -> None:
+        """An input or output message; stamp None: an event without a readable stamp."""
+        now = self.get_clock().now().nanoseconds
+        self.health.heard(topic, now if stamp is None else stamp_ns(stamp), now)
+
+    def _stepped(self, out: StepOutput, stamp: Time) -> None:
+        self._heard('mpc_status', stamp)
+        result = out.result
+        self.nmpc_health.step(out.status, result.solve_time_ms if result is not None else 0.0,
+                              result is not None)
+        now = time.monotonic()
+        if out.predicted is not None and now - self.horizon_marker_sent >= HORIZON_MARKER_PERIOD:
+            self.horizon_marker_sent = now
+            header = Header(stamp=stamp, frame_id=self.frame_id)
+            self.horizon_markers_pub.publish(markers.marker_array([markers.line_strip(
+                header, 'horizon', out.predicted, 0.05, marker_geometry.HORIZON)]))
+
+    def _publish_reference_markers(self, pts: np.ndarray, header: Header) -> None:
+        self.reference_markers_pub.publish(markers.marker_array([markers.line_strip(
+            header, 'reference', pts, 0.05, marker_geometry.REFERENCE)]))
+
+    def _publish_diagnostics(self) -> None:
+        message = self.last_status.message if self.last_status is not None else ''
+        report = self.health.report(self.get_clock().now().nanoseconds,
+                                    self.nmpc_health.checks(self.sync_timeouts, message),
+                                    self.nmpc_health.values(self.sync_timeouts))
+        self.diagnostics_pub.publish(diagnostics_msg.diagnostic_array([report]))
 
     def destroy_node(self) -> None:
         self.worker.shutdown(wait=False, cancel_futures=True)

@@ -12,24 +12,33 @@ from __future__ import annotations
 from typing import Optional
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
+from visualization_msgs.msg import MarkerArray
 
 from msgs_pkg.msg import PlannerStatus, SimStatus
+from planner_pkg import planner_health
 from planner_pkg.line_of_sight import BACKEND as LOS_BACKEND
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Code, Outcome, Replanner
 from planner_pkg.step_sync import Step, StepSync
+from sim_pkg.ros_io import diagnostics_msg, marker_geometry, markers
+from sim_pkg.ros_io.health import PERIOD, Health
 from sim_pkg.ros_io.node_main import run_node
 from sim_pkg.ros_io.odometry import read_odometry, stamp_ns
 from sim_pkg.ros_io.parameters import NodeParameters
 from sim_pkg.ros_io.path_msg import path_from_points
 from sim_pkg.ros_io.point_cloud import read_cloud
+
+
+INFLATED_MARKER_VOXEL = 0.5     # m: the inflated map in ~/markers/paths, thinned to this voxel
 
 
 class HltPlannerNode(Node):
@@ -65,6 +74,7 @@ class HltPlannerNode(Node):
         self.create_subscription(PoseStamped, 'active_goal', self._on_active_goal, latched)
         if self.lockstep:
             self.create_subscription(SimStatus, 'sim_status', self._on_sim_status, sensor)
+        self._setup_health()
         if p.use_goal_param:
             self.own_goal = True
             self._take_goal(0, np.asarray(p.goal, dtype=float))
@@ -81,6 +91,7 @@ class HltPlannerNode(Node):
 
     # --- inputs ------------------------------------------------------------------------------
     def _on_map_cloud(self, msg: PointCloud2) -> None:
+        self._heard('map_cloud', msg.header.stamp)
         pts = read_cloud(msg, self.frame_id, 'map_cloud', self.get_logger())
         if pts is None:
             self._status(Outcome(Code.INVALID_INPUT, 'map_cloud in another frame or malformed; '
@@ -98,6 +109,7 @@ class HltPlannerNode(Node):
             self._ack(self.sync.done)
 
     def _on_obstacles(self, msg: PointCloud2) -> None:
+        self._heard('obstacles', msg.header.stamp)
         pts = read_cloud(msg, self.frame_id, 'obstacles', self.get_logger())
         if pts is None:
             return
@@ -109,6 +121,7 @@ class HltPlannerNode(Node):
         self._run()
 
     def _on_odom(self, msg: Odometry) -> None:
+        self._heard('odom', msg.header.stamp)
         state = read_odometry(msg, self.frame_id, self.get_logger())
         if state is None:
             return
@@ -170,6 +183,7 @@ class HltPlannerNode(Node):
 
     # --- lockstep ----------------------------------------------------------------------------
     def _on_sim_status(self, msg: SimStatus) -> None:
+        self._heard('sim_status', msg.header.stamp)
         if stamp_ns(msg.header.stamp) == self.sync.done:
             self._ack(self.sync.done)      # a re-announced step: acknowledged again (recorders)
             return
@@ -203,6 +217,7 @@ class HltPlannerNode(Node):
                             algorithm=self.params.values.algorithm, path_count=self.path_count,
                             result=int(code), message='step processed')
         self.status_pub.publish(ack)
+        self._heard('planner_status', ack.header.stamp)
 
     # --- outputs -----------------------------------------------------------------------------
     def _header(self, stamp: Optional[int]) -> Header:
@@ -217,6 +232,7 @@ class HltPlannerNode(Node):
             if outcome.waypoints is not None:
                 self.path_pub.publish(path_from_points(outcome.waypoints, self._header(stamp)))
                 self.path_count += 1
+                self._path_published(outcome, self._header(stamp))
                 timeout = self.params.values.ack_timeout
                 if timeout > 0 and not self.path_pub.wait_for_all_acked(
                         Duration(nanoseconds=int(timeout * 1e9))):
@@ -248,6 +264,51 @@ class HltPlannerNode(Node):
             msg.path_length = float(r.length)
             msg.waypoint_count = len(outcome.waypoints)
         self.status_pub.publish(msg)
+        self.last_message = outcome.message
+        self._heard('planner_status', msg.header.stamp)
+
+    # --- diagnostics and markers (interfaces C and D) ----------------------------------------
+    def _setup_health(self) -> None:
+        inputs = planner_health.LOCKSTEP_INPUTS if self.lockstep else planner_health.INPUTS
+        self.health = Health(self.get_fully_qualified_name(), self.get_namespace(), inputs,
+                             planner_health.OUTPUTS)
+        self.planner_health = planner_health.PlannerHealth()
+        self.last_message = 'no goal yet'
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, diagnostics_msg.TOPIC,
+                                                     diagnostics_msg.QOS)
+        self.path_markers_pub = self.create_publisher(MarkerArray, '~/markers/paths',
+                                                      markers.LATCHED)
+        self.create_timer(PERIOD, self._publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _heard(self, topic: str, stamp) -> None:
+        self.health.heard(topic, stamp_ns(stamp), self.get_clock().now().nanoseconds)
+
+    def _publish_diagnostics(self) -> None:
+        r = self.replanner
+        report = self.health.report(
+            self.get_clock().now().nanoseconds,
+            self.planner_health.checks(self.last_code, self.last_message, r.dropped_points),
+            planner_health.PlannerHealth.values(self.last_code, self.last_message,
+                                                r.occupied_voxels, r.dropped_points,
+                                                self.path_count))
+        self.diagnostics_pub.publish(diagnostics_msg.diagnostic_array([report]))
+
+    def _path_published(self, outcome: Outcome, header: Header) -> None:
+        """~/markers/paths: the planned path (line) and its waypoints (spheres); the inflated
+        map it was checked on (its skin, thinned) when the outcome carries it."""
+        self._heard('planned_path', header.stamp)
+        pts = np.asarray(outcome.waypoints, dtype=float)
+        out = [markers.line_strip(header, 'planned_path', pts, 0.08, marker_geometry.PLANNED),
+               markers.sphere_list(header, 'waypoints', pts, 0.3, marker_geometry.PLANNED)]
+        grid = outcome.grid
+        if grid is not None:
+            cells = marker_geometry.surface_cells(grid.occupied)
+            centres, voxel = marker_geometry.thin(grid.cell_to_world(cells),
+                                                  INFLATED_MARKER_VOXEL)
+            out.append(markers.cube_list(header, 'inflated_map', centres, voxel,
+                                         marker_geometry.INFLATED))
+        self.path_markers_pub.publish(markers.marker_array(out))
 
 
 def main(args: Optional[list] = None) -> None:

@@ -177,6 +177,11 @@ class Replanner:
                 return [blocked, self._plan()]
         return []
 
+    @property
+    def occupied_voxels(self) -> int:
+        """Obstacle voxels in the map so far (map_cloud and sensed clouds), for diagnostics."""
+        return int(self._keys.size)
+
     def inflated(self) -> OccupancyGrid:
         """The inflated grid over the current box (built / grown as needed)."""
         return self._ensure_map().inflated()

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -18,15 +19,19 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
+from visualization_msgs.msg import MarkerArray
 
 from msgs_pkg.msg import RotorThrust, SimStatus
 from sim_pkg.model import frames
+from sim_pkg.ros_io import diagnostics_msg, marker_geometry, markers
+from sim_pkg.ros_io.health import PERIOD, Health, Input
 from sim_pkg.ros_io.node_main import run_node
 from sim_pkg.ros_io.odometry import odometry_msg, stamp_ns
 from sim_pkg.ros_io.parameters import NodeParameters
 from sim_pkg.ros_io.point_cloud import xyz_to_cloud
 from sim_pkg.sim.command_gate import ACCEPTED, FOREIGN, WRONG_FRAME, CommandGate
 from sim_pkg.sim.failsafe import Failsafe
+from sim_pkg.sim.sim_health import SimCounters, SimHealth
 from sim_pkg.sim.sim_params import SimParameters
 from sim_pkg.sim.simulator import QuadrotorSimulator
 from sim_pkg.sim.worlds import load_world
@@ -35,6 +40,8 @@ COMMAND_TOPIC = 'rotor_thrusts'
 GRAPH_PERIOD = 0.5      # wall seconds between checks of who publishes rotor_thrusts
 COMMAND_QUEUE = 100     # depth of the rotor_thrusts subscription
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'     # rmw's node name of an endpoint not yet attributed
+MARKER_PERIOD = 0.5     # wall seconds between two ~/markers/obstacles (the newest cloud)
+MARKER_VOXEL = 0.5      # m: the marker clouds are thinned to one point per voxel
 
 
 def _time_msg(t_ns: int) -> Time:
@@ -106,6 +113,7 @@ class QuadrotorSimNode(Node):
             self.create_timer(p.dt, self._real_time_step, clock=steady)
         self.create_timer(min(0.02, p.lockstep_timeout / 4.0), self._watchdog, clock=steady)
         self.create_timer(GRAPH_PERIOD, self._check_publishers, clock=steady)
+        self._setup_health(p, steady)
 
         self._publish_map_cloud(p.map_cloud_spacing)
         if self.sim.in_collision:
@@ -147,6 +155,7 @@ class QuadrotorSimNode(Node):
 
     # --- commands and stepping -------------------------------------------------------------
     def _on_command(self, msg: RotorThrust) -> None:
+        self.health.heard(COMMAND_TOPIC, stamp_ns(msg.header.stamp), self._now_ns())
         if self.count_publishers(self.command_sub.topic_name) != len(self.command_publishers):
             self._check_publishers()
         step_stamp = stamp_ns(self.stamp) if self.lockstep else None
@@ -295,8 +304,10 @@ class QuadrotorSimNode(Node):
             if not self.obstacles_count or stamp_ns(stamp) != stamp_ns(self.obstacles_stamp):
                 self.obstacles_count += 1          # not again for a re-announced step
             self.obstacles_stamp = stamp
+            self._cloud_published(pts, stamp)
         self.odom_pub.publish(odometry_msg(self.sim.state, stamp, p.frame_id, p.child_frame_id))
         self.status_pub.publish(self._status(stamp))
+        self._heard_outputs(stamp)
 
     def _status(self, stamp: Time) -> SimStatus:
         c, g = self.sim.counters, self.gate.counters
@@ -316,6 +327,61 @@ class QuadrotorSimNode(Node):
         frame_id = self.params.values.frame_id
         self.map_pub.publish(xyz_to_cloud(pts, Header(stamp=self.stamp, frame_id=frame_id)))
         self.get_logger().info(f'map_cloud: {len(pts)} points at {spacing} m spacing')
+        self._publish_map_markers(pts)
+
+    # --- diagnostics and markers (interfaces C and D) ----------------------------------------
+    def _setup_health(self, p: SimParameters, steady: Clock) -> None:
+        stale = p.lockstep_timeout if self.lockstep else p.command_timeout
+        self.health = Health(self.get_fully_qualified_name(), 'sim',
+                             {COMMAND_TOPIC: Input(stale_after=stale)},
+                             ['odom', 'sim_status', 'obstacles'])
+        self.sim_health = SimHealth()
+        self.marker_cloud = None              # the newest obstacles cloud not yet drawn
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, diagnostics_msg.TOPIC,
+                                                     diagnostics_msg.QOS)
+        self.obstacle_markers_pub = self.create_publisher(MarkerArray, '~/markers/obstacles',
+                                                          markers.QOS)
+        self.map_markers_pub = self.create_publisher(MarkerArray, '~/markers/map',
+                                                     markers.LATCHED)
+        self.create_timer(PERIOD, self._publish_diagnostics, clock=steady)
+        self.create_timer(MARKER_PERIOD, self._publish_obstacle_markers, clock=steady)
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _cloud_published(self, pts: np.ndarray, stamp: Time) -> None:
+        self.marker_cloud = pts
+        self.health.heard('obstacles', stamp_ns(stamp), self._now_ns())
+
+    def _heard_outputs(self, stamp: Time) -> None:
+        now, t = self._now_ns(), stamp_ns(stamp)
+        self.health.heard('odom', t, now)
+        self.health.heard('sim_status', t, now)
+
+    def _publish_diagnostics(self) -> None:
+        c, g = self.sim.counters, self.gate.counters
+        counters = SimCounters(
+            clearance=float(self.sim.clearance), in_collision=bool(self.sim.in_collision),
+            collisions=c.collisions, rejected=c.rejected_commands + g.wrong_frame,
+            foreign=g.foreign, ignored=g.ignored, command_lost=self.gate.lost,
+            lockstep_holds=self.sim_holds, steps=c.steps)
+        report = self.health.report(self._now_ns(), self.sim_health.checks(counters),
+                                    SimHealth.values(counters))
+        self.diagnostics_pub.publish(diagnostics_msg.diagnostic_array([report]))
+
+    def _publish_obstacle_markers(self) -> None:
+        if self.marker_cloud is None:
+            return
+        pts, self.marker_cloud = marker_geometry.thin(self.marker_cloud, MARKER_VOXEL)[0], None
+        header = Header(stamp=self.obstacles_stamp, frame_id=self.params.values.frame_id)
+        self.obstacle_markers_pub.publish(markers.marker_array([markers.points(
+            header, 'obstacles', pts, 0.15, marker_geometry.OBSTACLES)]))
+
+    def _publish_map_markers(self, pts: np.ndarray) -> None:
+        centres, voxel = marker_geometry.thin(pts, MARKER_VOXEL)
+        header = Header(stamp=self.stamp, frame_id=self.params.values.frame_id)
+        self.map_markers_pub.publish(markers.marker_array([markers.cube_list(
+            header, 'map', centres, voxel, marker_geometry.MAP)]))
 
 
 def main(args=None) -> None:

@@ -1,0 +1,88 @@
+"""The NMPC's health policy (no rclpy): solve-time percentiles, slack, fallback and failsafe
+steps, and the level of its last status. Thresholds:
+
+- ``solve_time_thresholds(dt)``: p99 of the last 200 solve times above dt / 2: WARN, above
+  dt (the control period: the command would come late in real time): ERROR;
+- last status OK, GOAL_REACHED, NO_REFERENCE: OK; SLACK_ACTIVE, SOLVER_FAILED_FALLBACK,
+  ODOM_JUMP, STALE_INPUT: WARN; FAILSAFE: ERROR;
+- slack / fallback / failsafe steps and lockstep sync timeouts since the previous report: WARN;
+- inputs (``inputs``): odom stale after odom_timeout, obstacles (once heard) after 2 s,
+  sim_status (lockstep) after 1 s, on the node clock; planned_path and planner_status are
+  events (never stale).
+"""
+from __future__ import annotations
+
+from mpc_pkg.nmpc_config import NmpcStatus
+from sim_pkg.ros_io.health import ERROR, OK, WARN, Input, PercentileWindow, Threshold
+
+WINDOW = 200          # solves in the percentile window
+PERCENTILES = (50, 95, 99)
+STATUS_LEVELS = {NmpcStatus.OK: OK, NmpcStatus.GOAL_REACHED: OK, NmpcStatus.NO_REFERENCE: OK,
+                 NmpcStatus.SLACK_ACTIVE: WARN, NmpcStatus.SOLVER_FAILED_FALLBACK: WARN,
+                 NmpcStatus.ODOM_JUMP: WARN, NmpcStatus.STALE_INPUT: WARN,
+                 NmpcStatus.FAILSAFE: ERROR}
+OUTPUTS = ('rotor_thrusts', 'mpc_status')
+COUNTED = {NmpcStatus.SLACK_ACTIVE: 'slack_steps',
+           NmpcStatus.SOLVER_FAILED_FALLBACK: 'fallback_steps',
+           NmpcStatus.FAILSAFE: 'failsafe_steps'}
+
+
+def solve_time_thresholds(dt: float) -> Threshold:
+    return Threshold('solve time p99', warn=500.0 * dt, error=1000.0 * dt, unit='ms')
+
+
+def inputs(odom_timeout: float, lockstep: bool) -> dict[str, Input]:
+    out = {'odom': Input(stale_after=odom_timeout),
+           'obstacles': Input(stale_after=2.0, required=False),
+           'planned_path': Input(required=False), 'planner_status': Input(required=False)}
+    if lockstep:
+        out['sim_status'] = Input(stale_after=1.0)
+    return out
+
+
+class NmpcHealth:
+    """Collects every step's status; `checks` / `values` at report time."""
+
+    def __init__(self, dt: float) -> None:
+        self.solve_ms = PercentileWindow(WINDOW)
+        self.solve_time = solve_time_thresholds(dt)
+        self.counts = {name: 0 for name in COUNTED.values()}
+        self.steps = 0
+        self.last_status = None
+        self._reported = dict(self.counts, sync_timeouts=0)
+
+    def step(self, status: int, solve_time_ms: float, solved: bool) -> None:
+        """One control step: its status code and, when the NMPC ran, its solve time."""
+        self.steps += 1
+        self.last_status = NmpcStatus(status)
+        if solved:
+            self.solve_ms.add(solve_time_ms)
+        if self.last_status in COUNTED:
+            self.counts[COUNTED[self.last_status]] += 1
+
+    def checks(self, sync_timeouts: int, message: str) -> list[tuple[int, str]]:
+        found = []
+        if self.last_status is not None and STATUS_LEVELS[self.last_status] != OK:
+            found.append((STATUS_LEVELS[self.last_status],
+                          f'{self.last_status.name}: {message}' if message
+                          else self.last_status.name))
+        if len(self.solve_ms):
+            found.append(self.solve_time.check(self.solve_ms.percentile(99)))
+        now = dict(self.counts, sync_timeouts=sync_timeouts)
+        for name, count in now.items():
+            if count > self._reported[name]:
+                found.append((WARN, f'{count - self._reported[name]} {name.replace("_", " ")} '
+                                    'since the last report'))
+        self._reported = now
+        return [f for f in found if f[0] != OK]
+
+    def values(self, sync_timeouts: int) -> list[tuple[str, object]]:
+        out: list[tuple[str, object]] = [
+            ('status', self.last_status.name if self.last_status is not None else 'none'),
+            ('steps', self.steps)]
+        for p in PERCENTILES:
+            out.append((f'solve_time_p{p}_ms', self.solve_ms.percentile(p)))
+        out.append(('solve_time_max_ms', self.solve_ms.percentile(100)))
+        out += [(name, count) for name, count in self.counts.items()]
+        out.append(('sync_timeouts', sync_timeouts))
+        return out
