@@ -2,7 +2,9 @@
 steps, and the level of its last status. Thresholds:
 
 - ``solve_time_thresholds(dt)``: p99 of the last 200 solve times above dt / 2: WARN, above
-  dt (the control period: the command would come late in real time): ERROR;
+  dt (the control period: the command would come late in real time): ERROR; the first
+  WARMUP_SOLVES solves of the process are left out (they pay for loading the compiled code
+  and the first linearisations: 14-43 ms against a median of 0.7 ms on the paper's flight);
 - last status OK, GOAL_REACHED, NO_REFERENCE: OK; SLACK_ACTIVE, SOLVER_FAILED_FALLBACK,
   ODOM_JUMP, STALE_INPUT: WARN; FAILSAFE: ERROR;
 - slack / fallback / failsafe steps and lockstep sync timeouts since the previous report: WARN;
@@ -16,6 +18,7 @@ from mpc_pkg.nmpc_config import NmpcStatus
 from sim_pkg.ros_io.health import ERROR, OK, WARN, Input, PercentileWindow, Threshold
 
 WINDOW = 200          # solves in the percentile window
+WARMUP_SOLVES = 10    # first solves of the process, not in the window
 PERCENTILES = (50, 95, 99)
 STATUS_LEVELS = {NmpcStatus.OK: OK, NmpcStatus.GOAL_REACHED: OK, NmpcStatus.NO_REFERENCE: OK,
                  NmpcStatus.SLACK_ACTIVE: WARN, NmpcStatus.SOLVER_FAILED_FALLBACK: WARN,
@@ -48,6 +51,7 @@ class NmpcHealth:
         self.solve_time = solve_time_thresholds(dt)
         self.counts = {name: 0 for name in COUNTED.values()}
         self.steps = 0
+        self.solves = 0
         self.last_status = None
         self._reported = dict(self.counts, sync_timeouts=0)
 
@@ -56,7 +60,9 @@ class NmpcHealth:
         self.steps += 1
         self.last_status = NmpcStatus(status)
         if solved:
-            self.solve_ms.add(solve_time_ms)
+            self.solves += 1
+            if self.solves > WARMUP_SOLVES:
+                self.solve_ms.add(solve_time_ms)
         if self.last_status in COUNTED:
             self.counts[COUNTED[self.last_status]] += 1
 

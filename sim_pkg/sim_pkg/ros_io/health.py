@@ -82,19 +82,20 @@ class PercentileWindow:
 
 @dataclass(frozen=True)
 class Threshold:
-    """WARN when the value is beyond `warn`, ERROR beyond `error` (above, or below with
-    below=True); exactly at a limit is still the better level."""
+    """WARN when the value is beyond `warn`, ERROR beyond `error` (None: no ERROR level);
+    beyond = above, or below with below=True; exactly at a limit is still the better level."""
 
     name: str
     warn: float
-    error: float = math.inf
+    error: Optional[float] = None
     unit: str = ''
     below: bool = False
 
     def level(self, value: float) -> int:
-        if self.below:
-            return ERROR if value < self.error else WARN if value < self.warn else OK
-        return ERROR if value > self.error else WARN if value > self.warn else OK
+        sign = -1.0 if self.below else 1.0
+        if self.error is not None and sign * value > sign * self.error:
+            return ERROR
+        return WARN if sign * value > sign * self.warn else OK
 
     def check(self, value: float) -> tuple[int, str]:
         """(level, text) of `value`; the text says which limit it passed."""
