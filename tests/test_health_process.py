@@ -34,12 +34,13 @@ def values(status):
     return {kv.key: kv.value for kv in status.values}
 
 
-def test_simulator_start_in_collision_is_error_and_its_markers(ros_node, procs):
+def test_simulator_start_in_collision_is_error_and_its_markers(ros_node, procs, tmp_path):
     from ros_processes import spin_until
     from visualization_msgs.msg import Marker
     sim = procs('sim_pkg', 'quadrotor_sim', params={
         'world': 'paper_obstacles', 'clock_mode': 'real_time', 'start_from_world': False,
         'initial_position': [0.0, 0.0, 0.1]})           # 0.1 m above the ground < 0.25 m
+    rec = procs('sim_pkg', 'bag_record', args=[tmp_path / 'bag', 'odom', 'sim_status'])
     latest, _ = watch_diagnostics(ros_node)
     world_map, obstacles = [], []
     latched_markers(ros_node, '/quadrotor_sim/markers/map', world_map)
@@ -66,6 +67,11 @@ def test_simulator_start_in_collision_is_error_and_its_markers(ros_node, procs):
     near = np.array([[p.x, p.y, p.z] for p in o.points])
     assert o.type == Marker.POINTS and len(near) > 0
     assert np.linalg.norm(near - [0.0, 0.0, 0.1], axis=1).max() <= 10.0 + 0.5 * 3 ** 0.5  # r_det
+    # the recorder reports what it records (rates from its counts, wall clock)
+    assert spin_until(ros_node, lambda: '/bag_record' in latest and float(
+        values(latest['/bag_record']).get('/odom.rate_hz', 0)) > 5.0, 20.0), rec.output()
+    r = latest['/bag_record']
+    assert r.level == OK and values(r)['topics'] == '2' and values(r)['write_errors'] == '0'
 
 
 def test_nmpc_odometry_lost_is_stale_warn(ros_node, procs):

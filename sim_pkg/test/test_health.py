@@ -152,3 +152,11 @@ def test_marker_builders():
     assert markers.cube_list(header, 'map', pts, 0.5, marker_geometry.MAP).type == \
         Marker.CUBE_LIST
     assert len(markers.marker_array([m, m]).markers) == 2
+
+
+def test_count_rates_from_running_counts():
+    from sim_pkg.ros_io.health import CountRates
+    rates = CountRates()
+    assert rates.update(0, {'/odom': 5}) == {'/odom': 0.0}
+    assert rates.update(2_000 * MS, {'/odom': 45, '/new': 4}) == {'/odom': 20.0, '/new': 2.0}
+    assert rates.update(2_000 * MS, {'/odom': 46}) == {'/odom': 0.0}     # no time elapsed

@@ -45,7 +45,7 @@ from dataclasses import replace
 from typing import Optional
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -59,6 +59,8 @@ from sim_pkg.bag.ros import (import_message_type, install_stop_handlers, is_hidd
                              qos_from_rclpy, qos_to_rclpy)
 from sim_pkg.bag.steps import STAMPED_FIRST_FIELDS, TopicSteps, report
 from sim_pkg.bag.writer import BagWriter, BagWriterError
+from sim_pkg.ros_io import diagnostics_msg
+from sim_pkg.ros_io.health import OK, PERIOD, WARN, CountRates, Report
 from sim_pkg.ros_io.node_main import CONFIGURATION_ERRORS
 from sim_pkg.ros_io.parameters import NodeParameters
 
@@ -117,6 +119,7 @@ class BagRecorder(Node):
         if p.flush_period > 0.0:
             self.create_timer(p.flush_period, self.writer.flush, clock=steady)
         self.create_timer(STATUS_PERIOD / 2.0, self._publish_status_if_due, clock=steady)
+        self._setup_health(steady)
         what = ', '.join(sorted(self.requested)) if self.requested else 'all topics'
         self.get_logger().info(f"recording {what} to '{self.writer.mcap_path}'")
         try:
@@ -239,6 +242,27 @@ class BagRecorder(Node):
         if self._status_due and now - self._status_sent >= STATUS_PERIOD:
             self._status_due, self._status_sent = False, now
             self.status_pub.publish(self._status('recording'))
+
+    # ------------------------------------------------------------------- /diagnostics (C)
+    def _setup_health(self, steady: Clock) -> None:
+        self._rates = CountRates()
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, diagnostics_msg.TOPIC,
+                                                     diagnostics_msg.QOS)
+        self.create_timer(PERIOD, self._publish_diagnostics, clock=steady)
+
+    def _publish_diagnostics(self) -> None:
+        """Per recorded topic: messages received and their rate (wall clock, from the counts);
+        WARN when a message could not be written."""
+        counts = {name: steps.received for name, steps in sorted(self._steps.items())}
+        rates = self._rates.update(time.monotonic_ns(), counts)
+        values = [('topics', str(len(counts))), ('messages', str(sum(counts.values()))),
+                  ('write_errors', str(self._write_errors)), ('bag', str(self.writer.mcap_path))]
+        for name, n in counts.items():
+            values += [(f'{name}.count', str(n)), (f'{name}.rate_hz', f'{rates[name]:.4g}')]
+        level, message = ((WARN, f'{self._write_errors} messages could not be written')
+                          if self._write_errors else (OK, 'OK'))
+        self.diagnostics_pub.publish(diagnostics_msg.diagnostic_array([Report(
+            self.get_fully_qualified_name(), self.get_namespace(), level, message, values)]))
 
     # --------------------------------------------------------------------------------- closing
     def drain(self, executor) -> None:

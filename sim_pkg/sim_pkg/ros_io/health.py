@@ -8,6 +8,7 @@ policy (its thresholds) lives beside it (``sim/sim_health.py``, ``planner_health
 - `RateMeter`: the rate of a topic from its message stamps [Hz] (in lockstep: per simulated
   second, whatever the wall speed; a repeated stamp -- a re-announced step -- is not a new
   message) and the age of the last message on the receiver's clock [s].
+- `CountRates`: rates from running counts sampled at report time (the recorder).
 - `PercentileWindow`: nearest-rank percentiles of the last `size` values.
 - `Threshold`: a named limit with a WARN and an ERROR level.
 - `Health`: a node's inputs (with the age after which each is stale) and outputs, turned into
@@ -58,6 +59,22 @@ class RateMeter:
         if self.last_received_ns is None:
             return None
         return max(0, now_ns - self.last_received_ns) * 1e-9
+
+
+class CountRates:
+    """Rates from running counts sampled at report time [1/s of the caller's clock]: for a
+    node that counts messages anyway (the recorder) and must not time each one."""
+
+    def __init__(self) -> None:
+        self._last: Optional[tuple[int, dict[str, int]]] = None
+
+    def update(self, now_ns: int, counts: dict[str, int]) -> dict[str, float]:
+        """Per key: (count - count at the previous update) / elapsed; 0 at the first update."""
+        last, self._last = self._last, (now_ns, dict(counts))
+        if last is None or now_ns <= last[0]:
+            return {k: 0.0 for k in counts}
+        seconds = (now_ns - last[0]) * 1e-9
+        return {k: (n - last[1].get(k, 0)) / seconds for k, n in counts.items()}
 
 
 class PercentileWindow:
