@@ -303,9 +303,8 @@ class HltPlannerNode(Node):
                markers.sphere_list(header, 'waypoints', pts, 0.3, marker_geometry.PLANNED)]
         grid = outcome.grid
         if grid is not None:
-            cells = marker_geometry.surface_cells(grid.occupied)
-            centres, voxel = marker_geometry.thin(grid.cell_to_world(cells),
-                                                  INFLATED_MARKER_VOXEL)
+            centres, voxel = marker_geometry.grid_skin(grid.occupied, grid.origin,
+                                                       grid.resolution, INFLATED_MARKER_VOXEL)
             out.append(markers.cube_list(header, 'inflated_map', centres, voxel,
                                          marker_geometry.INFLATED))
         self.path_markers_pub.publish(markers.marker_array(out))

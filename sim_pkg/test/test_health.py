@@ -160,3 +160,15 @@ def test_count_rates_from_running_counts():
     assert rates.update(0, {'/odom': 5}) == {'/odom': 0.0}
     assert rates.update(2_000 * MS, {'/odom': 45, '/new': 4}) == {'/odom': 20.0, '/new': 2.0}
     assert rates.update(2_000 * MS, {'/odom': 46}) == {'/odom': 0.0}     # no time elapsed
+
+
+def test_grid_skin_of_blocks():
+    occ = np.zeros((8, 8, 9), dtype=bool)
+    occ[2:6, 2:6, 0:6] = True                   # 4 x 4 x 6 cells of 0.25 m = 2 x 2 x 3 blocks
+    centres, edge = marker_geometry.grid_skin(occ, np.array([10.0, 0.0, 0.0]), 0.25, 0.5)
+    assert edge == 0.5 and len(centres) == 12   # every block of a 2 x 2 x 3 box is on its skin
+    assert centres.min(axis=0).tolist() == [10.75, 0.75, 0.25]
+    assert centres.max(axis=0).tolist() == [11.25, 1.25, 1.25]
+    occ[1, 1, 8] = True                         # a lone cell: its block (padded grid) counts
+    centres, _ = marker_geometry.grid_skin(occ, np.zeros(3), 0.25, 0.5)
+    assert [0.25, 0.25, 2.25] in centres.tolist() and len(centres) == 13

@@ -5,6 +5,8 @@ thinned to one point per voxel so a marker stays small enough to publish and dra
 """
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 MAX_MARKER_POINTS = 20000     # a thinned cloud never has more points (the voxel grows)
@@ -28,9 +30,17 @@ def thin(points: np.ndarray, voxel: float,
     if voxel <= 0.0:
         raise ValueError(f'voxel must be > 0, got {voxel}')
     while True:
-        cells = np.unique(np.floor(pts / voxel).astype(np.int64), axis=0)
-        if len(cells) <= max_points:
-            return (cells + 0.5) * voxel, voxel
+        cells = np.floor(pts / voxel).astype(np.int64)
+        if len(cells) == 0:
+            return np.zeros((0, 3)), voxel
+        lo = cells.min(axis=0)
+        span = cells.max(axis=0) - lo + 1
+        keys = np.unique(((cells[:, 0] - lo[0]) * span[1] + cells[:, 1] - lo[1]) * span[2]
+                         + cells[:, 2] - lo[2])         # one int64 per voxel, sorted
+        if len(keys) <= max_points:
+            yz, z = np.divmod(keys, span[2])
+            x, y = np.divmod(yz, span[1])
+            return (np.stack([x, y, z], axis=1) + lo + 0.5) * voxel, voxel
         voxel *= 2.0
 
 
@@ -38,10 +48,30 @@ def surface_cells(occupied: np.ndarray) -> np.ndarray:
     """Indices (M, 3) of the occupied cells of a boolean grid with a free (or outside) face
     neighbour: the skin of an inflated map, which is all a viewer can see of it."""
     occ = np.asarray(occupied, dtype=bool)
-    padded = np.pad(occ, 1, constant_values=False)
-    inner = padded[1:-1, 1:-1, 1:-1]
-    enclosed = inner.copy()
-    for axis in range(3):
-        for shift in (-1, 1):
-            enclosed &= np.roll(padded, shift, axis=axis)[1:-1, 1:-1, 1:-1]
+    p = np.pad(occ, 1, constant_values=False)
+    c = slice(1, -1)
+    enclosed = (p[2:, c, c] & p[:-2, c, c] & p[c, 2:, c] & p[c, :-2, c] & p[c, c, 2:]
+                & p[c, c, :-2])
     return np.argwhere(occ & ~enclosed)
+
+
+def grid_skin(occupied: np.ndarray, origin: np.ndarray, resolution: float,
+              voxel: float) -> tuple[np.ndarray, float]:
+    """The skin of a boolean grid (cell edge `resolution`, minimum corner `origin` [m]) at about
+    `voxel` [m]: blocks of round(voxel / resolution) cells are occupied when any cell is, and
+    the centres of the blocks on the skin are returned (thinned further if there are more than
+    MAX_MARKER_POINTS), with the edge used. Cheaper than the skin of the full grid."""
+    f = max(1, int(round(voxel / resolution)))
+    occ = np.asarray(occupied, dtype=bool)
+    pad = [(0, -n % f) for n in occ.shape]
+    occ = np.pad(occ, pad, constant_values=False)
+    coarse = np.zeros([n // f for n in occ.shape], dtype=bool)
+    for i, j, k in itertools.product(range(f), repeat=3):
+        coarse |= occ[i::f, j::f, k::f]
+    edge = resolution * f
+    centres = np.asarray(origin, dtype=float) + (surface_cells(coarse) + 0.5) * edge
+    if len(centres) <= MAX_MARKER_POINTS:
+        return centres, edge
+    origin = np.asarray(origin, dtype=float)
+    thinned, edge = thin(centres - origin, edge * 2.0)
+    return thinned + origin, edge
