@@ -7,6 +7,7 @@ import pytest
 pytestmark = pytest.mark.ros
 
 OK, WARN, ERROR = b'\x00', b'\x01', b'\x02'
+NS = ['-r', '__ns:=/drone1']
 
 
 def watch_diagnostics(ros_node):
@@ -39,17 +40,20 @@ def test_simulator_start_in_collision_is_error_and_its_markers(ros_node, procs, 
     from visualization_msgs.msg import Marker
     sim = procs('sim_pkg', 'quadrotor_sim', params={
         'world': 'paper_obstacles', 'clock_mode': 'real_time', 'start_from_world': False,
-        'initial_position': [0.0, 0.0, 0.1]})           # 0.1 m above the ground < 0.25 m
-    rec = procs('sim_pkg', 'bag_record', args=[tmp_path / 'bag', 'odom', 'sim_status'])
+        'initial_position': [0.0, 0.0, 0.1]},           # 0.1 m above the ground < 0.25 m
+        ros_args=NS)
+    rec = procs('sim_pkg', 'bag_record', args=[tmp_path / 'bag', 'odom', 'sim_status'],
+                ros_args=NS)
     latest, _ = watch_diagnostics(ros_node)
     world_map, obstacles = [], []
-    latched_markers(ros_node, '/quadrotor_sim/markers/map', world_map)
+    latched_markers(ros_node, '/drone1/quadrotor_sim/markers/map', world_map)
     from visualization_msgs.msg import MarkerArray
-    ros_node.create_subscription(MarkerArray, '/quadrotor_sim/markers/obstacles',
+    ros_node.create_subscription(MarkerArray, '/drone1/quadrotor_sim/markers/obstacles',
                                  obstacles.append, 10)
-    assert spin_until(ros_node, lambda: '/quadrotor_sim' in latest and world_map and obstacles,
-                      30.0), sim.output()
-    s = latest['/quadrotor_sim']
+    # namespaced: the status is named after the node, /diagnostics stays absolute
+    assert spin_until(ros_node, lambda: '/drone1/quadrotor_sim' in latest and world_map
+                      and obstacles, 30.0), sim.output()
+    s = latest['/drone1/quadrotor_sim']
     assert s.level == ERROR and s.hardware_id == 'sim', s
     assert 'in collision: clearance 0.100 m' in s.message
     assert 'no rotor_thrusts yet' in s.message              # and the command input is missing
@@ -68,10 +72,12 @@ def test_simulator_start_in_collision_is_error_and_its_markers(ros_node, procs, 
     assert o.type == Marker.POINTS and len(near) > 0
     assert np.linalg.norm(near - [0.0, 0.0, 0.1], axis=1).max() <= 10.0 + 0.5 * 3 ** 0.5  # r_det
     # the recorder reports what it records (rates from its counts, wall clock)
-    assert spin_until(ros_node, lambda: '/bag_record' in latest and float(
-        values(latest['/bag_record']).get('/odom.rate_hz', 0)) > 5.0, 20.0), rec.output()
-    r = latest['/bag_record']
-    assert r.level == OK and values(r)['topics'] == '2' and values(r)['write_errors'] == '0'
+    assert spin_until(ros_node, lambda: '/drone1/bag_record' in latest and float(
+        values(latest['/drone1/bag_record']).get('/drone1/odom.rate_hz', 0)) > 5.0, 20.0), \
+        rec.output()
+    r = latest['/drone1/bag_record']
+    assert r.level == OK and r.hardware_id == '/drone1'
+    assert values(r)['topics'] == '2' and values(r)['write_errors'] == '0'
 
 
 def test_nmpc_odometry_lost_is_stale_warn(ros_node, procs):
