@@ -5,6 +5,11 @@ as `ros2 run` starts them (the executables of the colcon install tree, with the 
 parameter files), sends the goal on goal_pose, prints progress until the goal is reached or the
 time is up, stops everything with SIGINT, prints a summary and draws the figures from the bag.
 Run it through ./demo.sh, which prepares and sources the workspace first.
+
+A fleet (`--drones N`, or `--fleet FILE`: names, starts, goals) runs one simulator for all the
+vehicles and one planner + NMPC per drone under its namespace (`-r __ns:=/droneK`, the planner
+with `-r obstacles:=static_obstacles`), and the summary reports per drone and the smallest
+distance between any two drones.
 """
 from __future__ import annotations
 
@@ -18,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
+import yaml
 from ament_index_python.packages import get_package_share_directory
 from nav_msgs.msg import Odometry, Path as PathMsg
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -103,6 +109,47 @@ class Flight:
         return bool(self.mpc) and self.mpc[max(self.mpc)].status == MpcStatus.GOAL_REACHED
 
 
+# --drones N: the vehicles on a circle about a crossing point, each flying to the opposite
+# point (every path through the centre), or in parallel lanes; (centre [m, map], radius [m])
+CROSSINGS = {'paper_obstacles': ((24.0, 12.0, 4.0), 4.0), 'empty': ((0.0, 0.0, 4.0), 5.0)}
+LANE_SPACING = 3.0          # [m] between lanes (along y), each lane LANE_LENGTH m along x
+LANE_LENGTH = 8.0
+
+
+def fleet_layout(layout: str, n: int, world: str) -> list[dict]:
+    """The vehicles of `--drones n` as a fleet file has them: name, start, goal [m, map]."""
+    if world not in CROSSINGS:
+        raise ValueError(f'--drones has layouts for {", ".join(CROSSINGS)}; use --fleet FILE '
+                         f'for {world}')
+    centre, radius = np.array(CROSSINGS[world][0]), CROSSINGS[world][1]
+    out = []
+    for k in range(n):
+        if layout == 'crossing':
+            a = 2.0 * np.pi * k / n
+            offset = radius * np.array([np.cos(a), np.sin(a), 0.0])
+            start, goal = centre + offset, centre - offset
+        else:
+            lane = centre + [-0.5 * LANE_LENGTH, (k - 0.5 * (n - 1)) * LANE_SPACING, 0.0]
+            start, goal = lane, lane + [LANE_LENGTH, 0.0, 0.0]
+        out.append({'name': f'drone{k + 1}', 'start': np.round(start, 6).tolist(),
+                    'goal': np.round(goal, 6).tolist()})
+    return out
+
+
+def read_fleet(path: Path) -> list[dict]:
+    """A fleet file: `vehicles: [{name: drone1, start: [x, y, z], goal: [x, y, z]}, ...]`
+    (map, ENU, m; optional `yaw` [rad] of the start)."""
+    vehicles = (yaml.safe_load(path.read_text()) or {}).get('vehicles')
+    if not vehicles:
+        raise ValueError(f'{path}: no vehicles')
+    for v in vehicles:
+        if not isinstance(v, dict) or set(v) - {'name', 'start', 'goal', 'yaw'} or not (
+                len(v.get('start', ())) == 3 and len(v.get('goal', ())) == 3 and v.get('name')):
+            raise ValueError(f'{path}: each vehicle needs name, start [x, y, z], goal [x, y, z] '
+                             f'(and optionally yaw); got {v}')
+    return vehicles
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -120,7 +167,17 @@ def main() -> int:
     ap.add_argument('--netns', action='append', default=[], metavar='NODE=NAMESPACE',
                     help='run NODE (quadrotor_sim, hlt_planner, nmpc_controller, bag_record) '
                          'in that network namespace, e.g. another "host" (tools/netns.py)')
+    ap.add_argument('--drones', type=int, metavar='N',
+                    help='a fleet of N drones (drone1..N) in one simulator, see --layout')
+    ap.add_argument('--layout', choices=('crossing', 'lanes'), default='crossing',
+                    help='--drones: on a circle swapping places through its centre, or in '
+                         'parallel lanes')
+    ap.add_argument('--fleet', type=Path, help='fleet file (YAML): vehicles with name, start, '
+                                               'goal')
+    ap.add_argument('--no-bag', action='store_true', help='fleet: no recorder (benchmarks)')
     args = ap.parse_args()
+    if args.drones or args.fleet:
+        return fly_fleet(args)
     hosts = dict(item.split('=', 1) for item in args.netns)
     if args.spiral:
         args.world = 'empty'
@@ -242,6 +299,168 @@ def main() -> int:
                               capture_output=True, text=True)
         print(figs.stdout.strip() or figs.stderr.strip())
     return 0 if ok else 1
+
+
+def fly_fleet(args) -> int:
+    """The fleet flight: one simulator (vehicles = the drones), per drone a planner and an NMPC
+    under /<name>; progress and summary per drone, and the fleet's minimum distance."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if args.clock != 'lockstep' or args.spiral or args.namespace or args.netns:
+        print('error: a fleet flies in lockstep, without --spiral, --namespace, --netns',
+              file=sys.stderr)
+        return 2
+    try:
+        fleet = read_fleet(args.fleet) if args.fleet else fleet_layout(args.layout, args.drones,
+                                                                       args.world)
+    except (OSError, ValueError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    names = [v['name'] for v in fleet]
+    goals = {v['name']: np.array(v['goal'], dtype=float) for v in fleet}
+    starts = [float(x) for v in fleet for x in (*v['start'], v.get('yaw', 0.0))]
+    out = args.out or REPO / 'bags' / 'runs' / f'fleet{len(fleet)}_{datetime.now():%Y%m%d_%H%M%S}'
+    out.parent.mkdir(parents=True, exist_ok=True)
+    logs = out.parent / f'{out.name}_logs'
+    logs.mkdir(parents=True, exist_ok=True)
+
+    rclpy.init()
+    node = rclpy.create_node('demo_monitor')
+    flights = {n: Flight(node, f'/{n}/', dt=DT, sim_time=True) for n in names}
+    recording: list[DiagnosticStatus] = []
+    node.create_subscription(DiagnosticStatus, '/bag_record/recording', recording.append,
+                             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    procs: list[tuple[str, RosProcess]] = []
+
+    def start(label, package, name, **kw):
+        p = RosProcess(package, name, logs, **kw)
+        procs.append((label, p))
+        return p
+
+    def wait(what, condition, proc, timeout):
+        if not spin_until(node, lambda: condition() or proc.proc.poll() is not None, timeout) \
+                or not condition():
+            raise RuntimeError(f'{what}:\n' + proc.output())
+
+    table1 = _config('sim_pkg', 'quadrotor_model')
+    try:
+        if not args.no_bag:
+            recorder = start('bag_record', 'sim_pkg', 'bag_record', args=[out],
+                             params={'use_sim_time': True, 'compression': 'zstd'})
+            wait('the recorder did not start', lambda: recording, recorder, 20.0)
+        sim = start('quadrotor_sim', 'sim_pkg', 'quadrotor_sim',
+                    params_file=[_config('sim_pkg', 'quadrotor_sim'), table1],
+                    params={'world': args.world, 'clock_mode': 'lockstep', 'paused': True,
+                            'command_source': 'nmpc_controller', 'vehicles': names,
+                            'vehicle_starts': starts})
+        wait('the simulator did not start', lambda: all(f.odom for f in flights.values()), sim,
+             30.0)
+        # the planner maps the static world only (its map keeps every voxel it senses: moving
+        # drones would leave walls); the NMPC's obstacles hold the other drones
+        planners = {n: start(f'{n}/hlt_planner', 'planner_pkg', 'hlt_planner',
+                             params_file=_config('planner_pkg', 'hlt_planner'),
+                             params={'use_sim_time': True, 'use_goal_param': True,
+                                     'goal': goals[n].tolist()},
+                             ros_args=['-r', f'__ns:=/{n}', '-r', 'obstacles:=static_obstacles'])
+                    for n in names}
+        for n in names:
+            wait(f'the planner of {n} did not plan', lambda: flights[n].results(), planners[n],
+                 60.0)
+            result = flights[n].results()[-1]
+            spin_until(node, lambda: flights[n].paths, 5.0)
+            print(f'{n}: goal {goals[n].tolist()}: planner {result.algorithm}: '
+                  f'{PLANNER_CODES.get(result.result, result.result)}, '
+                  f'{len(flights[n].paths[-1].poses) if flights[n].paths else 0} waypoints')
+            if result.result not in (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED):
+                raise RuntimeError(f'no path to fly for {n}:\n' + planners[n].output())
+        for k, n in enumerate(names):       # the first one builds the compiled NMPC if need be
+            nmpc = start(f'{n}/nmpc_controller', 'mpc_pkg', 'nmpc_controller',
+                         params_file=[_config('mpc_pkg', 'nmpc_controller'), table1],
+                         params={'use_sim_time': True, 'compiled': not args.uncompiled,
+                                 'mode': 'path'}, ros_args=['-r', f'__ns:=/{n}'])
+            if k == 0:
+                wait('the NMPC did not start', lambda: flights[n].mpc, nmpc, 600.0)
+        for n, (_label, p) in zip(names, procs[-len(names):]):
+            wait(f'the NMPC of {n} did not start', lambda: flights[n].mpc, p, 120.0)
+        if not args.no_bag:
+            needed = ['/clock'] + [f'/{n}/{t}' for n in names for t in STEP_TOPICS]
+            wait('the recorder did not subscribe to every topic of the fleet',
+                 lambda: recorder_ready(recording[-1] if recording else None, needed, []),
+                 recorder, 60.0)
+        print(f'fleet of {len(names)}: ' + ', '.join(
+            f'{n} {np.round(v["start"], 2).tolist()} -> {goals[n].tolist()}'
+            for n, v in zip(names, fleet)), flush=True)
+        wall0 = time.monotonic()
+        refused = [r.reason for r in set_parameters(node, '/quadrotor_sim', {'paused': False})
+                   if not r.successful]
+        if refused:
+            raise RuntimeError(f'the simulator refused to start: {refused}')
+        steps_max = int(round(args.duration / DT))
+        next_print = 0.0
+        deadline = time.monotonic() + 60.0 + 10.0 * len(names) * args.duration
+        while (not all(f.goal_reached() for f in flights.values())
+               and min(f.last_step for f in flights.values()) < steps_max
+               and time.monotonic() < deadline):
+            rclpy.spin_once(node, timeout_sec=0.05)
+            k = min(f.last_step for f in flights.values())
+            if k * DT >= next_print and all(f.sim for f in flights.values()):
+                parts = []
+                for n, f in flights.items():
+                    p = f.odom[k].pose.pose.position if k in f.odom else None
+                    if p is not None:
+                        d = np.linalg.norm(np.array([p.x, p.y, p.z]) - goals[n])
+                        parts.append(f'{n} to goal {d:5.2f} m')
+                s = flights[names[0]].sim.get(k)
+                fleet_d = f'  min distance {s.fleet_min_distance:5.2f} m' if s else ''
+                print(f'  t={k * DT:5.1f} s  ' + ', '.join(parts) + fleet_d, flush=True)
+                next_print = k * DT + 2.0
+    except (RuntimeError, TimeoutError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        for _label, p in procs:
+            p.stop()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        return 1
+    wall = time.monotonic() - wall0
+    stop_order = [x for x in procs if x[0] == 'quadrotor_sim'] + [
+        x for x in procs[::-1] if x[0] not in ('quadrotor_sim', 'bag_record')] + [
+        x for x in procs if x[0] == 'bag_record']
+    codes = {label: p.stop()[0] for label, p in stop_order}
+    node.destroy_node()
+    rclpy.try_shutdown()
+    ok = summarise_fleet(flights, goals, None if args.no_bag else out, wall, codes)
+    if not args.no_figures and not args.no_bag:
+        for n in names:
+            figs = subprocess.run([str(executable('sim_pkg', 'plot_run')), str(out), '--ns',
+                                   f'/{n}', '--out', str(out.parent / f'{out.name}_{n}_figures')],
+                                  capture_output=True, text=True)
+            print(figs.stdout.strip() or figs.stderr.strip())
+    return 0 if ok else 1
+
+
+def summarise_fleet(flights: dict, goals: dict, bag, wall: float, codes: dict) -> bool:
+    """Per drone the summary of `summarise`, then the fleet: smallest distance between any two
+    drones (centres, and bodies: minus 2 arm lengths), vehicle collisions, wall / sim."""
+    ok = True
+    for n, f in flights.items():
+        print(f'\n{n}', end='')
+        mine = {k: c for k, c in codes.items() if k.startswith(f'{n}/')}
+        ok &= summarise(f, goals[n], bag, wall, mine)
+    steps = sorted(set.intersection(*(set(f.sim) for f in flights.values())))
+    first = next(iter(flights.values()))
+    distance = min(first.sim[k].fleet_min_distance for k in steps)
+    collisions = sum(f.sim[max(f.sim)].vehicle_collision_count for f in flights.values())
+    t_end = max(max(f.odom) for f in flights.values()) * DT
+    print('\nfleet')
+    print(f'  drones                {len(flights)}; goals reached '
+          f'{sum(f.goal_reached() for f in flights.values())} of {len(flights)}')
+    print(f'  min distance          {distance:.3f} m between centres, '
+          f'{distance - 2.0 * MODEL.arm_length:.3f} m between bodies (arm length '
+          f'{MODEL.arm_length} m); vehicle collisions {collisions}')
+    print(f'  wall / sim            {wall:.1f} s wall for {t_end:.2f} s simulated '
+          f'(wall / sim = {wall / max(t_end, 1e-9):.2f})')
+    print(f'  exit codes            {codes}')
+    return ok and collisions == 0 and all(c == 0 for c in codes.values())
 
 
 def summarise(flight: Flight, goal, bag: Path, wall: float, codes: dict) -> bool:

@@ -27,3 +27,13 @@ float64[4] applied_thrust        # rotor thrusts F1..F4 applied during the step 
 builtin_interfaces/Time obstacles_stamp  # newest obstacles cloud published so far
 uint32 obstacles_count           # obstacles clouds published so far; 0: none yet (then
                                  # obstacles_stamp names no cloud; a cloud of step 0 is stamped 0)
+# Fleets (parameter vehicles): one SimStatus per vehicle, on <name>/sim_status.
+string vehicle                   # the vehicle this status describes; '' = the single default vehicle
+float64 vehicle_distance         # centre distance to the nearest other vehicle [m]; +inf alone
+string nearest_vehicle           # its name; '' alone
+bool vehicle_collision           # vehicle_distance < 2 vehicle_radius (the two bodies touch)
+uint32 vehicle_collision_count   # steps so far with vehicle_collision true [-]
+float64 fleet_min_distance       # smallest centre distance between any two vehicles at this step [m];
+                                 # +inf alone
+string[] waiting_for             # lockstep, fleet: vehicles whose command of this step is late (the
+                                 # step is re-announced until it comes or lockstep_give_up passes)

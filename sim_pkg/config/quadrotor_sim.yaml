@@ -24,6 +24,9 @@
     start_from_world: true            # use the world's start position when it defines one
     initial_position: [0.0, 0.0, 1.0] # [m] map/ENU
     initial_yaw: 0.0                  # [rad] about map z, 0 = east
+    vehicles: []                      # fleet: names, topics under <name>/; [] = one vehicle
+    vehicle_starts: []                # fleet: x, y, z [m], yaw [rad] per vehicle
+    vehicle_margin: 0.5               # [m] other vehicles sensed as spheres of arm_length + this
     r_det: 10.0                       # [m] live; obstacle sensor radius
     obstacles_rate: 5.0               # [Hz] live; simulated time, 0 = off
     obstacles_spacing: 0.25           # [m] live

@@ -3,7 +3,9 @@ obstacle sensor cloud, the whole map once, and a status with true clearance and 
 
 Thin by design: the physics is ``simulator.QuadrotorSimulator``, the command policy
 ``command_gate``, the offboard-loss failsafe ``failsafe``, the geometry ``worlds``, the
-parameters ``sim_params``. Topics are relative, so ``-r __ns:=/drone1`` namespaces everything.
+parameters ``sim_params``, the fleet ``fleet``. Topics are relative, so ``-r __ns:=/drone1``
+namespaces everything; with ``vehicles`` each vehicle has its topics under ``<name>/`` and they
+share ``/clock`` (in lockstep the fleet steps once every vehicle has answered the step).
 """
 from __future__ import annotations
 
@@ -27,6 +29,8 @@ from sim_pkg.ros_io.parameters import NodeParameters
 from sim_pkg.ros_io.point_cloud import xyz_to_cloud
 from sim_pkg.sim.command_gate import ACCEPTED, FOREIGN, WRONG_FRAME, CommandGate
 from sim_pkg.sim.failsafe import Failsafe
+from sim_pkg.sim.fleet import (StepRound, fleet_starts, nearest_vehicles, neighbour_points,
+                               topic_prefix)
 from sim_pkg.sim.sim_params import SimParameters
 from sim_pkg.sim.simulator import QuadrotorSimulator
 from sim_pkg.sim.worlds import load_world
@@ -56,6 +60,54 @@ def _node_label(name: str, namespace: str) -> str:
     return f"{namespace.rstrip('/')}/{name}"
 
 
+class Vehicle:
+    """One simulated vehicle: its simulator, command gate, failsafe, counters and topics (under
+    ``<name>/``, or today's names for the default vehicle '')."""
+
+    def __init__(self, node: 'QuadrotorSimNode', index: int, name: str,
+                 sim: QuadrotorSimulator) -> None:
+        p = node.params.values
+        self.index, self.name, self.sim = index, name, sim
+        self.gate = CommandGate(p.command_timeout)
+        self.failsafe = Failsafe(sim.params)
+        self.pending = None              # lockstep: the command answering this step
+        self.received_command = False
+        self.timeouts = 0                # lockstep steps whose command came later than timeout
+        self.holds = 0                   # lockstep steps advanced with the held command
+        self.late = False                # the command of the current step is late
+        self.obstacles_stamp = Time()
+        self.obstacles_count = 0
+        self.command_publishers: list[str] = []
+        self.foreign_publishers: list[str] = []
+        self.vehicle_distance = float('inf')     # centre distance to the nearest other [m]
+        self.nearest_vehicle = ''
+        self.vehicle_collision = False
+        self.vehicle_collisions = 0
+        prefix = topic_prefix(name)
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        cloud = QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE)
+        self.odom_pub = node.create_publisher(Odometry, prefix + 'odom', reliable)
+        self.status_pub = node.create_publisher(SimStatus, prefix + 'sim_status', reliable)
+        self.cloud_pub = node.create_publisher(PointCloud2, prefix + 'obstacles', cloud)
+        # fleet: the cloud without the other vehicles, for the planner (its map keeps every
+        # sensed voxel, so moving vehicles would leave trails in it)
+        self.static_cloud_pub = (node.create_publisher(PointCloud2, prefix + 'static_obstacles',
+                                                       cloud) if name else None)
+        self.map_pub = node.create_publisher(PointCloud2, prefix + 'map_cloud', latched)
+        # Best effort receives from both reliable and best-effort publishers; the deep queue
+        # keeps the controller's command from being pushed out by a flood of other commands.
+        self.command_sub = node.create_subscription(
+            RotorThrust, prefix + COMMAND_TOPIC, lambda msg: node._on_command(self, msg),
+            QoSProfile(depth=COMMAND_QUEUE, reliability=ReliabilityPolicy.BEST_EFFORT))
+
+    @property
+    def label(self) -> str:
+        """The vehicle in log lines: '' for the default one, else 'drone1: '."""
+        return f'{self.name}: ' if self.name else ''
+
+
 class QuadrotorSimNode(Node):
     """Parameters: ``sim_params.SimParameters`` (table in sim_pkg/README.md)."""
 
@@ -66,39 +118,18 @@ class QuadrotorSimNode(Node):
         self.lockstep = p.clock_mode == 'lockstep'
         self.world = load_world(p.world, resolution=p.world_resolution,
                                 seed=p.seed if p.seed >= 0 else None)
-        self.sim = QuadrotorSimulator(p.quadrotor(), self.world, self._initial_state(p), dt=p.dt,
-                                      substeps=p.substeps, vehicle_radius=p.vehicle_radius,
-                                      ground_is_obstacle=p.ground_is_obstacle)
         self.dt_ns = int(round(p.dt * 1e9))
-        self.gate = CommandGate(p.command_timeout)
-        self.failsafe = Failsafe(self.sim.params)
-        self.pending = None              # lockstep, paused: the command answering this step
-        self.received_command = False
-        self.sim_timeouts = 0            # lockstep steps whose command came later than timeout
-        self.sim_holds = 0               # lockstep steps advanced with the held command
+        self.vehicles = [Vehicle(self, k, name, QuadrotorSimulator(
+            p.quadrotor(), self.world, self._initial_state(p, position, yaw), dt=p.dt,
+            substeps=p.substeps, vehicle_radius=p.vehicle_radius,
+            ground_is_obstacle=p.ground_is_obstacle))
+            for k, (name, position, yaw) in enumerate(self._starts(p))]
+        self.round = StepRound([v.name for v in self.vehicles])
         self.step_began = time.monotonic()   # wall time the current step was first published
-        self.step_late = False
         self.stamp = self._stamp()
-        self.obstacles_stamp = Time()
-        self.obstacles_count = 0
-        self.command_publishers: list[str] = []
-        self.foreign_publishers: list[str] = []
-
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.odom_pub = self.create_publisher(Odometry, 'odom', reliable)
-        self.status_pub = self.create_publisher(SimStatus, 'sim_status', reliable)
-        self.cloud_pub = self.create_publisher(PointCloud2, 'obstacles', QoSProfile(
-            depth=2, reliability=ReliabilityPolicy.RELIABLE))
-        self.map_pub = self.create_publisher(PointCloud2, 'map_cloud', latched)
         self.clock_pub = (self.create_publisher(ClockMsg, '/clock', reliable)
                           if self.lockstep else None)
-        # Best effort receives from both reliable and best-effort publishers; the deep queue
-        # keeps the controller's command from being pushed out by a flood of other commands.
-        self.command_sub = self.create_subscription(
-            RotorThrust, COMMAND_TOPIC, self._on_command,
-            QoSProfile(depth=COMMAND_QUEUE, reliability=ReliabilityPolicy.BEST_EFFORT))
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.waiting_since = time.monotonic()
@@ -108,76 +139,92 @@ class QuadrotorSimNode(Node):
         self.create_timer(GRAPH_PERIOD, self._check_publishers, clock=steady)
 
         self._publish_map_cloud(p.map_cloud_spacing)
-        if self.sim.in_collision:
-            self.get_logger().error(
-                f'start (ENU) {np.round(self.sim.position_enu, 3).tolist()} is in collision: '
-                f'clearance {self.sim.clearance:.3f} m < vehicle_radius {p.vehicle_radius} m '
-                f"({'ground or ' if p.ground_is_obstacle else ''}obstacle)")
+        self._update_fleet()
+        for v in self.vehicles:
+            if v.sim.in_collision:
+                self.get_logger().error(
+                    f'{v.label}start (ENU) {np.round(v.sim.position_enu, 3).tolist()} is in '
+                    f'collision: clearance {v.sim.clearance:.3f} m < vehicle_radius '
+                    f"{p.vehicle_radius} m ({'ground or ' if p.ground_is_obstacle else ''}"
+                    'obstacle)')
+            if v.vehicle_collision:
+                self.get_logger().error(
+                    f'{v.label}start is {v.vehicle_distance:.3f} m from {v.nearest_vehicle}: '
+                    f'closer than 2 vehicle_radius = {2.0 * p.vehicle_radius} m')
         self._publish_state()
+        starts = '; '.join(f'{v.label}{np.round(v.sim.position_enu, 3).tolist()}'
+                           for v in self.vehicles)
         self.get_logger().info(
             f"world '{self.world.name}' ({len(self.world.obstacles)} obstacles), clock_mode "
             f'{p.clock_mode}, dt {p.dt} s x {p.substeps} RK4 substeps, F_max '
-            f'{self.sim.thrust_max:.4f} N, start (ENU) '
-            f'{np.round(self.sim.position_enu, 3).tolist()}'
+            f'{self.vehicles[0].sim.thrust_max:.4f} N, start (ENU) {starts}'
             + (', paused' if p.paused else ''))
 
-    def _initial_state(self, p: SimParameters) -> np.ndarray:
+    def _starts(self, p: SimParameters) -> list[tuple[str, np.ndarray, float]]:
+        """(name, start [m, map], yaw [rad]) of each vehicle (``fleet.fleet_starts``)."""
         position = np.asarray(p.initial_position, dtype=float)
         if p.start_from_world and self.world.start is not None:
             position = np.asarray(self.world.start, dtype=float)
-        return frames.ros_to_model_state(position, frames.enu_yaw_to_quaternion(p.initial_yaw),
+        return fleet_starts(p.vehicles, p.vehicle_starts, position, p.initial_yaw)
+
+    @staticmethod
+    def _initial_state(p: SimParameters, position: np.ndarray, yaw: float) -> np.ndarray:
+        return frames.ros_to_model_state(position, frames.enu_yaw_to_quaternion(yaw),
                                          np.zeros(3), np.zeros(3))
 
     def _on_params(self, old: SimParameters, new: SimParameters, names: set) -> None:
         """Live changes; the others are read-only (refused by NodeParameters)."""
-        if 'vehicle_radius' in names:
-            self.sim.vehicle_radius = new.vehicle_radius
-        if 'command_timeout' in names:
-            self.gate.timeout = new.command_timeout
+        for v in self.vehicles:
+            if 'vehicle_radius' in names:
+                v.sim.vehicle_radius = new.vehicle_radius
+            if 'command_timeout' in names:
+                v.gate.timeout = new.command_timeout
         if 'command_source' in names:
             self._check_publishers()
         if 'paused' in names and old.paused != new.paused:
             self.get_logger().info('paused' if new.paused else 'running')
             self.waiting_since = time.monotonic()
             if not new.paused:
-                self.gate.restart(time.monotonic())
-                if self.lockstep and self.pending is not None:
-                    self.sim.command, self.pending = self.pending, None
+                for v in self.vehicles:
+                    v.gate.restart(time.monotonic())
+                if self.lockstep and self.round.complete:
                     self._advance()
 
     # --- commands and stepping -------------------------------------------------------------
-    def _on_command(self, msg: RotorThrust) -> None:
-        if self.count_publishers(self.command_sub.topic_name) != len(self.command_publishers):
-            self._check_publishers()
+    def _on_command(self, v: Vehicle, msg: RotorThrust) -> None:
+        if self.count_publishers(v.command_sub.topic_name) != len(v.command_publishers):
+            self._check_vehicle_publishers(v)
         step_stamp = stamp_ns(self.stamp) if self.lockstep else None
-        verdict = self.gate.check(msg.header.frame_id, bool(self.foreign_publishers),
-                                  stamp_ns(msg.header.stamp), step_stamp)
+        verdict = v.gate.check(msg.header.frame_id, bool(v.foreign_publishers),
+                               stamp_ns(msg.header.stamp), step_stamp)
         if verdict != ACCEPTED:
-            self._log_refused(verdict, msg)
+            self._log_refused(v, verdict, msg)
             return
-        thrust = self.sim.validate(msg.thrust)
+        thrust = v.sim.validate(msg.thrust)
         if thrust is None:
             self.get_logger().warn(
-                f'rejected non-finite rotor_thrusts {list(msg.thrust)}; holding '
-                f'{np.round(self.sim.command, 4).tolist()} '
-                f'({self.sim.counters.rejected_commands} rejected so far)',
+                f'{v.label}rejected non-finite rotor_thrusts {list(msg.thrust)}; holding '
+                f'{np.round(v.sim.command, 4).tolist()} '
+                f'({v.sim.counters.rejected_commands} rejected so far)',
                 throttle_duration_sec=2.0)
             return
-        self.received_command = True
-        if self.gate.heard(time.monotonic()):
-            self.get_logger().info(f'rotor_thrusts back at t = {self.sim.time:.2f} s; failsafe '
-                                   'off')
-        if self.lockstep and self.params.values.paused:
-            self.pending = thrust          # applied at the first step after unpausing
+        v.received_command = True
+        if v.gate.heard(time.monotonic()):
+            self.get_logger().info(f'{v.label}rotor_thrusts back at t = {v.sim.time:.2f} s; '
+                                   'failsafe off')
+        if not self.lockstep:
+            v.sim.command = thrust
             return
-        self.sim.command = thrust
-        if self.lockstep:
+        # the latest valid command answering this step drives it, once every vehicle has one
+        # (while paused: at the first step after unpausing)
+        v.pending = thrust
+        if self.round.answer(v.index) and not self.params.values.paused:
             self._advance()
 
-    def _log_refused(self, verdict: str, msg: RotorThrust) -> None:
-        c = self.gate.counters
+    def _log_refused(self, v: Vehicle, verdict: str, msg: RotorThrust) -> None:
+        c = v.gate.counters
         if verdict == FOREIGN:
-            text = (f'refused rotor_thrusts: {", ".join(self.foreign_publishers)} publish(es) '
+            text = (f'refused rotor_thrusts: {", ".join(v.foreign_publishers)} publish(es) '
                     f"besides command_source '{self.params.values.command_source}' "
                     f'({c.foreign} refused so far)')
         elif verdict == WRONG_FRAME:
@@ -186,92 +233,131 @@ class QuadrotorSimNode(Node):
         else:
             text = (f'ignored rotor_thrusts stamped {stamp_ns(msg.header.stamp)} ns: the current '
                     f'step is stamped {stamp_ns(self.stamp)} ns ({c.ignored} ignored so far)')
-        self.get_logger().warn(text, throttle_duration_sec=2.0)
+        self.get_logger().warn(v.label + text, throttle_duration_sec=2.0)
 
     def _check_publishers(self) -> None:
-        """Who publishes rotor_thrusts: warn about a second publisher and, with a
+        for v in self.vehicles:
+            self._check_vehicle_publishers(v)
+
+    def _check_vehicle_publishers(self, v: Vehicle) -> None:
+        """Who publishes the vehicle's rotor_thrusts: warn about a second publisher and, with a
         command_source, name the foreign ones."""
-        infos = self.get_publishers_info_by_topic(self.command_sub.topic_name)
+        infos = self.get_publishers_info_by_topic(v.command_sub.topic_name)
         names = sorted(_node_label(i.node_name, i.node_namespace) for i in infos)
         source = self.params.values.command_source
         foreign = sorted(_node_label(i.node_name, i.node_namespace) for i in infos
                          if source and not _node_matches(source, i.node_name, i.node_namespace))
-        if len(names) > 1 and names != self.command_publishers:
-            self.get_logger().warn(f'{len(names)} publishers on rotor_thrusts: '
+        if len(names) > 1 and names != v.command_publishers:
+            self.get_logger().warn(f'{v.label}{len(names)} publishers on rotor_thrusts: '
                                    f"{', '.join(names)}; any of them can command the rotors "
                                    "unless command_source names one")
-        if foreign and foreign != self.foreign_publishers:
-            self.get_logger().error(f"rotor_thrusts from {', '.join(foreign)}, not from "
+        if foreign and foreign != v.foreign_publishers:
+            self.get_logger().error(f"{v.label}rotor_thrusts from {', '.join(foreign)}, not from "
                                     f"command_source '{source}': all commands refused while "
                                     'they publish')
-        self.command_publishers, self.foreign_publishers = names, foreign
+        v.command_publishers, v.foreign_publishers = names, foreign
 
     def _watchdog(self) -> None:
         p = self.params.values
         waited = time.monotonic() - self.waiting_since
         if waited < p.lockstep_timeout:
             return
-        if p.paused or (self.lockstep and not self.received_command
-                        and p.lockstep_wait_first_command):
+        if p.paused or (self.lockstep and p.lockstep_wait_first_command
+                        and not all(v.received_command for v in self.vehicles)):
             if not p.paused:
-                self.get_logger().info('lockstep: waiting for the first rotor_thrusts command',
-                                       throttle_duration_sec=5.0)
+                silent = [v.name for v in self.vehicles if not v.received_command]
+                self.get_logger().info(
+                    'lockstep: waiting for the first rotor_thrusts command'
+                    + (f" of {', '.join(silent)}" if self.vehicles[0].name else ''),
+                    throttle_duration_sec=5.0)
             self._publish_state()   # same stamp, for subscribers that joined late
             return
         if not self.lockstep:
             return
-        # the command of this step is late: say so (once per step, counted) and re-announce
-        # the step; step on with the held command only after lockstep_give_up
+        # the command of this step is late: say so (once per step, counted per vehicle) and
+        # re-announce the step; step on with the held commands only after lockstep_give_up
         late = time.monotonic() - self.step_began
-        if not self.step_late:
-            self.step_late = True
-            self.sim_timeouts += 1
+        missing = [self.vehicles[i] for i in self.round.missing()]
+        for v in missing:
+            if not v.late:
+                v.late = True
+                v.timeouts += 1
+        who = ''.join(f' of {v.name}' for v in missing[:1] if v.name) + ''.join(
+            f', {v.name}' for v in missing[1:])
         if p.lockstep_give_up > 0.0 and late >= p.lockstep_give_up:
-            self.sim_holds += 1
+            for v in missing:
+                v.holds += 1
             self.get_logger().warn(
-                f'lockstep: no rotor_thrusts for {late:.2f} s at t = {self.sim.time:.2f} s; '
-                f'holding the last command ({self.sim_holds} steps held so far)',
-                throttle_duration_sec=2.0)
+                f'lockstep: no rotor_thrusts{who} for {late:.2f} s at t = '
+                f'{self._time():.2f} s; holding the last command ({missing[0].holds} steps held '
+                'so far)', throttle_duration_sec=2.0)
             self._advance()
             return
         self.get_logger().warn(
-            f'lockstep: waiting {late:.2f} s for the rotor_thrusts of t = {self.sim.time:.2f} s '
-            f'({self.sim_timeouts} late steps so far); re-announcing the step',
-            throttle_duration_sec=2.0)
+            f'lockstep: waiting {late:.2f} s for the rotor_thrusts{who} of t = '
+            f'{self._time():.2f} s ({missing[0].timeouts} late steps so far); re-announcing '
+            'the step', throttle_duration_sec=2.0)
         self._publish_state()
 
     def _real_time_step(self) -> None:
         if self.params.values.paused:
             return
-        was_lost = self.gate.lost
-        if self.gate.update(time.monotonic()):
-            if not was_lost:
-                self.failsafe.engage(self.sim.state)
-                self.get_logger().warn(
-                    f'rotor_thrusts lost for more than {self.gate.timeout} s at t = '
-                    f'{self.sim.time:.2f} s: failsafe (level, brake, hold altitude '
-                    f'{self.sim.position_enu[2]:.2f} m)')
-            self.sim.command = self.failsafe.thrust(self.sim.state)
+        for v in self.vehicles:
+            was_lost = v.gate.lost
+            if v.gate.update(time.monotonic()):
+                if not was_lost:
+                    v.failsafe.engage(v.sim.state)
+                    self.get_logger().warn(
+                        f'{v.label}rotor_thrusts lost for more than {v.gate.timeout} s at t = '
+                        f'{v.sim.time:.2f} s: failsafe (level, brake, hold altitude '
+                        f'{v.sim.position_enu[2]:.2f} m)')
+                v.sim.command = v.failsafe.thrust(v.sim.state)
         self._advance()
 
     def _advance(self) -> None:
+        """Step every vehicle from t_k to t_k+1: in lockstep each with the command answering
+        step k (or, after lockstep_give_up, its held one)."""
         duration = self.params.values.duration
-        if duration > 0.0 and self.sim.time >= duration - 1e-9:
+        if duration > 0.0 and self._time() >= duration - 1e-9:
             self.get_logger().info(f'duration {duration} s reached; shutting down')
             raise SystemExit(0)
-        faults = self.sim.counters.integration_faults
-        self.sim.step()
-        if self.sim.counters.integration_faults > faults:
-            self.get_logger().error('integration produced a non-finite state (attitude at the '
-                                    'Euler singularity?); state held', throttle_duration_sec=2.0)
+        for v in self.vehicles:
+            if v.pending is not None:
+                v.sim.command, v.pending = v.pending, None
+            faults = v.sim.counters.integration_faults
+            v.sim.step()
+            if v.sim.counters.integration_faults > faults:
+                self.get_logger().error(f'{v.label}integration produced a non-finite state '
+                                        '(attitude at the Euler singularity?); state held',
+                                        throttle_duration_sec=2.0)
+            v.late = False
+        self._update_fleet()
+        self.round.next_step()
         self.stamp = self._stamp()
-        self.step_began, self.step_late = time.monotonic(), False
+        self.step_began = time.monotonic()
         self._publish_state()
 
+    def _update_fleet(self) -> None:
+        """Distances between the vehicles' centres; a collision below 2 vehicle_radius (two
+        bodies of vehicle_radius touching), counted per vehicle like obstacle collisions."""
+        if len(self.vehicles) < 2:
+            return
+        distance, nearest = nearest_vehicles([v.sim.position_enu for v in self.vehicles])
+        limit = 2.0 * self.params.values.vehicle_radius
+        for v, d, j in zip(self.vehicles, distance, nearest):
+            v.vehicle_distance, v.nearest_vehicle = float(d), self.vehicles[j].name
+            v.vehicle_collision = bool(d < limit)
+            if v.vehicle_collision and v.sim.counters.steps > 0:
+                v.vehicle_collisions += 1
+
     # --- publishing --------------------------------------------------------------------------
+    def _time(self) -> float:
+        """Simulated time [s] (every vehicle steps together)."""
+        return self.vehicles[0].sim.time
+
     def _stamp(self) -> Time:
         if self.lockstep:
-            return _time_msg(self.sim.counters.steps * self.dt_ns)
+            return _time_msg(self.vehicles[0].sim.counters.steps * self.dt_ns)
         return self.get_clock().now().to_msg()
 
     def _cloud_due(self) -> bool:
@@ -279,42 +365,67 @@ class QuadrotorSimNode(Node):
         if p.obstacles_rate <= 0.0:
             return False
         every = max(1, int(round(1.0 / (p.obstacles_rate * p.dt))))
-        return self.sim.counters.steps % every == 0
+        return self.vehicles[0].sim.counters.steps % every == 0
 
     def _publish_state(self) -> None:
-        """One step's publications in the order of the end-of-step contract: /clock, obstacles
-        (when due), odom, sim_status last."""
+        """One step's publications in the order of the end-of-step contract: /clock, then per
+        vehicle obstacles (when due), odom, sim_status last."""
         self.waiting_since = time.monotonic()
         p = self.params.values
         stamp = self.stamp
         if self.clock_pub is not None:
             self.clock_pub.publish(ClockMsg(clock=stamp))
-        if self._cloud_due():
-            pts = self.world.points_within(self.sim.position_enu, p.r_det, p.obstacles_spacing)
-            self.cloud_pub.publish(xyz_to_cloud(pts, Header(stamp=stamp, frame_id=p.frame_id)))
-            if not self.obstacles_count or stamp_ns(stamp) != stamp_ns(self.obstacles_stamp):
-                self.obstacles_count += 1          # not again for a re-announced step
-            self.obstacles_stamp = stamp
-        self.odom_pub.publish(odometry_msg(self.sim.state, stamp, p.frame_id, p.child_frame_id))
-        self.status_pub.publish(self._status(stamp))
+        due = self._cloud_due()
+        late = [v.name for v in self.vehicles if v.late and v.name]
+        positions = [v.sim.position_enu for v in self.vehicles]
+        for v in self.vehicles:
+            if due:
+                self._publish_cloud(v, positions, stamp)
+            v.odom_pub.publish(odometry_msg(v.sim.state, stamp, p.frame_id, p.child_frame_id))
+            v.status_pub.publish(self._status(v, stamp, late))
 
-    def _status(self, stamp: Time) -> SimStatus:
-        c, g = self.sim.counters, self.gate.counters
+    def _publish_cloud(self, v: Vehicle, positions: list, stamp: Time) -> None:
+        """The vehicle's obstacles cloud: the world's surface points within r_det and, in a
+        fleet, the other vehicles' bodies (``fleet.neighbour_points``); the world alone on
+        static_obstacles."""
+        p = self.params.values
+        header = Header(stamp=stamp, frame_id=p.frame_id)
+        pts = self.world.points_within(v.sim.position_enu, p.r_det, p.obstacles_spacing)
+        if v.static_cloud_pub is not None:
+            v.static_cloud_pub.publish(xyz_to_cloud(pts, header))
+            others = neighbour_points(np.asarray(positions), v.index, p.r_det,
+                                      v.sim.params.arm_length + p.vehicle_margin)
+            pts = np.vstack([pts, others])
+        v.cloud_pub.publish(xyz_to_cloud(pts, header))
+        if not v.obstacles_count or stamp_ns(stamp) != stamp_ns(v.obstacles_stamp):
+            v.obstacles_count += 1          # not again for a re-announced step
+        v.obstacles_stamp = stamp
+
+    def _status(self, v: Vehicle, stamp: Time, late: list[str]) -> SimStatus:
+        c, g = v.sim.counters, v.gate.counters
+        fleet = min(u.vehicle_distance for u in self.vehicles)
         return SimStatus(
             header=Header(stamp=stamp, frame_id=self.params.values.frame_id), step=c.steps,
-            clearance=float(self.sim.clearance), in_collision=bool(self.sim.in_collision),
+            clearance=float(v.sim.clearance), in_collision=bool(v.sim.in_collision),
             collision_count=c.collisions, rejected_commands=c.rejected_commands + g.wrong_frame,
             clamped_commands=c.clamped_commands, ignored_commands=g.ignored,
-            foreign_commands=g.foreign, command_publishers=len(self.command_publishers),
-            command_lost=self.gate.lost, command_losses=g.losses,
-            lockstep_timeouts=self.sim_timeouts, lockstep_holds=self.sim_holds,
-            applied_thrust=[float(f) for f in self.sim.command],
-            obstacles_stamp=self.obstacles_stamp, obstacles_count=self.obstacles_count)
+            foreign_commands=g.foreign, command_publishers=len(v.command_publishers),
+            command_lost=v.gate.lost, command_losses=g.losses,
+            lockstep_timeouts=v.timeouts, lockstep_holds=v.holds,
+            applied_thrust=[float(f) for f in v.sim.command],
+            obstacles_stamp=v.obstacles_stamp, obstacles_count=v.obstacles_count,
+            vehicle=v.name, vehicle_distance=v.vehicle_distance,
+            nearest_vehicle=v.nearest_vehicle, vehicle_collision=v.vehicle_collision,
+            vehicle_collision_count=v.vehicle_collisions, fleet_min_distance=fleet,
+            waiting_for=late)
 
     def _publish_map_cloud(self, spacing: float) -> None:
+        """The whole map once, latched, on every vehicle's map_cloud (one message)."""
         pts = self.world.surface_points(spacing)
         frame_id = self.params.values.frame_id
-        self.map_pub.publish(xyz_to_cloud(pts, Header(stamp=self.stamp, frame_id=frame_id)))
+        msg = xyz_to_cloud(pts, Header(stamp=self.stamp, frame_id=frame_id))
+        for v in self.vehicles:
+            v.map_pub.publish(msg)
         self.get_logger().info(f'map_cloud: {len(pts)} points at {spacing} m spacing')
 
 

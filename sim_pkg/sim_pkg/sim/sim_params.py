@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from sim_pkg.ros_io.schema import ModelParameters, param
+from sim_pkg.sim.fleet import fleet_errors
 
 CLOCK_MODES = ('real_time', 'lockstep')
 
@@ -55,6 +56,15 @@ class SimParameters(ModelParameters):
                                    'one')
     initial_position: tuple = param((0.0, 0.0, 1.0), 'start position in map (ENU)', 'm', size=3)
     initial_yaw: float = param(0.0, 'start heading about map z, 0 = facing east', 'rad')
+    vehicles: tuple = param((), 'names of the vehicles of a fleet, each with its topics under '
+                            '<name>/ (odom, rotor_thrusts, obstacles, ...); empty = one vehicle '
+                            'with the topics without a prefix', element=str)
+    vehicle_starts: tuple = param((), 'fleet: x, y, z [m, map] and yaw [rad] of each vehicle, 4 '
+                                  'values per vehicle; empty = the start above, each next '
+                                  'vehicle 2 m north of the one before', element=float)
+    vehicle_margin: float = param(0.5, "fleet: the other vehicles appear in a vehicle's obstacles "
+                                  'cloud as a sphere of radius arm_length + vehicle_margin', 'm',
+                                  low=0.0)
     r_det: float = param(10.0, 'detection radius of the obstacle sensor', 'm', low=0.0,
                          low_open=True, live=True)
     obstacles_rate: float = param(5.0, 'obstacle cloud rate in simulated time; 0 = off', 'Hz',
@@ -65,3 +75,7 @@ class SimParameters(ModelParameters):
                                      low=0.0, low_open=True)
     frame_id: str = param('map', 'world frame of odometry and clouds (ENU)')
     child_frame_id: str = param('base_link', 'body frame of the odometry twist (FLU)')
+
+    @staticmethod
+    def consistency(values: dict) -> list[str]:
+        return fleet_errors(tuple(values['vehicles']), tuple(values['vehicle_starts']))

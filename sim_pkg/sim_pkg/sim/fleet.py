@@ -1,0 +1,110 @@
+"""Several vehicles in one simulated world, without ROS: who is in the fleet, where each starts,
+what each one's obstacle sensor sees of the others, how close they come, and which of them has
+answered the current lockstep step.
+
+Frame: map (REP-103 ENU), metres. A vehicle's body, as the other vehicles' sensors report it, is
+a sphere of radius ``arm_length + vehicle_margin`` about its centre, given as points: the point
+of that sphere nearest to the observer (exact, as the world's sensor query gives the closest
+surface point of every obstacle) and the six points on its axes. Few points, because the NMPC
+takes only the k (6) points nearest to its predicted trajectory into the OCP: a densely sampled
+sphere would push the static obstacles out of it.
+"""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')       # one ROS name token (a namespace)
+START_SIZE = 4                                       # x, y, z [m, map], yaw [rad] per vehicle
+ROW_SPACING = 2.0                                    # [m] along map y, when no starts are given
+AXES = np.vstack([np.eye(3), -np.eye(3)])
+
+
+def fleet_errors(names: tuple, starts: tuple) -> list[str]:
+    """Why `vehicles` / `vehicle_starts` are not a fleet ([] when they are)."""
+    out = []
+    bad = [n for n in names if not NAME.match(n)]
+    if bad:
+        out.append(f'vehicles must be ROS name tokens (letter, then letters, digits, _), got '
+                   f'{bad}')
+    if len(set(names)) != len(names):
+        out.append(f'vehicles must be unique, got {list(names)}')
+    if starts and len(starts) != START_SIZE * len(names):
+        out.append(f'vehicle_starts must hold {START_SIZE} values (x, y, z, yaw) per vehicle: '
+                   f'{START_SIZE * len(names)} for {len(names)} vehicles, got {len(starts)}')
+    return out
+
+
+def fleet_starts(names: tuple, starts: tuple, position: np.ndarray,
+                 yaw: float) -> list[tuple[str, np.ndarray, float]]:
+    """(name, start position [m, map], yaw [rad]) per vehicle; no names: the one default vehicle
+    '' at `position`. Without `starts` vehicle k starts ROW_SPACING * k m north of `position`."""
+    if not names:
+        return [('', np.asarray(position, dtype=float), float(yaw))]
+    if starts:
+        s = np.asarray(starts, dtype=float).reshape(-1, START_SIZE)
+        return [(n, s[k, :3].copy(), float(s[k, 3])) for k, n in enumerate(names)]
+    return [(n, np.asarray(position, dtype=float) + [0.0, ROW_SPACING * k, 0.0], float(yaw))
+            for k, n in enumerate(names)]
+
+
+def topic_prefix(name: str) -> str:
+    """'drone1/' (relative to the simulator's namespace) or '' for the default vehicle."""
+    return f'{name}/' if name else ''
+
+
+def body_points(centre: np.ndarray, observer: np.ndarray, radius: float) -> np.ndarray:
+    """(7, 3) points of the body sphere (radius [m]) about `centre` as seen from `observer`:
+    the nearest point of the sphere first, then its six axis points."""
+    d = np.asarray(observer, dtype=float) - centre
+    n = float(np.linalg.norm(d))
+    toward = d / n if n > 1e-9 else AXES[0]
+    return centre + radius * np.vstack([toward, AXES])
+
+
+def neighbour_points(positions: np.ndarray, i: int, r_det: float, radius: float) -> np.ndarray:
+    """Body points of every vehicle other than i whose centre is within r_det + radius of
+    vehicle i, and of those points the ones within r_det (the sensor's range) [m, map]."""
+    p = np.asarray(positions, dtype=float)
+    out = []
+    for j in range(len(p)):
+        if j != i and np.linalg.norm(p[j] - p[i]) <= r_det + radius:
+            pts = body_points(p[j], p[i], radius)
+            out.append(pts[np.linalg.norm(pts - p[i], axis=1) <= r_det])
+    return np.vstack(out) if out else np.empty((0, 3))
+
+
+def nearest_vehicles(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per vehicle: the centre distance [m] to the nearest other vehicle (+inf alone) and its
+    index (-1 alone)."""
+    p = np.asarray(positions, dtype=float).reshape(-1, 3)
+    d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)
+    np.fill_diagonal(d, np.inf)
+    if len(p) < 2:
+        return np.full(len(p), np.inf), np.full(len(p), -1)
+    return d.min(axis=1), d.argmin(axis=1)
+
+
+class StepRound:
+    """Lockstep with several vehicles: which of them has answered the current step. The fleet
+    steps together once every vehicle has; the ones still missing are named when late."""
+
+    def __init__(self, names: list[str]) -> None:
+        self.names = list(names)
+        self.answered = [False] * len(names)
+
+    def answer(self, i: int) -> bool:
+        """Vehicle i answered the current step; True when every vehicle has."""
+        self.answered[i] = True
+        return self.complete
+
+    @property
+    def complete(self) -> bool:
+        return all(self.answered)
+
+    def missing(self) -> list[int]:
+        return [i for i, a in enumerate(self.answered) if not a]
+
+    def next_step(self) -> None:
+        self.answered = [False] * len(self.names)
