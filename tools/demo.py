@@ -112,6 +112,10 @@ class Flight:
 # --drones N: the vehicles on a circle about a crossing point, each flying to the opposite
 # point (every path through the centre), or in parallel lanes; (centre [m, map], radius [m])
 CROSSINGS = {'paper_obstacles': ((24.0, 12.0, 4.0), 4.0), 'empty': ((0.0, 0.0, 4.0), 5.0)}
+# the other drones move: their bodies in each cloud are at most one step old (not 4 at 5 Hz)
+FLEET_CLOUD_RATE = 20.0    # [Hz] of simulated time
+FLEET_LOOKAHEAD = 1.0      # [s] the other drones also where they will be (vehicle_lookahead)
+CROSSING_STAGGER = 1.0     # [m] see fleet_layout
 LANE_SPACING = 3.0          # [m] between lanes (along y), each lane LANE_LENGTH m along x
 LANE_LENGTH = 8.0
 
@@ -125,8 +129,10 @@ def fleet_layout(layout: str, n: int, world: str) -> list[dict]:
     out = []
     for k in range(n):
         if layout == 'crossing':
+            # each one CROSSING_STAGGER m farther out than the one before: they reach the
+            # centre one after the other (a symmetric start would meet in a symmetric deadlock)
             a = 2.0 * np.pi * k / n
-            offset = radius * np.array([np.cos(a), np.sin(a), 0.0])
+            offset = (radius + CROSSING_STAGGER * k) * np.array([np.cos(a), np.sin(a), 0.0])
             start, goal = centre + offset, centre - offset
         else:
             lane = centre + [-0.5 * LANE_LENGTH, (k - 0.5 * (n - 1)) * LANE_SPACING, 0.0]
@@ -175,6 +181,10 @@ def main() -> int:
     ap.add_argument('--fleet', type=Path, help='fleet file (YAML): vehicles with name, start, '
                                                'goal')
     ap.add_argument('--no-bag', action='store_true', help='fleet: no recorder (benchmarks)')
+    ap.add_argument('--lookahead', type=float, default=FLEET_LOOKAHEAD, metavar='S',
+                    help="fleet: the simulator's vehicle_lookahead [s]")
+    ap.add_argument('--cloud-rate', type=float, default=FLEET_CLOUD_RATE, metavar='HZ',
+                    help="fleet: the simulator's obstacles_rate [Hz]")
     args = ap.parse_args()
     if args.drones or args.fleet:
         return fly_fleet(args)
@@ -352,7 +362,8 @@ def fly_fleet(args) -> int:
                     params_file=[_config('sim_pkg', 'quadrotor_sim'), table1],
                     params={'world': args.world, 'clock_mode': 'lockstep', 'paused': True,
                             'command_source': 'nmpc_controller', 'vehicles': names,
-                            'vehicle_starts': starts})
+                            'vehicle_starts': starts, 'obstacles_rate': args.cloud_rate,
+                            'vehicle_lookahead': args.lookahead})
         wait('the simulator did not start', lambda: all(f.odom for f in flights.values()), sim,
              30.0)
         # the planner maps the static world only (its map keeps every voxel it senses: moving

@@ -27,6 +27,7 @@
     vehicles: []                      # fleet: names, topics under <name>/; [] = one vehicle
     vehicle_starts: []                # fleet: x, y, z [m], yaw [rad] per vehicle
     vehicle_margin: 0.5               # [m] other vehicles sensed as spheres of arm_length + this
+    vehicle_lookahead: 0.0            # [s] other vehicles also where they will be (velocity)
     r_det: 10.0                       # [m] live; obstacle sensor radius
     obstacles_rate: 5.0               # [Hz] live; simulated time, 0 = off
     obstacles_spacing: 0.25           # [m] live

@@ -18,6 +18,7 @@ import numpy as np
 NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')       # one ROS name token (a namespace)
 START_SIZE = 4                                       # x, y, z [m, map], yaw [rad] per vehicle
 ROW_SPACING = 2.0                                    # [m] along map y, when no starts are given
+LOOKAHEAD_STEP = 0.25                                # [s] between predicted neighbour bodies
 AXES = np.vstack([np.eye(3), -np.eye(3)])
 
 
@@ -63,14 +64,24 @@ def body_points(centre: np.ndarray, observer: np.ndarray, radius: float) -> np.n
     return centre + radius * np.vstack([toward, AXES])
 
 
-def neighbour_points(positions: np.ndarray, i: int, r_det: float, radius: float) -> np.ndarray:
+def neighbour_points(positions: np.ndarray, i: int, r_det: float, radius: float,
+                     velocities: np.ndarray | None = None, lookahead: float = 0.0) -> np.ndarray:
     """Body points of every vehicle other than i whose centre is within r_det + radius of
-    vehicle i, and of those points the ones within r_det (the sensor's range) [m, map]."""
+    vehicle i, and of those points the ones within r_det (the sensor's range) [m, map].
+
+    With `lookahead` [s] > 0 and the vehicles' `velocities` [m/s, map], each neighbour is also
+    where it will be if it keeps its velocity, every LOOKAHEAD_STEP s up to `lookahead`: the
+    nearest point of its body sphere there (a moving obstacle as static points, for an NMPC
+    that takes every point as static)."""
     p = np.asarray(positions, dtype=float)
+    times = np.arange(1, int(np.floor(lookahead / LOOKAHEAD_STEP + 1e-9)) + 1) * LOOKAHEAD_STEP
     out = []
     for j in range(len(p)):
         if j != i and np.linalg.norm(p[j] - p[i]) <= r_det + radius:
             pts = body_points(p[j], p[i], radius)
+            if len(times) and velocities is not None:
+                ahead = p[j] + times[:, None] * np.asarray(velocities[j], dtype=float)
+                pts = np.vstack([pts] + [body_points(c, p[i], radius)[:1] for c in ahead])
             out.append(pts[np.linalg.norm(pts - p[i], axis=1) <= r_det])
     return np.vstack(out) if out else np.empty((0, 3))
 

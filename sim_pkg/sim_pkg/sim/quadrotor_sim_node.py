@@ -394,7 +394,9 @@ class QuadrotorSimNode(Node):
         if v.static_cloud_pub is not None:
             v.static_cloud_pub.publish(xyz_to_cloud(pts, header))
             others = neighbour_points(np.asarray(positions), v.index, p.r_det,
-                                      v.sim.params.arm_length + p.vehicle_margin)
+                                      v.sim.params.arm_length + p.vehicle_margin,
+                                      [u.sim.velocity_enu for u in self.vehicles],
+                                      p.vehicle_lookahead)
             pts = np.vstack([pts, others])
         v.cloud_pub.publish(xyz_to_cloud(pts, header))
         if not v.obstacles_count or stamp_ns(stamp) != stamp_ns(v.obstacles_stamp):

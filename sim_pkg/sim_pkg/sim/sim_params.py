@@ -65,6 +65,10 @@ class SimParameters(ModelParameters):
     vehicle_margin: float = param(0.5, "fleet: the other vehicles appear in a vehicle's obstacles "
                                   'cloud as a sphere of radius arm_length + vehicle_margin', 'm',
                                   low=0.0)
+    vehicle_lookahead: float = param(0.0, 'fleet: each other vehicle also where it will be in up '
+                                     'to this time at its current velocity (every 0.25 s), as '
+                                     'the nearest point of its body sphere; 0 = where it is',
+                                     's', low=0.0)
     r_det: float = param(10.0, 'detection radius of the obstacle sensor', 'm', low=0.0,
                          low_open=True, live=True)
     obstacles_rate: float = param(5.0, 'obstacle cloud rate in simulated time; 0 = off', 'Hz',

@@ -13,7 +13,7 @@ import numpy as np
 
 from sim_pkg.model import frames
 from sim_pkg.model.quadrotor_model import QuadrotorParams, rk4_step
-from sim_pkg.model.state import INPUT_SIZE, PHI, POSITION, PSI, STATE_SIZE
+from sim_pkg.model.state import EULER, INPUT_SIZE, PHI, POSITION, PSI, STATE_SIZE, VELOCITY
 
 
 @dataclass
@@ -101,6 +101,13 @@ class QuadrotorSimulator:
     def position_enu(self) -> np.ndarray:
         """Vehicle centre in map (ENU) [m]."""
         return frames.ned_to_enu(self.state[POSITION])
+
+    @property
+    def velocity_enu(self) -> np.ndarray:
+        """Vehicle velocity in map (ENU) [m/s] (the model's is in the body frame, FRD)."""
+        phi, theta, psi = self.state[EULER]
+        return frames.ned_to_enu(frames.euler_zyx_to_matrix(phi, theta, psi)
+                                 @ self.state[VELOCITY])
 
     def _clearance(self) -> float:
         """Distance [m] to the nearest obstacle surface, or to the ground z = 0 when that is
