@@ -51,7 +51,8 @@ def _stand_in_modules():
     classes = {
         'launch': {'LaunchDescription': type('LaunchDescription', (_Recorded,), {})},
         'launch.actions': {n: type(n, (_Recorded,), {}) for n in
-                           ('DeclareLaunchArgument', 'ExecuteProcess', 'GroupAction')},
+                           ('DeclareLaunchArgument', 'ExecuteProcess', 'GroupAction',
+                            'OpaqueFunction')},
         'launch.conditions': {'IfCondition': type('IfCondition', (_Recorded,), {})},
         'launch.substitutions': {'LaunchConfiguration': LaunchConfiguration,
                                  'PythonExpression': PythonExpression},

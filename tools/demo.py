@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
-import yaml
 from ament_index_python.packages import get_package_share_directory
 from nav_msgs.msg import Odometry, Path as PathMsg
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -34,6 +33,7 @@ from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
 from ros_processes import RosProcess, executable, set_parameters, spin_until
 from sim_pkg.bag.ros import recorder_ready
 from sim_pkg.model.quadrotor_model import QuadrotorParams
+from sim_pkg.sim.fleet import fleet_start_values, read_fleet_file
 from sim_pkg.sim.worlds import load_world
 
 REPO = Path(__file__).resolve().parent.parent
@@ -140,20 +140,6 @@ def fleet_layout(layout: str, n: int, world: str) -> list[dict]:
         out.append({'name': f'drone{k + 1}', 'start': np.round(start, 6).tolist(),
                     'goal': np.round(goal, 6).tolist()})
     return out
-
-
-def read_fleet(path: Path) -> list[dict]:
-    """A fleet file: `vehicles: [{name: drone1, start: [x, y, z], goal: [x, y, z]}, ...]`
-    (map, ENU, m; optional `yaw` [rad] of the start)."""
-    vehicles = (yaml.safe_load(path.read_text()) or {}).get('vehicles')
-    if not vehicles:
-        raise ValueError(f'{path}: no vehicles')
-    for v in vehicles:
-        if not isinstance(v, dict) or set(v) - {'name', 'start', 'goal', 'yaw'} or not (
-                len(v.get('start', ())) == 3 and len(v.get('goal', ())) == 3 and v.get('name')):
-            raise ValueError(f'{path}: each vehicle needs name, start [x, y, z], goal [x, y, z] '
-                             f'(and optionally yaw); got {v}')
-    return vehicles
 
 
 def main() -> int:
@@ -320,14 +306,14 @@ def fly_fleet(args) -> int:
               file=sys.stderr)
         return 2
     try:
-        fleet = read_fleet(args.fleet) if args.fleet else fleet_layout(args.layout, args.drones,
-                                                                       args.world)
+        fleet = (read_fleet_file(args.fleet) if args.fleet
+                 else fleet_layout(args.layout, args.drones, args.world))
     except (OSError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     names = [v['name'] for v in fleet]
     goals = {v['name']: np.array(v['goal'], dtype=float) for v in fleet}
-    starts = [float(x) for v in fleet for x in (*v['start'], v.get('yaw', 0.0))]
+    starts = fleet_start_values(fleet)
     out = args.out or REPO / 'bags' / 'runs' / f'fleet{len(fleet)}_{datetime.now():%Y%m%d_%H%M%S}'
     out.parent.mkdir(parents=True, exist_ok=True)
     logs = out.parent / f'{out.name}_logs'

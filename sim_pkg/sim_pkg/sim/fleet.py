@@ -12,6 +12,7 @@ sphere would push the static obstacles out of it.
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 
@@ -48,6 +49,32 @@ def fleet_starts(names: tuple, starts: tuple, position: np.ndarray,
         return [(n, s[k, :3].copy(), float(s[k, 3])) for k, n in enumerate(names)]
     return [(n, np.asarray(position, dtype=float) + [0.0, ROW_SPACING * k, 0.0], float(yaw))
             for k, n in enumerate(names)]
+
+
+def read_fleet_file(path: str | Path) -> list[dict]:
+    """A fleet file (YAML): ``vehicles: [{name: drone1, start: [x, y, z], goal: [x, y, z]}, ...]``
+    (map, ENU, m; optional ``yaw`` [rad] of the start), as read by tools/demo.py --fleet and
+    flight.launch.py fleet:=FILE; ValueError naming what is wrong."""
+    import yaml
+    path = Path(path)
+    vehicles = (yaml.safe_load(path.read_text()) or {}).get('vehicles')
+    if not vehicles:
+        raise ValueError(f'{path}: no vehicles')
+    for v in vehicles:
+        if not isinstance(v, dict) or set(v) - {'name', 'start', 'goal', 'yaw'} or not (
+                len(v.get('start', ())) == 3 and len(v.get('goal', ())) == 3 and v.get('name')):
+            raise ValueError(f'{path}: each vehicle needs name, start [x, y, z], goal [x, y, z] '
+                             f'(and optionally yaw); got {v}')
+    names = tuple(str(v['name']) for v in vehicles)
+    problems = fleet_errors(names, ())
+    if problems:
+        raise ValueError(f'{path}: ' + '; '.join(problems))
+    return vehicles
+
+
+def fleet_start_values(vehicles: list[dict]) -> list[float]:
+    """The simulator's vehicle_starts of a fleet file's vehicles (x, y, z, yaw each)."""
+    return [float(x) for v in vehicles for x in (*v['start'], v.get('yaw', 0.0))]
 
 
 def topic_prefix(name: str) -> str:
