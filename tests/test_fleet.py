@@ -195,3 +195,57 @@ def test_the_fleet_flies_the_same_on_a_loaded_machine(crossing, tmp_path):
         common = sorted(set(ta) & set(tb))
         assert min(ta) == min(tb) == 0 and len(common) > 100
         assert max(float(np.abs(ta[k] - tb[k]).max()) for k in common) <= 1e-9, t
+
+
+# --- the launch file's fleet ----------------------------------------------------------------
+def test_launch_file_takes_a_fleet_file(monkeypatch):
+    """flight.launch.py fleet:=FILE describes one simulator with the file's vehicles and a
+    planner (on static_obstacles) and an NMPC per drone in its namespace, with declared
+    parameters only; without a fleet file it describes today's single stack only."""
+    from ament_index_python.packages import get_package_share_directory
+    from mpc_pkg.nmpc_params import NmpcParameters
+    from planner_pkg.planner_params import PlannerParameters
+    from sim_pkg.ros_io import schema
+    from sim_pkg.sim.fleet import read_fleet_file
+    from sim_pkg.sim.sim_params import SimParameters
+    from test_launch_file import _resolve, load_description
+    fleet_file = Path(get_package_share_directory('sim_pkg')) / 'config' / 'fleet_crossing3.yaml'
+    description = load_description(monkeypatch)
+    entities = description.args[0]
+    group = next(e for e in entities if type(e).__name__ == 'GroupAction')
+    opaque = next(e for e in entities if type(e).__name__ == 'OpaqueFunction')
+    args = {e.args[0]: e.kwargs['default_value'] for e in entities
+            if type(e).__name__ == 'DeclareLaunchArgument'}
+
+    def describe(fleet):
+        context = type('Context', (), {'launch_configurations': {**args, 'fleet': fleet}})()
+        single = _resolve(group.kwargs['condition'].args[0], {**args, 'fleet': fleet})
+        return single == 'True', opaque.kwargs['function'](context)
+
+    assert describe('') == (True, [])
+    single, nodes = describe(str(fleet_file))
+    assert not single
+    vehicles = read_fleet_file(fleet_file)
+    names = [v['name'] for v in vehicles]
+    assert names == list(NAMES)
+    from demo import fleet_layout                  # the file is ./demo.sh --drones 3
+    for mine, theirs in zip(vehicles, fleet_layout('crossing', 3, 'paper_obstacles')):
+        assert mine['name'] == theirs['name']
+        assert np.allclose(mine['start'], theirs['start']) and np.allclose(mine['goal'],
+                                                                           theirs['goal'])
+    found = [(n.kwargs['executable'], n.kwargs.get('namespace', '')) for n in nodes]
+    assert found == [('quadrotor_sim', '')] + [(exe, n) for n in names
+                                               for exe in ('hlt_planner', 'nmpc_controller')]
+    schemas = {'quadrotor_sim': SimParameters, 'hlt_planner': PlannerParameters,
+               'nmpc_controller': NmpcParameters}
+    for n in nodes:
+        params = {k: v for item in n.kwargs['parameters'] if isinstance(item, dict)
+                  for k, v in item.items() if k != 'use_sim_time'}
+        assert schema.errors(schemas[n.kwargs['executable']], params) == [], params
+        if n.kwargs['executable'] == 'hlt_planner':
+            assert n.kwargs['remappings'] == [('obstacles', 'static_obstacles')]
+            goal = next(v['goal'] for v in vehicles if v['name'] == n.kwargs['namespace'])
+            assert params['goal'] == goal
+    sim = {k: v for item in nodes[0].kwargs['parameters'] if isinstance(item, dict)
+           for k, v in item.items()}
+    assert sim['vehicles'] == names and len(sim['vehicle_starts']) == 4 * len(names)
