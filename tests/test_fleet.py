@@ -114,6 +114,18 @@ def test_lockstep_fleet_waits_for_every_vehicle_and_names_the_silent_one(ros_nod
     assert 'rotor_thrusts of beta' in sim.output()
 
 
+@pytest.mark.ros
+@pytest.mark.parametrize('params, reason', [
+    ({'vehicles': ['drone1', 'drone1']}, 'vehicles must be unique'),
+    ({'vehicles': ['a', 'b'], 'vehicle_starts': [0.0, 0.0, 1.0]}, '4 values'),
+])
+def test_a_bad_fleet_gives_one_fatal_line_and_exit_1(procs, params, reason):
+    sim = procs('sim_pkg', 'quadrotor_sim', params={'world': 'empty', **params})
+    assert sim.wait(timeout=20.0) == 1, sim.output()
+    out = sim.output()
+    assert out.count('[FATAL]') == 1 and reason in out and 'Traceback' not in out, out
+
+
 # --- the fleet flight -----------------------------------------------------------------------
 def fly_fleet(tmp_path, hog=False):
     bag = tmp_path / 'bag'

@@ -112,8 +112,7 @@ class Flight:
 # --drones N: the vehicles on a circle about a crossing point, each flying to the opposite
 # point (every path through the centre), or in parallel lanes; (centre [m, map], radius [m])
 CROSSINGS = {'paper_obstacles': ((24.0, 12.0, 4.0), 4.0), 'empty': ((0.0, 0.0, 4.0), 5.0)}
-# the other drones move: their bodies in each cloud are at most one step old (not 4 at 5 Hz)
-FLEET_CLOUD_RATE = 20.0    # [Hz] of simulated time
+FLEET_CLOUD_RATE = 5.0     # [Hz] of simulated time: the simulator's default obstacles_rate
 FLEET_LOOKAHEAD = 1.0      # [s] the other drones also where they will be (vehicle_lookahead)
 CROSSING_STAGGER = 1.0     # [m] see fleet_layout
 LANE_SPACING = 3.0          # [m] between lanes (along y), each lane LANE_LENGTH m along x

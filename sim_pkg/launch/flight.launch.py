@@ -41,7 +41,7 @@ def fleet_nodes(context):
                                'clock_mode': clock_mode,
                                'vehicles': [str(v['name']) for v in vehicles],
                                'vehicle_starts': fleet_start_values(vehicles),
-                               'obstacles_rate': 20.0, 'vehicle_lookahead': 1.0}])]
+                               'vehicle_lookahead': 1.0}])]
     for v in vehicles:
         nodes += [
             Node(package='planner_pkg', executable='hlt_planner', output='screen',
