@@ -20,7 +20,9 @@ import argparse
 import csv
 import json
 import os
+import pickle
 import platform
+import subprocess
 import sys
 import time
 import warnings
@@ -33,9 +35,68 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from baselines import DoMpcBaseline, IpoptBaseline  # noqa: E402
 
 import nmpc_scenarios as sc  # noqa: E402
-from mpc_pkg.nmpc import NmpcController  # noqa: E402
+from mpc_pkg.nmpc import NmpcController, NmpcResult  # noqa: E402
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus  # noqa: E402
-from sim_pkg.model.state import RATES, VELOCITY
+from sim_pkg.model.quadrotor_model import QuadrotorParams  # noqa: E402
+from sim_pkg.model.state import RATES, VELOCITY  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+ACADOS_VENV = Path(os.environ.get('ACADOS_VENV', HERE.parents[1] / '.venv-acados'))
+
+
+class AcadosProcess:
+    """Baseline (c): acados (acados_baseline.py) in its own venv (setup_acados.sh) and process;
+    one request per step over a pipe. solve() returns an NmpcResult whose solve_time_ms is the
+    acados process's wall time of the step; last_cpu_ms / last_c_ms are its thread CPU time and
+    acados' own time_tot of that step (the pipe is outside all three)."""
+
+    def __init__(self, shift: bool = False) -> None:
+        python = ACADOS_VENV / 'bin' / 'python'
+        if not python.is_file():
+            raise FileNotFoundError(f'no acados venv at {ACADOS_VENV} (create it with '
+                                    f'bash mpc_pkg/benchmarks/setup_acados.sh)')
+        cmd = [str(python), str(HERE / 'acados_baseline.py')] + (['--shift'] if shift else [])
+        self._proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+        self.info = pickle.load(self._proc.stdout)
+        self.config, self.u_eq = NmpcConfig(), QuadrotorParams().hover_thrust
+        self._cloud = None
+        self.last_cpu_ms = self.last_c_ms = float('nan')
+
+    def _call(self, **request) -> dict:
+        pickle.dump(request, self._proc.stdin)
+        self._proc.stdin.flush()
+        return pickle.load(self._proc.stdout)
+
+    def reset(self) -> None:
+        self._call(cmd='reset')
+
+    def solve(self, x0, x_ref, obstacles) -> NmpcResult:
+        if obstacles is not self._cloud:
+            self._call(cmd='cloud', points=np.asarray(obstacles, dtype=float))
+            self._cloud = obstacles
+        r = self._call(cmd='solve', x0=np.asarray(x0, dtype=float),
+                       x_ref=np.asarray(x_ref, dtype=float))
+        self.last_cpu_ms, self.last_c_ms = r['cpu_ms'], r['c_ms']
+        du = np.clip(r['du'], -self.config.du_max, self.config.du_max)
+        status = (NmpcStatus.SOLVER_FAILED_FALLBACK if r['status'] != 0 else
+                  NmpcStatus.SLACK_ACTIVE if r['max_slack'] > self.config.slack_tolerance
+                  else NmpcStatus.OK)
+        return NmpcResult(thrust=self.u_eq + du, du=du, status=status,
+                          solve_time_ms=r['wall_ms'], sqp_iterations=1, cost=0.0,
+                          max_slack=max(r['max_slack'], 0.0),
+                          predicted_states=np.zeros((self.config.horizon + 1, 12)))
+
+    def converge(self, x0, x_ref, obstacles, iterations: int, tol: float) -> dict:
+        return self._call(cmd='converge', x0=np.asarray(x0, dtype=float),
+                          x_ref=np.asarray(x_ref, dtype=float),
+                          points=np.asarray(obstacles, dtype=float), iterations=iterations,
+                          tol=tol)
+
+    def close(self) -> None:
+        if self._proc.poll() is None:
+            pickle.dump({'cmd': 'quit'}, self._proc.stdin)
+            self._proc.stdin.close()
+            self._proc.wait(timeout=10)
 
 SETUPS = {
     # the default (NmpcConfig()): compiled, HPIPM driver with warm-started multipliers, up to
@@ -52,6 +113,8 @@ SETUPS = {
                                                              sqp_step_tolerance=1e-4)),
     'ipopt_exact': lambda cache: IpoptBaseline(NmpcConfig(compiled=False)),
     'do_mpc': lambda cache: DoMpcBaseline(NmpcConfig(compiled=False)),
+    # baseline (c): acados SQP-RTI in its own venv and process (skipped without the venv)
+    'acados': lambda cache: AcadosProcess(),
 }
 BASELINES = ('ipopt_exact', 'do_mpc')
 CONFIG = NmpcConfig()
@@ -70,12 +133,14 @@ def violations(log) -> int:
 
 
 def run_setup(name, controller, scenario, steps):
-    cpu = []
+    cpu, c_time = [], []
+    remote = isinstance(controller, AcadosProcess)
 
     def solve(x0, x_ref, obstacles):
         t0 = time.thread_time()
         result = controller.solve(x0, x_ref, obstacles)
-        cpu.append(1e3 * (time.thread_time() - t0))
+        cpu.append(controller.last_cpu_ms if remote else 1e3 * (time.thread_time() - t0))
+        c_time.append(controller.last_c_ms if remote else np.nan)
         return result
     controller.reset()
     log = sc.run_closed_loop(solve, scenario, steps=steps)
@@ -85,7 +150,8 @@ def run_setup(name, controller, scenario, steps):
         'setup': name, 'scenario': scenario.name, 'steps': len(ms),
         'median_ms': np.median(ms), 'p95_ms': np.percentile(ms, 95),
         'p99_ms': np.percentile(ms, 99), 'max_ms': ms.max(), 'cpu_median_ms': np.median(cpu),
-        'cpu_p99_ms': np.percentile(cpu, 99), 'iterations': log.iterations.mean(),
+        'cpu_p99_ms': np.percentile(cpu, 99), 'c_median_ms': np.median(c_time),
+        'c_p99_ms': np.percentile(c_time, 99), 'iterations': log.iterations.mean(),
         'rmse_3d': np.sqrt(np.mean(np.sum(e ** 2, axis=1))),
         'rmse_x': np.sqrt(np.mean(e[:, 0] ** 2)), 'rmse_y': np.sqrt(np.mean(e[:, 1] ** 2)),
         'rmse_z': np.sqrt(np.mean(e[:, 2] ** 2)), 'max_ex': np.abs(e[:, 0]).max(),
@@ -138,24 +204,61 @@ def breakdown(cache: str, scenario, steps) -> dict:
             'sqp_iterations_mean': float(np.mean(per_solve['sqp']))}
 
 
+def agreement(acados: AcadosProcess, scenarios, cache: str, every: int = 40,
+              steps: int = 160) -> list:
+    """Same OCP on both sides: from the states of a closed-loop run of the default (every
+    `every` steps), both solved to convergence from a cold start (full-step Gauss-Newton SQP,
+    50 iterations, QP tolerance 1e-10); the converged plans' largest differences."""
+    tight = dict(cache_dir=cache, sqp_iterations=50, sqp_step_tolerance=0.0,
+                 hpipm_tolerance=1e-10, hpipm_iter_max=200)
+    ours = NmpcController(NmpcConfig(**tight))
+    rows = []
+    for scenario in scenarios:
+        states = []
+
+        def record(x0, x_ref, obstacles, ctl=NmpcController(NmpcConfig(cache_dir=cache))):
+            states.append((x0, x_ref, obstacles))
+            return ctl.solve(x0, x_ref, obstacles)
+        sc.run_closed_loop(record, scenario, steps=steps)
+        for k in range(every, steps, every):
+            x0, x_ref, obstacles = states[k]
+            ours.reset()
+            mine = ours.solve(x0, x_ref, obstacles)
+            plan_du = ours._plan[ours.layout.du_index]
+            theirs = acados.converge(x0, x_ref, obstacles, 50, 1e-10)
+            rows.append({'scenario': scenario.name, 'step': k, 'status': int(mine.status),
+                         'acados_status': theirs['status'],
+                         'du_diff': float(np.abs(plan_du - theirs['du_plan']).max()),
+                         'x_diff': float(np.abs(mine.predicted_states
+                                                - theirs['x_plan']).max())})
+            print(f'  agreement {scenario.name} step {k}: max |du| diff {rows[-1]["du_diff"]:.1e}'
+                  f' N', flush=True)
+    acados.reset()
+    return rows
+
+
 def summarise(runs: list) -> dict:
     """One row from repeated runs of a set-up on a scenario: the median of the runs' timing
     statistics, their spread, and the tracking metrics of the first run (every run of a
     deterministic set-up flies the same trajectory)."""
     row = dict(runs[0])
-    for key in ('median_ms', 'p95_ms', 'p99_ms', 'max_ms', 'cpu_median_ms', 'cpu_p99_ms'):
+    for key in ('median_ms', 'p95_ms', 'p99_ms', 'max_ms', 'cpu_median_ms', 'cpu_p99_ms',
+                'c_median_ms', 'c_p99_ms'):
         row[key] = float(np.median([r[key] for r in runs]))
     medians = [r['median_ms'] for r in runs]
-    row.update(runs=len(runs), median_min_ms=min(medians), median_max_ms=max(medians))
+    cpu_medians = [r['cpu_median_ms'] for r in runs]
+    row.update(runs=len(runs), median_min_ms=min(medians), median_max_ms=max(medians),
+               cpu_median_min_ms=min(cpu_medians), cpu_median_max_ms=max(cpu_medians))
     return row
 
 
 COLUMNS = [('setup', '%s'), ('scenario', '%s'), ('steps', '%d'), ('runs', '%d'),
            ('median_ms', '%.2f'), ('median_min_ms', '%.2f'), ('median_max_ms', '%.2f'),
            ('p95_ms', '%.2f'), ('p99_ms', '%.2f'), ('max_ms', '%.1f'), ('cpu_median_ms', '%.2f'),
-           ('cpu_p99_ms', '%.2f'), ('iterations', '%.1f'), ('rmse_3d', '%.4f'), ('rmse_x', '%.3f'),
-           ('rmse_y', '%.3f'),
-           ('rmse_z', '%.3f'), ('max_ex', '%.2f'), ('max_ey', '%.2f'), ('max_ez', '%.2f'),
+           ('cpu_median_min_ms', '%.2f'), ('cpu_median_max_ms', '%.2f'), ('cpu_p99_ms', '%.2f'),
+           ('c_median_ms', '%.2f'), ('c_p99_ms', '%.2f'), ('iterations', '%.2f'),
+           ('rmse_3d', '%.4f'), ('rmse_x', '%.3f'), ('rmse_y', '%.3f'), ('rmse_z', '%.3f'),
+           ('max_ex', '%.2f'), ('max_ey', '%.2f'), ('max_ez', '%.2f'),
            ('violations', '%d'), ('min_obstacle_m', '%.3f'), ('slack_steps', '%d'),
            ('fallback_steps', '%d')]
 
@@ -179,6 +282,8 @@ def main(argv=None) -> int:
                     help='interleaved runs of each non-baseline set-up (baselines run once)')
     ap.add_argument('--out', default=str(here / 'results'), help='directory for CSV and JSON')
     ap.add_argument('--cache-dir', default='', help='compiled-solver cache (default: XDG cache)')
+    ap.add_argument('--no-agreement', action='store_true',
+                    help='skip the check that acados and ours converge to the same plans')
     args = ap.parse_args(argv)
     warnings.filterwarnings('ignore', module='do_mpc')              # its optional features
     warnings.filterwarnings('ignore', message='\ncasadi: a numpy function')  # raised for do-mpc
@@ -186,11 +291,19 @@ def main(argv=None) -> int:
     scenarios = [sc.spiral_scenario(), sc.obstacle_scenario(), sc.paper_obstacles_scenario()]
     names = args.setups.split(',')
     controllers, build = {}, {}
-    for name in names:
+    for name in list(names):
         t0 = time.perf_counter()
-        controllers[name] = SETUPS[name](args.cache_dir)
+        try:
+            controllers[name] = SETUPS[name](args.cache_dir)
+        except FileNotFoundError as exc:        # acados without its venv
+            print(f'[{name}] skipped: {exc}', flush=True)
+            names.remove(name)
+            continue
         build[name] = time.perf_counter() - t0
         print(f'[{name}] constructed in {build[name]:.1f} s', flush=True)
+    agreement_rows = []
+    if 'acados' in controllers and not args.no_agreement:
+        agreement_rows = agreement(controllers['acados'], scenarios[1:], args.cache_dir)
     runs = {(name, s.name): [] for name in names for s in scenarios}
     for repeat in range(args.repeats):          # interleaved: load changes hit every set-up
         for name in names:
@@ -202,10 +315,15 @@ def main(argv=None) -> int:
                 runs[name, scenario.name].append(run_setup(name, controllers[name], scenario, n))
                 print(f'  run {repeat + 1} {name} {scenario.name}: median '
                       f'{runs[name, scenario.name][-1]["median_ms"]:.2f} ms', flush=True)
+    if 'acados' in controllers:
+        controllers['acados'].close()
     rows = [summarise(r) for r in runs.values()]
     parts = [] if args.quick else [breakdown(args.cache_dir, s, steps) for s in scenarios]
     print()
     print_table(rows)
+    for a in agreement_rows:
+        print(f"agreement with acados, {a['scenario']} step {a['step']}: converged plans differ "
+              f"by max |du| {a['du_diff']:.1e} N, max |x| {a['x_diff']:.1e}")
     for b in parts:
         print(f"\nbreakdown nmpc, {b['scenario']} (wall, median per step): solve "
               f"{b['solve_ms']:.2f} ms = stage Jacobians {b['jacobians_ms']:.2f} + HPIPM "
@@ -223,7 +341,8 @@ def main(argv=None) -> int:
             'load_average': os.getloadavg(), 'time': time.strftime('%Y-%m-%dT%H:%M:%S'),
             'argv': sys.argv[1:], 'construction_s': build}
     (out / 'benchmark_nmpc.json').write_text(json.dumps(
-        {'meta': meta, 'rows': rows, 'breakdown': parts}, indent=2, default=float))
+        {'meta': meta, 'rows': rows, 'breakdown': parts, 'acados_agreement': agreement_rows},
+        indent=2, default=float))
     print(f'\nwrote {out / "benchmark_nmpc.csv"} and {out / "benchmark_nmpc.json"}')
     return 0
 

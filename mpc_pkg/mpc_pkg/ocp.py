@@ -47,6 +47,79 @@ SLACK_MAX = 1.0e3
 DIST_EPS = 1.0e-6
 
 
+def dynamics_expression(x, du, config: NmpcConfig, params: QuadrotorParams):
+    """F(x, du): the state one interval dt later (Eq. (5), rk4_steps RK4 steps, thrust
+    u_eq + du), a CasADi expression of the symbols x (12) and du (4)."""
+    return rk4_step(x, params.hover_thrust + du, config.dt, params, config.rk4_steps,
+                    casadi_backend())
+
+
+def obstacle_distance(position, point):
+    """sqrt(||p - o||^2 + DIST_EPS) [m]: the obstacle row, regularised at p = o."""
+    return ca.sqrt(ca.sumsqr(position - point) + DIST_EPS)
+
+
+@dataclass(frozen=True)
+class StageForm:
+    """The OCP stage by stage, for solvers that take an OCP as stages (HPIPM's OCP QP in
+    hpipm_qp.c, acados in benchmarks/acados_baseline.py): same dynamics, cost and bounds as Ocp.
+
+    Stage k = 0..N-1 has the state x_k and the input du_k, stage N the state only; x_0 is fixed.
+    Cost in the 1/2 convention of both: sum_k>=1 1/2 (x_k - x_ref,k)' W_x (...) + sum_k 1/2 du_k'
+    W_du du_k + per soft row 1/2 Z s^2 + z s, s >= 0 (= Eq. (9) + the exact penalty of Ocp).
+    Stages 1..N: box rows on the states idx_bx, centre +- half_width (centre = the reference
+    position for the tracking-error rows, else 0), soft where soft_bx; one soft row per obstacle
+    point, d_safe <= obstacle_distance(p, o_j) <= BIG. du_k within +- du_max (hard)."""
+
+    horizon: int
+    dt: float
+    n_obstacles: int
+    weight_x: np.ndarray        # (12,) W_x diagonal = COST_SCALE q
+    weight_du: np.ndarray       # (4,) W_du diagonal = COST_SCALE r [1/N^2]
+    du_max: float               # [N]
+    idx_bx: np.ndarray          # (NBX,) boxed states (BOXED_STATES)
+    half_width: np.ndarray      # (NBX,) their bounds [m, m/s, rad, rad/s]
+    centred_on_reference: np.ndarray   # (NBX,) bool: bounded around x_ref (position)
+    soft_bx: np.ndarray         # (NBX,) bool: soft rows (SOFT_STATES), the rest hard
+    d_safe: float               # [m]
+    slack_quadratic: float      # Z = COST_SCALE slack_weight_quadratic
+    slack_linear: float         # z = slack_weight_linear
+
+    @property
+    def n_soft(self) -> int:
+        """Slacks per stage 1..N (one per soft row): the soft boxes, then the obstacles."""
+        return int(self.soft_bx.sum()) + self.n_obstacles
+
+    def box(self, x_ref_stage: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) of the box rows of a stage whose reference state is x_ref_stage."""
+        centre = np.where(self.centred_on_reference, x_ref_stage[self.idx_bx], 0.0)
+        return centre - self.half_width, centre + self.half_width
+
+    @staticmethod
+    def distances(x, points):
+        """(n_obstacles,) obstacle rows of the state symbol x for the point symbols (3 each)."""
+        pos = x[POSITION]
+        return ca.vertcat(*[obstacle_distance(pos, points[3 * j:3 * j + 3])
+                            for j in range(points.shape[0] // 3)])
+
+
+def stage_form(config: NmpcConfig) -> StageForm:
+    """The StageForm of the OCP for config (its bounds, weights, k, N, dt)."""
+    idx = np.array(BOXED_STATES)
+    width = np.select([np.isin(idx, [PHI, THETA]), np.isin(idx, range(NX)[RATES]),
+                       np.isin(idx, range(NX)[VELOCITY])],
+                      [config.euler_max, config.omega_max, config.v_max],
+                      config.tracking_error_max)
+    return StageForm(
+        horizon=config.horizon, dt=config.dt, n_obstacles=config.n_obstacles,
+        weight_x=COST_SCALE * np.array(config.q_diag), weight_du=COST_SCALE * np.array(
+            config.r_diag), du_max=config.du_max, idx_bx=idx, half_width=width.astype(float),
+        centred_on_reference=np.isin(idx, range(NX)[POSITION]),
+        soft_bx=np.isin(idx, SOFT_STATES), d_safe=config.d_safe,
+        slack_quadratic=COST_SCALE * config.slack_weight_quadratic,
+        slack_linear=config.slack_weight_linear)
+
+
 @dataclass(frozen=True)
 class OcpLayout:
     """Stage sizes and index arrays of the decision vector w; packing of the parameters p."""
@@ -143,7 +216,7 @@ class Ocp:
         obs = [p[n * NX + 3 * j:n * NX + 3 * j + 3] for j in range(k)]
 
         xk, uk = ca.SX.sym('x', NX), ca.SX.sym('du', NU)
-        step = rk4_step(xk, self.u_eq + uk, config.dt, params, config.rk4_steps, casadi_backend())
+        step = dynamics_expression(xk, uk, config, params)
         self.dynamics = ca.Function('F', [xk, uk], [step], ['x', 'du'], ['x_next'])
 
         q, r = ca.DM(config.q_diag), ca.DM(config.r_diag)
@@ -204,7 +277,7 @@ class Ocp:
             lbg += [0.0] * 6        # the numbers: _stage_bounds
             ubg += [0.0] * 6
         for j, o in enumerate(obs):
-            rows.append(ca.sqrt(ca.sumsqr(pos - o) + DIST_EPS) + s[N_SOFT_BOX + j])
+            rows.append(obstacle_distance(pos, o) + s[N_SOFT_BOX + j])
             lbg.append(0.0)
             ubg.append(0.0)
 
