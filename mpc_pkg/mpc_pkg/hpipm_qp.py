@@ -53,8 +53,10 @@ def _pointer(array: np.ndarray) -> ctypes.c_void_p:
 
 
 class HpipmSqpStep:
-    """One Gauss-Newton SQP iteration, (w, x0, p) -> (w_next, step_inf, cost, max_slack,
-    x_extend) as in sqp_step.py; raises RuntimeError when HPIPM does not solve the QP."""
+    """One Gauss-Newton SQP iteration, (w, x0, p) -> (w_next, step_inf, max_slack), and
+    finish(w, p) -> (cost, x_extend) once per solve, as _ConicSqpStep in nmpc.py; raises
+    RuntimeError when HPIPM does not solve the QP. step_inf: max |d du_0| [N], the step of the
+    input that is applied."""
 
     def __init__(self, config: NmpcConfig, ocp: Ocp) -> None:
         """Loads (or compiles, once) both libraries from config.cache_path. The stage Jacobians
@@ -135,17 +137,19 @@ class HpipmSqpStep:
         self._lib.nmpc_qp_forget(ctypes.c_void_p(self._handle))
 
     def __call__(self, w: np.ndarray, x0: np.ndarray, p: np.ndarray, first: bool = True):
-        """first: the first iteration of a control step (the QP warm start is shifted by a
-        stage, as the plan was); later iterations start from the previous QP as it is."""
+        """(w_next, step_inf, max_slack) of one iteration from w. first: the first iteration of
+        a control step (the QP warm start is shifted by a stage, as the plan was, and p is
+        read); later iterations start from the previous QP as it is, with the same p."""
         if first:
-            self._lib.nmpc_qp_shift(ctypes.c_void_p(self._handle))
-        self._x[:] = w[self._x_idx]
-        self._x[0] = x0
-        self._du[:] = w[self._du_idx]
-        self._xref.reshape(-1)[:] = p[:self._n_ref]
-        self._obs.reshape(-1)[:p.size - self._n_ref] = p[self._n_ref:]
+            self._lib.nmpc_qp_shift(self._args[0])
+            self._xref.reshape(-1)[:] = p[:self._n_ref]
+            self._obs.reshape(-1)[:p.size - self._n_ref] = p[self._n_ref:]
+        x, du = self._x, self._du
+        x[:] = w[self._x_idx]
+        x[0] = x0
+        du[:] = w[self._du_idx]
         t0 = time.perf_counter()
-        self._jac(self._x[:-1].reshape(-1), self._du.reshape(-1))
+        self._jac(x[:-1].reshape(-1), du.reshape(-1))
         t1 = time.perf_counter()
         status = self._lib.nmpc_qp_solve(*self._args)
         t2 = time.perf_counter()
@@ -154,15 +158,19 @@ class HpipmSqpStep:
         if status != 0:
             raise RuntimeError(f'hpipm: {_STATUS.get(status, status)} after '
                                f'{self.qp_iterations} iterations')
+        x += self._dx
+        du += self._ddu
         w_next = np.empty_like(w)
-        x_next, du_next = self._x + self._dx, self._du + self._ddu
-        w_next[self._x_idx] = x_next
-        w_next[self._du_idx] = du_next
+        w_next[self._x_idx] = x
+        w_next[self._du_idx] = du
         w_next[self._s_idx] = self._slack
-        step_inf = float(np.max(np.abs(w_next - w)))
-        cost = float(self._cost(w_next, p)[0][0])
-        x_extend = self._extend(x_next[-1], du_next[-1])[0].copy()
-        return w_next, step_inf, cost, float(self._slack.max()), x_extend
+        return w_next, float(np.max(np.abs(self._ddu[0]))), float(self._slack.max())
+
+    def finish(self, w: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
+        """(cost, x_extend) of the final iterate w: Eq. (9) (ocp.py's one definition) and
+        F(x_N, du_N-1), the terminal state of the next warm start."""
+        cost = float(self._cost(w, p)[0][0])
+        return cost, self._extend(w[self._x_idx[-1]], w[self._du_idx[-1]])[0].copy()
 
     def __del__(self) -> None:
         handle = getattr(self, '_handle', None)

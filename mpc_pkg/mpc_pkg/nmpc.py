@@ -70,13 +70,15 @@ def nearest_points(position: np.ndarray, points: np.ndarray, k: int) -> np.ndarr
 
 class _ConicSqpStep:
     """The uncompiled SQP iteration (sqp_step.py, CasADi's hpipm interface) with the call
-    signature of hpipm_qp.HpipmSqpStep: (w, x0, p) -> (w_next, step_inf, cost, max_slack,
-    x_extend), numpy arrays and floats the caller may keep."""
+    signature of hpipm_qp.HpipmSqpStep: (w, x0, p) -> (w_next, step_inf, max_slack) and
+    finish(w, p) -> (cost, x_extend) of the last iterate; numpy arrays and floats the caller
+    may keep."""
 
     def __init__(self, function, ocp: Ocp) -> None:
         self._call = BufferedCall(function)
         self._ocp = ocp
         self._bounds = ocp.bounds()
+        self._last = (0.0, np.zeros(NX))
 
     def reset(self) -> None:
         """Nothing to forget: CasADi's hpipm interface starts every QP cold."""
@@ -87,8 +89,12 @@ class _ConicSqpStep:
 
     def __call__(self, w: np.ndarray, x0: np.ndarray, p: np.ndarray, first: bool = True):
         w_next, step_inf, cost, max_slack, x_ext, _ = self._call(w, x0, p, *self._bounds)
-        return (w_next.copy(), float(step_inf[0]), float(cost[0]), float(max_slack[0]),
-                x_ext.copy())
+        self._last = (float(cost[0]), x_ext.copy())
+        return w_next.copy(), float(step_inf[0]), float(max_slack[0])
+
+    def finish(self, w: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
+        """(cost, x_extend) of the last iterate (the step function computed them)."""
+        return self._last
 
 
 @dataclass
@@ -197,18 +203,20 @@ class NmpcController:
         p = self.layout.pack_parameters(x_ref, near)
         w = guess.copy() if guess is not None else self._hover_guess(x0)
         w[self._x_idx[0]] = x0      # linearise stage 0 at the measured state (exact)
-        iterations, cost, max_slack = 0, 0.0, 0.0
+        iterations, max_slack = 0, 0.0
         try:
             for iterations in range(1, self.config.sqp_iterations + 1):
-                w, step_inf, cost, max_slack, x_ext = self._step(w, x0, p, iterations == 1)
-                if not (np.all(np.isfinite(w)) and math.isfinite(cost)
-                        and math.isfinite(max_slack)):
+                w, step_inf, max_slack = self._step(w, x0, p, iterations == 1)
+                if not (math.isfinite(w.sum()) and math.isfinite(max_slack)):
                     return self._fallback(guess, x0, start, 'non-finite solution')
                 if step_inf < self.config.sqp_step_tolerance:
                     break
+            cost, x_ext = self._step.finish(w, p)
         except RuntimeError as exc:     # hpipm failure (infeasible QP, iteration limit, NaN)
             return self._fallback(guess, x0, start,
                                   f'QP solver failed: {str(exc).splitlines()[-1]}')
+        if not math.isfinite(cost):
+            return self._fallback(guess, x0, start, 'non-finite solution')
         self._plan, self._failures = w, 0
         self._x_extend = x_ext if np.all(np.isfinite(x_ext)) else w[self._x_idx[-1]]
         du = np.clip(w[self._du_idx[0]], -self.config.du_max, self.config.du_max)

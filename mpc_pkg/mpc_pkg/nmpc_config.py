@@ -39,9 +39,9 @@ def default_cache_dir() -> Path:
 class NmpcConfig:
     """OCP and solver settings. Defaults: the paper's Table 1 plus the solver set-up measured in
     mpc_pkg/benchmarks: compiled (our HPIPM driver, stage Jacobians built with -O3
-    -march=native), HPIPM speed_abs with tolerance 1e-3 and warm-started multipliers, k = 6
+    -march=native), HPIPM speed_abs with tolerance 1e-2 and warm-started multipliers, k = 6
     obstacle points, and a second Gauss-Newton SQP iteration only on steps whose first step
-    is large (max |dw| >= 0.05)."""
+    moved the applied input by max |d du_0| >= 0.05 N."""
 
     horizon: int = 25                      # N_p = N_c, shooting intervals [-]
     dt: float = 0.05                       # interval length [s]
@@ -61,11 +61,12 @@ class NmpcConfig:
     slack_tolerance: float = 1.0e-3        # max slack above this reports SLACK_ACTIVE
     sqp_iterations: int = 2                # SQP iterations per solve at most; 1 = real-time
                                            # iteration
-    sqp_step_tolerance: float = 0.05       # no further iteration once max |step| is below this
+    sqp_step_tolerance: float = 0.05       # no further iteration once the step of the applied
+                                           # input, max |d du_0|, is below this [N]
     hpipm_mode: str = 'speed_abs'          # hpipm 'speed_abs' | 'speed' | 'balance' | 'robust'
     hpipm_iter_max: int = 50               # interior-point iterations per QP [-]
     hpipm_mu0: float = 1.0e2               # initial barrier parameter [-]
-    hpipm_tolerance: float = 1.0e-3        # QP residual tolerances (stationarity, equality,
+    hpipm_tolerance: float = 1.0e-2        # QP residual tolerances (stationarity, equality,
                                            # inequality, complementarity; speed_abs exits on
                                            # the complementarity one alone) [-]
     hpipm_warm_start: bool = True         # compiled mode: start each QP from the last QP's

@@ -53,7 +53,8 @@ class NmpcParameters(ModelParameters):
     sqp_iterations: int = param(_CFG.sqp_iterations, 'SQP iterations per step at most; 1 = '
                                 'real-time iteration', low=1, high=20)
     sqp_step_tolerance: float = param(_CFG.sqp_step_tolerance, 'no further SQP iteration once '
-                                      'the step max |dw| is below this', low=0.0)
+                                      'the applied input moved less: max |d du_0| below this',
+                                      'N', low=0.0)
     compiled: bool = param(_CFG.compiled, 'compiled, disk-cached solver (gcc on first use; '
                            'without gcc the uncompiled one, with a warning)')
     cache_dir: str = param('', 'compiled solver cache; empty = ~/.cache/quadrotor_nmpc')

@@ -35,8 +35,9 @@ def build_sqp_step(config: NmpcConfig, ocp: Ocp) -> ca.Function:
 
     x0: measured state (12, NED/FRD) fixed as x_0 by its box. lbg .. ubw: the bounds of
     Ocp.bounds() (inputs, so that live v_max / d_safe need no rebuild; x_0's box entries of
-    lbw, ubw are replaced by x0). step_inf: max |dw| (for the early
-    exit of several iterations). cost: Eq. (9) at w_next. max_slack: largest s at w_next.
+    lbw, ubw are replaced by x0). step_inf: max |d du_0| [N], the step of the applied input
+    (for the early exit of several iterations). cost: Eq. (9) at w_next. max_slack: largest s
+    at w_next.
     x_extend: F(x_N, du_N-1) at w_next, the terminal state of the next warm start.
     lam_g: QP multipliers of g; unused, but CasADi 3.8.2's hpipm writes them without checking for
     a null output, so the output must exist.
@@ -61,7 +62,8 @@ def build_sqp_step(config: NmpcConfig, ocp: Ocp) -> ca.Function:
     slack = w_next[lay.s_index.reshape(-1).tolist()]
     x_extend = ocp.dynamics(w_next[lay.x_index[-1].tolist()], w_next[lay.du_index[-1].tolist()])
     return ca.Function('nmpc_sqp_step', [w, x0, p, lbg, ubg, lbw_in, ubw_in],
-                       [w_next, ca.mmax(ca.fabs(dw)), ocp.cost(w_next, p), ca.mmax(slack),
+                       [w_next, ca.mmax(ca.fabs(dw[lay.du_index[0].tolist()])),
+                        ocp.cost(w_next, p), ca.mmax(slack),
                         x_extend, sol['lam_a']],
                        ['w', 'x0', 'p', 'lbg', 'ubg', 'lbw', 'ubw'],
                        ['w_next', 'step_inf', 'cost', 'max_slack', 'x_extend', 'lam_g'])
