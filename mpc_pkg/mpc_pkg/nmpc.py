@@ -68,6 +68,33 @@ def nearest_points(position: np.ndarray, points: np.ndarray, k: int) -> np.ndarr
     return out
 
 
+def keep_slots(previous: Optional[np.ndarray], points: np.ndarray) -> np.ndarray:
+    """points (k, 3) reordered so that a point selected at the last step keeps its row (its
+    QP multipliers are the warm start of that row), and a new point takes the freed row of
+    the departed point nearest to it (a neighbour on the same surface: its multipliers are
+    the best guess there). The set of points, so the OCP, is unchanged: only the warm start."""
+    if previous is None or previous.shape != points.shape:
+        return points
+    same = np.all(points[:, None, :] == previous[None, :, :], axis=2)   # (new, old)
+    out = np.empty_like(points)
+    new = np.ones(len(points), dtype=bool)
+    free = []
+    for row in range(len(points)):
+        match = np.flatnonzero(same[:, row] & new)
+        if len(match):
+            out[row] = points[match[0]]
+            new[match[0]] = False
+        else:
+            free.append(row)
+    for row in free:
+        candidates = np.flatnonzero(new)
+        nearest = candidates[np.argmin(np.sum((points[candidates] - previous[row]) ** 2,
+                                              axis=1))]
+        out[row] = points[nearest]
+        new[nearest] = False
+    return out
+
+
 class _ConicSqpStep:
     """The uncompiled SQP iteration (sqp_step.py, CasADi's hpipm interface) with the call
     signature of hpipm_qp.HpipmSqpStep: (w, x0, p) -> (w_next, step_inf, max_slack) and
@@ -154,11 +181,13 @@ class NmpcController:
         self._plan: Optional[np.ndarray] = None   # w of the last successful solve (or shifted)
         self._x_extend = np.zeros(NX)             # F(x_N, du_N-1) of that plan
         self._failures = 0                        # consecutive fallbacks
+        self._rows: Optional[np.ndarray] = None   # the obstacle points of the last solve, by row
 
     def reset(self) -> None:
         """Forget the warm start (e.g. after a reference jump or a long pause)."""
         self._plan = None
         self._failures = 0
+        self._rows = None
         self._step.reset()
 
     @property
@@ -199,7 +228,8 @@ class NmpcController:
             if not np.all(np.isfinite(value)):
                 return self._fallback(guess, x0, start, f'non-finite {name}')
         x_ref[:, PSI] = aligned_yaw(x_ref[:, PSI], x0[PSI])
-        near = nearest_points(x0[POSITION], pts, self.config.n_obstacles)
+        near = keep_slots(self._rows, nearest_points(x0[POSITION], pts, self.config.n_obstacles))
+        self._rows = near
         p = self.layout.pack_parameters(x_ref, near)
         w = guess.copy() if guess is not None else self._hover_guess(x0)
         w[self._x_idx[0]] = x0      # linearise stage 0 at the measured state (exact)

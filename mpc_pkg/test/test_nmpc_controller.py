@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from mpc_pkg.nmpc import NmpcController, nearest_points
+from mpc_pkg.nmpc import NmpcController, keep_slots, nearest_points
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 from sim_pkg.model.quadrotor_model import QuadrotorParams
 from sim_pkg.model.state import POSITION, PSI, THETA
@@ -133,6 +133,20 @@ def test_nearest_obstacle_points_are_used():
     np.testing.assert_allclose(np.sort(np.linalg.norm(chosen - x0[POSITION], axis=1)), dist[:8])
     padded = nearest_points(x0[POSITION], cloud[:3], 8)
     assert np.all(np.linalg.norm(padded[3:] - x0[POSITION], axis=1) > 100.0)
+
+
+def test_obstacle_points_keep_their_qp_rows_from_step_to_step():
+    """A point selected again stays in its row (its multipliers warm-start that row); a new
+    point takes the freed row of the nearest departed point; the set is unchanged."""
+    previous = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [5.0, 0.0, 0.0], [9.0, 0.0, 0.0]])
+    # nearest_points' order is arbitrary: the same set shuffled, then two points replaced
+    shuffled = previous[[3, 1, 0, 2]]
+    np.testing.assert_array_equal(keep_slots(previous, shuffled), previous)
+    current = np.array([[9.0, 0.0, 0.0], [5.2, 0.0, 0.0], [0.0, 0.0, 0.0], [1.1, 0.0, 0.0]])
+    out = keep_slots(previous, current)
+    np.testing.assert_array_equal(out, [[0.0, 0.0, 0.0], [1.1, 0.0, 0.0], [5.2, 0.0, 0.0],
+                                        [9.0, 0.0, 0.0]])
+    assert keep_slots(None, current) is current
 
 
 def test_wrong_shapes_raise(ctl):
