@@ -109,9 +109,8 @@ class AcadosNmpc:
     """The acados solver for config, generated and compiled once into a cache directory keyed
     by the OCP's settings, the model parameters and this file."""
 
-    def __init__(self, config: NmpcConfig, params: QuadrotorParams = QuadrotorParams(),
-                 shift: bool = False) -> None:
-        self.config, self.shift = config, shift
+    def __init__(self, config: NmpcConfig, params: QuadrotorParams = QuadrotorParams()) -> None:
+        self.config = config
         self.form = stage_form(config)
         key = hashlib.sha256(json.dumps([repr(config), repr(params), ca.__version__],
                                         sort_keys=True).encode())
@@ -201,15 +200,6 @@ class AcadosNmpc:
             self._constraint(stage, b'ubx', hi)
             self._params(stage, near)
 
-    def _shift(self) -> None:
-        """Optional: the previous plan shifted by one interval as the initial guess (ours
-        does this; acados' default keeps the last iterate as it is)."""
-        s, n = self.solver, self.config.horizon
-        for stage in range(n):
-            s.set(stage, 'x', self._plan_x[stage + 1])
-            s.set(stage, 'u', self._plan_u[min(stage + 1, n - 1)])
-        s.set(n, 'x', self._plan_x[n])
-
     def _read_plan(self) -> None:
         s, n = self.solver, self.config.horizon
         for stage in range(n):
@@ -218,17 +208,15 @@ class AcadosNmpc:
         self._plan_x[n] = s.get(n, 'x')
 
     def solve(self, x0: np.ndarray, x_ref: np.ndarray) -> dict:
-        """One RTI step; the timed part is everything a control step needs."""
+        """One RTI step from acados' last iterate (its default warm start; shifting it through
+        acados_template, duals unshifted, tracked worse and cost 1.5 ms more Python); the timed
+        part is everything a control step needs."""
         wall0, cpu0 = time.perf_counter(), time.thread_time()
         x0 = np.asarray(x0, dtype=float)
         x_ref = np.array(x_ref, dtype=float)
-        if self.shift:
-            self._shift()
         self._set_problem(x0, x_ref)
         status = self.solver.solve()
         du = self.solver.get(0, 'u')
-        if self.shift:
-            self._read_plan()
         cpu = 1e3 * (time.thread_time() - cpu0)
         wall = 1e3 * (time.perf_counter() - wall0)
         return {'du': du, 'status': int(status), 'wall_ms': wall, 'cpu_ms': cpu,
@@ -260,13 +248,13 @@ class AcadosNmpc:
                 'x_plan': self._plan_x.copy()}
 
 
-def serve(shift: bool) -> int:
+def serve() -> int:
     """Requests from stdin, replies to stdout (pickled dicts); acados' prints go to stderr."""
     inp = sys.stdin.buffer
     out = os.fdopen(os.dup(sys.stdout.fileno()), 'wb')
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
     t0 = time.perf_counter()
-    nmpc = AcadosNmpc(NmpcConfig(), shift=shift)
+    nmpc = AcadosNmpc(NmpcConfig())
     reply = {'ready': True, 'built_now': nmpc.built_now, 'construction_s':
              time.perf_counter() - t0, 'casadi': ca.__version__}
     while True:
@@ -308,4 +296,4 @@ def check() -> int:
 if __name__ == '__main__':
     if '--check' in sys.argv:
         sys.exit(check())
-    sys.exit(serve(shift='--shift' in sys.argv))
+    sys.exit(serve())

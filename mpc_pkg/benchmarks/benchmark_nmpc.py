@@ -50,13 +50,13 @@ class AcadosProcess:
     acados process's wall time of the step; last_cpu_ms / last_c_ms are its thread CPU time and
     acados' own time_tot of that step (the pipe is outside all three)."""
 
-    def __init__(self, shift: bool = False) -> None:
+    def __init__(self) -> None:
         python = ACADOS_VENV / 'bin' / 'python'
         if not python.is_file():
             raise FileNotFoundError(f'no acados venv at {ACADOS_VENV} (create it with '
                                     f'bash mpc_pkg/benchmarks/setup_acados.sh)')
-        cmd = [str(python), str(HERE / 'acados_baseline.py')] + (['--shift'] if shift else [])
-        self._proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+        self._proc = subprocess.Popen([str(python), str(HERE / 'acados_baseline.py')],
+                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE)
         self.info = pickle.load(self._proc.stdout)
         self.config, self.u_eq = NmpcConfig(), QuadrotorParams().hover_thrust
         self._cloud = None
@@ -108,9 +108,11 @@ SETUPS = {
     'nmpc_cold_qp': lambda cache: NmpcController(NmpcConfig(cache_dir=cache,
                                                             hpipm_warm_start=False)),
     'nmpc_uncompiled': lambda cache: NmpcController(NmpcConfig(compiled=False)),
-    # the same SQP iterated to convergence (|step| < 1e-4, at most 10 iterations)
+    # the same SQP iterated to convergence (|d du_0| < 1e-4 N, QP tolerance 1e-6, at most 10
+    # iterations)
     'sqp_converged': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, sqp_iterations=10,
-                                                             sqp_step_tolerance=1e-4)),
+                                                             sqp_step_tolerance=1e-4,
+                                                             hpipm_tolerance=1e-6)),
     'ipopt_exact': lambda cache: IpoptBaseline(NmpcConfig(compiled=False)),
     'do_mpc': lambda cache: DoMpcBaseline(NmpcConfig(compiled=False)),
     # baseline (c): acados SQP-RTI in its own venv and process (skipped without the venv)
@@ -174,6 +176,9 @@ def breakdown(cache: str, scenario, steps) -> dict:
     class Timed:
         def reset(self):
             step.reset()
+
+        def finish(self, *args):
+            return step.finish(*args)
 
         def __call__(self, *args):
             out = inner(*args)
@@ -315,8 +320,9 @@ def main(argv=None) -> int:
                 runs[name, scenario.name].append(run_setup(name, controllers[name], scenario, n))
                 print(f'  run {repeat + 1} {name} {scenario.name}: median '
                       f'{runs[name, scenario.name][-1]["median_ms"]:.2f} ms', flush=True)
-    if 'acados' in controllers:
-        controllers['acados'].close()
+    for controller in controllers.values():
+        if isinstance(controller, AcadosProcess):
+            controller.close()
     rows = [summarise(r) for r in runs.values()]
     parts = [] if args.quick else [breakdown(args.cache_dir, s, steps) for s in scenarios]
     print()

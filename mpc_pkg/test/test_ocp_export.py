@@ -74,3 +74,11 @@ def test_obstacle_rows_and_dynamics_are_the_ocps():
     us = ca.SX.sym('du', NU)
     f = ca.Function('F', [xs, us], [dynamics_expression(xs, us, CONFIG, QuadrotorParams())])
     np.testing.assert_array_equal(f(x, du).full(), ocp.dynamics(x, du).full())
+
+
+def test_benchmark_skips_acados_without_its_venv(monkeypatch, tmp_path):
+    """Without .venv-acados the benchmark names the script that makes it and runs the rest."""
+    import benchmark_nmpc
+    monkeypatch.setattr(benchmark_nmpc, 'ACADOS_VENV', tmp_path / 'missing')
+    with np.testing.assert_raises_regex(FileNotFoundError, 'setup_acados.sh'):
+        benchmark_nmpc.AcadosProcess()
