@@ -22,8 +22,11 @@ Query (start s, goal g: fine cells)
    expansion budget proportional to the s-g distance in its cells; if it finds nothing
    within it (a passage narrower than its lattice), the next finer level is searched,
    ending with flat (weighted) Lazy Theta* on the fine grid, unbounded -- which keeps
-   HLT* complete.  If the route found is a long detour (cost > ``detour_ratio`` x the
-   straight line), a budgeted flat search checks for a passage every lattice missed
+   HLT* complete.  Before that unbounded search (and only then: a route found on any level
+   proves the endpoints connected) the caller's enclosure proof runs (``walled``, the
+   bounded flood fill of ``connectivity``), so a walled-in endpoint fails at once.  If
+   the route found is a long detour (cost > ``detour_ratio`` x the straight line), a
+   budgeted flat search checks for a passage every lattice missed
    (lattices of all spacings can miss the same one-voxel gap) and the shorter route wins.
 3. Optional refinement (``refine_levels``, off by default): Lazy Theta* again on finer
    levels (0 = fine grid), restricted to a corridor -- the coarser cells the current
@@ -50,7 +53,7 @@ Guarantees
 """
 from __future__ import annotations
 
-from typing import Optional
+from typing import Callable, Optional
 import math
 import time
 from dataclasses import dataclass
@@ -166,7 +169,8 @@ def get_fine_grid(grid: OccupancyGrid) -> SearchGrid:
 
 
 def hlt_star(grid: OccupancyGrid, start: tuple, goal: tuple, params: Optional[HLTParams] = None,
-             time_limit: Optional[float] = None, **overrides) -> SearchResult:
+             time_limit: Optional[float] = None,
+             walled: Optional[Callable[[], Optional[str]]] = None, **overrides) -> SearchResult:
     """HLT* from fine cell ``start`` to ``goal`` (int 3-tuples) on an OccupancyGrid.
 
     Returns a SearchResult: ``path`` = fine cells (start, turning points, goal), ``cost``
@@ -174,6 +178,11 @@ def hlt_star(grid: OccupancyGrid, start: tuple, goal: tuple, params: Optional[HL
     'levels_used': that level then the refinement levels that improved it, 'flat_search':
     whether flat Lazy Theta* ran, 'coarse_expansions', 'cost_before_smoothing', and the
     phase times 't_coarse', 't_refine', 't_smooth' (s)}.
+
+    ``walled()`` (optional) is asked only before the unbounded flat search, i.e. when no
+    level found a route: it returns 'start' / 'goal' when that endpoint is provably walled
+    in (then status 'no_path', ``extra['walled']``) or None.  A route found on any level
+    proves the endpoints connected, so the enclosure proof is not paid for on those queries.
     """
     p = params or HLTParams()
     if overrides:
@@ -217,10 +226,24 @@ def hlt_star(grid: OccupancyGrid, start: tuple, goal: tuple, params: Optional[HL
                                          remaining(), budget)
         else:
             extra['flat_search'] = True
+            if path is not None:          # the passage check of a detour
+                cap = min(budget, p.max_flat_budget)
+            else:                         # the only search left: unbounded, unless a proof
+                cap = budget if walled is not None else None   # may make it unnecessary
             r = lazy_theta_star(fine, fine.node(start), fine.node(goal), time_limit=remaining(),
-                                heuristic_weight=p.flat_weight,
-                                max_expansions=(None if path is None
-                                                else min(budget, p.max_flat_budget)))
+                                heuristic_weight=p.flat_weight, max_expansions=cap)
+            if path is None and r.status == 'capped':
+                # nothing found within the budget: prove the endpoint walled in (a bounded
+                # flood fill) before the unbounded search that would run to the time limit
+                side = walled()
+                if side is not None:
+                    extra['walled'] = side
+                    return SearchResult(status='no_path', expansions=expansions + r.expansions,
+                                        los_checks=los_checks + los.checks, extra=extra)
+                expansions += r.expansions
+                los_checks += r.los_checks
+                r = lazy_theta_star(fine, fine.node(start), fine.node(goal),
+                                    time_limit=remaining(), heuristic_weight=p.flat_weight)
             new_path = None if r.path is None else [fine.cell(n) for n in r.path]
         expansions += r.expansions
         los_checks += r.los_checks

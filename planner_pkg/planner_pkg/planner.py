@@ -129,15 +129,23 @@ def _compress_collinear(cells):
     return out
 
 
-def _search(grid, algorithm, s, g, time_limit, params):
-    """Run one algorithm between free cells s, g; returns (cells, SearchResult)."""
+def _raise_walled(s, g, side):
+    if side is not None:
+        raise NoPathError(f'no collision-free path from cell {s} to cell {g}: the {side} '
+                          'lies in a closed pocket of free space (flood fill)')
+
+
+def _search(grid, algorithm, s, g, time_limit, params, walled=None):
+    """Run one algorithm between free cells s, g; returns (cells, SearchResult).  HLT* asks
+    ``walled()`` (the enclosure proof) only if no abstraction level found a route."""
     fine = get_fine_grid(grid)
     if algorithm == 'hlt_star':
         hp = HLTParams()
         unknown = set(params) - set(hp.__dict__)
         if unknown:
             raise InvalidInputError(f'unknown hlt_star parameters: {sorted(unknown)}')
-        r = hlt_star(grid, s, g, HLTParams(**{**hp.__dict__, **params}), time_limit=time_limit)
+        r = hlt_star(grid, s, g, HLTParams(**{**hp.__dict__, **params}), time_limit=time_limit,
+                     walled=walled)
         return r.path, r
     if algorithm == 'lazy_theta_star':
         unknown = set(params) - {'heuristic_weight'}
@@ -163,7 +171,8 @@ def plan(grid: OccupancyGrid, start_m: np.ndarray, goal_m: np.ndarray,
 
     ``component_budget`` bounds the flood fill (``connectivity.separated``, on the grid
     coarsened by ``component_factor``) that reports an endpoint walled in by obstacles as
-    ``NoPathError`` before searching; 0 = no such check.
+    ``NoPathError`` before searching (HLT*: only if none of its levels found a route, since a
+    route proves the endpoints connected); 0 = no such check.
 
     ``params`` go to the algorithm: HLT* takes the fields of ``HLTParams``; Lazy Theta*
     takes ``heuristic_weight``; A* none.  ``verify`` re-checks every returned segment.
@@ -209,19 +218,23 @@ def plan(grid: OccupancyGrid, start_m: np.ndarray, goal_m: np.ndarray,
         hier = get_hierarchy(grid, hp['cluster_size'], hp['levels'])
     built_before = 0.0 if hier is None else hier.build_time
     pre += time.perf_counter() - tp
-    if component_budget > 0 and s != g and not visible(fine, fine.node(s), fine.node(g)):
-        walled = separated(grid, s, g, component_budget, component_factor)
-        if walled is not None:
-            raise NoPathError(f'no collision-free path from cell {s} to cell {g}: the {walled} '
-                              'lies in a closed pocket of free space (flood fill)')
+
+    def walled():
+        return separated(grid, s, g, component_budget, component_factor)
+
+    if (component_budget > 0 and algorithm != 'hlt_star' and s != g
+            and not visible(fine, fine.node(s), fine.node(g))):
+        _raise_walled(s, g, walled())
     t_search = time.perf_counter()
 
     if s == g:
         cells, r = [s, g], None
     else:
         remaining = None if time_limit is None else max(1e-3, time_limit - (t_search - t0 - pre))
-        cells, r = _search(grid, algorithm, s, g, remaining, params)
+        cells, r = _search(grid, algorithm, s, g, remaining, params,
+                           walled if component_budget > 0 else None)
         if cells is None:
+            _raise_walled(s, g, r.extra.get('walled'))
             if r.status == 'timeout':
                 raise PlanningTimeoutError(f'{algorithm} exceeded {time_limit} s')
             raise NoPathError(f'no collision-free path from cell {s} to cell {g}')
