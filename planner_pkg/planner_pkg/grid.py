@@ -87,8 +87,10 @@ class OccupancyGrid(GridBox):
 
     def __init__(self, occupied: np.ndarray, origin: tuple = (0.0, 0.0, 0.0),
                  resolution: float = 1.0, known: Optional[np.ndarray] = None,
-                 unknown_is_occupied: bool = False) -> None:
-        occ = np.array(occupied, dtype=bool, copy=True)
+                 unknown_is_occupied: bool = False, copy: bool = True) -> None:
+        """``copy=False``: the grid takes over ``occupied`` (and ``known``), made read-only; the
+        caller must not change them afterwards (an ``ObstacleMap`` handing over a grid it built)."""
+        occ = np.array(occupied, dtype=bool, copy=copy)
         if occ.ndim != 3:
             raise InvalidInputError(f'occupied must be 3D, got shape {occ.shape}')
         if occ.size == 0:
@@ -100,7 +102,7 @@ class OccupancyGrid(GridBox):
         occ.setflags(write=False)
         self.occupied = occ
         if known is not None:
-            known = np.array(known, dtype=bool, copy=True)
+            known = np.array(known, dtype=bool, copy=copy)
             if known.shape != occ.shape:
                 raise InvalidInputError('known mask must have the shape of occupied')
             known.setflags(write=False)

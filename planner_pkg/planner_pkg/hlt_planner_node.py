@@ -9,6 +9,8 @@ acknowledges every step on ``planner_status``.
 """
 from __future__ import annotations
 
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Optional
 
 import numpy as np
@@ -21,6 +23,7 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
 from msgs_pkg.msg import PlannerStatus, SimStatus
+from planner_pkg.cloud_voxels import VoxelBatch, points_batch, voxelize, xyz_layout
 from planner_pkg.line_of_sight import BACKEND as LOS_BACKEND
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Code, Outcome, Replanner
@@ -46,6 +49,7 @@ class HltPlannerNode(Node):
         self.last_code: Optional[Code] = None
         self.own_goal = False            # a goal_pose (or the goal parameter) was received
         self.sync = StepSync()                   # lockstep: inputs ordered by stamp
+        self._init_map_ingestion()
 
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -81,13 +85,48 @@ class HltPlannerNode(Node):
 
     # --- inputs ------------------------------------------------------------------------------
     def _on_map_cloud(self, msg: PointCloud2) -> None:
+        self._map_jobs.append(self._map_worker.submit(self._map_voxels, msg,
+                                                      self.params.values))
+        self._map_jobs[-1].add_done_callback(lambda _job: self._map_ready.trigger())
+
+    # --- map ingestion off the executor thread -------------------------------------------------
+    def _init_map_ingestion(self) -> None:
+        """map_cloud voxelisation runs in one worker thread (numpy releases the GIL), so goals,
+        odometry and steps are handled meanwhile; results are applied on the executor thread in
+        arrival order (guard condition). Lockstep: no step is processed while a map_cloud that
+        arrived before it is in the worker, so a step's plan uses exactly the map_clouds
+        received before the step was processed, as when they were ingested inline."""
+        self._map_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='map_cloud')
+        self._map_jobs: deque[Future] = deque()
+        self._map_ready = self.create_guard_condition(self._on_map_voxels)
+
+    def _map_voxels(self, msg: PointCloud2, p: PlannerParameters) -> Optional[VoxelBatch]:
+        """Worker thread: the voxels of a map_cloud (None: another frame or malformed). The
+        float xyz layout is read in place (cloud_voxels), any other through read_cloud."""
+        layout = None
+        if msg.header.frame_id == self.frame_id:
+            layout = xyz_layout([(f.name, f.offset, f.datatype, f.count) for f in msg.fields],
+                                msg.point_step, msg.row_step, msg.width, msg.height,
+                                msg.is_bigendian, len(msg.data))
+        if layout is not None:
+            return voxelize(msg.data, layout, p.resolution, p.max_extent)
         pts = read_cloud(msg, self.frame_id, 'map_cloud', self.get_logger())
-        if pts is None:
-            self._status(Outcome(Code.INVALID_INPUT, 'map_cloud in another frame or malformed; '
-                                                     'ignored'))
-            return
-        added = self.replanner.add_map_points(pts)
-        self._map_status(f'map_cloud: {len(pts)} points, {added} new occupied voxels')
+        return None if pts is None else points_batch(pts, p.resolution, p.max_extent)
+
+    def _on_map_voxels(self) -> None:
+        """Executor thread: apply the finished map_clouds, in arrival order."""
+        while self._map_jobs and self._map_jobs[0].done():
+            batch = self._map_jobs.popleft().result()
+            if batch is None:
+                self._status(Outcome(Code.INVALID_INPUT, 'map_cloud in another frame or '
+                                                         'malformed; ignored'))
+                continue
+            self._map_ingested(self.replanner.add_map_voxels(batch), batch.points)
+        if self.lockstep and not self._map_jobs:
+            self._advance()
+
+    def _map_ingested(self, added: int, points: int) -> None:
+        self._map_status(f'map_cloud: {points} points, {added} new occupied voxels')
         if not self.lockstep:
             self._run()
         elif self.sync.done >= 0 and self.replanner.goal is not None \
@@ -179,6 +218,8 @@ class HltPlannerNode(Node):
 
     def _advance(self) -> None:
         """Process every step whose inputs are all there, in simulated-time order."""
+        if self._map_jobs:
+            return                      # a map_cloud is being ingested: its steps wait for it
         for step in self.sync.ready():
             for stamp in step.skipped:
                 self.get_logger().warn(f'lockstep: step at {stamp} ns lacks its odometry or '

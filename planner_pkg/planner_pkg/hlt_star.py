@@ -232,18 +232,20 @@ def hlt_star(grid: OccupancyGrid, start: tuple, goal: tuple, params: Optional[HL
                 cap = budget if walled is not None else None   # may make it unnecessary
             r = lazy_theta_star(fine, fine.node(start), fine.node(goal), time_limit=remaining(),
                                 heuristic_weight=p.flat_weight, max_expansions=cap)
-            if path is None and r.status == 'capped':
+            if path is None and r.path is None and walled is not None:
                 # nothing found within the budget: prove the endpoint walled in (a bounded
-                # flood fill) before the unbounded search that would run to the time limit
+                # flood fill; it also names the side of an exhausted search) before the
+                # unbounded search that would run to the time limit
                 side = walled()
                 if side is not None:
                     extra['walled'] = side
                     return SearchResult(status='no_path', expansions=expansions + r.expansions,
                                         los_checks=los_checks + los.checks, extra=extra)
-                expansions += r.expansions
-                los_checks += r.los_checks
-                r = lazy_theta_star(fine, fine.node(start), fine.node(goal),
-                                    time_limit=remaining(), heuristic_weight=p.flat_weight)
+                if r.status == 'capped':
+                    expansions += r.expansions
+                    los_checks += r.los_checks
+                    r = lazy_theta_star(fine, fine.node(start), fine.node(goal),
+                                        time_limit=remaining(), heuristic_weight=p.flat_weight)
             new_path = None if r.path is None else [fine.cell(n) for n in r.path]
         expansions += r.expansions
         los_checks += r.los_checks

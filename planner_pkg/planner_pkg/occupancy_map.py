@@ -80,12 +80,47 @@ class ObstacleMap(GridBox):
             return 0
         idx = np.floor((pts - self.origin) / self.resolution).astype(np.int64)
         idx = np.minimum(idx, np.array(self.shape) - 1)      # the max faces: the last cells
-        new = ~self._occupied[idx[:, 0], idx[:, 1], idx[:, 2]]
-        count = int(len(np.unique(idx[new], axis=0))) if np.any(new) else 0
-        if count:
-            self._occupied[idx[:, 0], idx[:, 1], idx[:, 2]] = True
+        flat = np.ravel_multi_index(idx.T, self.shape)
+        occupied = self._occupied.reshape(-1)                 # a view: C-contiguous
+        new = np.unique(flat[~occupied[flat]])
+        if len(new):
+            occupied[new] = True
+            self._grow_inflated(new)
+        return int(len(new))
+
+    def _ball(self) -> np.ndarray:
+        """Cell offsets (M, 3) within d_safe of a cell centre: the inflation's ball, with the
+        tolerance of ``OccupancyGrid.inflate`` (so stamping it equals inflating)."""
+        r = self.d_safe / self.resolution
+        n = int(np.floor(r + 1e-9))
+        a = np.arange(-n, n + 1)
+        offs = np.stack(np.meshgrid(a, a, a, indexing='ij'), axis=-1).reshape(-1, 3)
+        return offs[(offs * offs).sum(axis=1) <= r * r + 1e-9]
+
+    def _grow_inflated(self, new: np.ndarray) -> None:
+        """New occupied cells (flat indices) only add blocked cells to the inflated grid: the
+        ball around each of them. Stamping those balls onto a copy of the cached inflated grid
+        gives exactly the grid a full inflation would, for work proportional to the new cells
+        (plus one copy of the bool grid, so grids handed out earlier stay unchanged); when that
+        work would approach a full inflation, the cache is dropped instead."""
+        if self._inflated is None:
+            return
+        ball = self._ball()
+        if len(new) * len(ball) > self.cell_count // 8:
             self._changed()
-        return count
+            return
+        blocked = np.array(self._inflated.occupied)
+        out = blocked.reshape(-1)
+        cells = np.stack(np.unravel_index(new, self.shape), axis=1)
+        top = np.array(self.shape)
+        step = max(1, (1 << 20) // len(ball))
+        for i in range(0, len(cells), step):
+            t = (cells[i:i + step, None, :] + ball[None]).reshape(-1, 3)
+            t = t[np.all((t >= 0) & (t < top), axis=1)]
+            out[np.ravel_multi_index(t.T, self.shape)] = True
+        old = self._inflated
+        self._inflated = OccupancyGrid(blocked, self.origin, self.resolution, known=old.known,
+                                       unknown_is_occupied=old.unknown_is_occupied, copy=False)
 
     def contains_points(self, points: np.ndarray) -> np.ndarray:
         """True where a point (N, 3) [m] lies in the closed box of the map."""

@@ -32,6 +32,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from planner_pkg import errors
+from planner_pkg.cloud_voxels import KeySet, VoxelBatch, decode, points_batch
 from planner_pkg.connectivity import factor_for
 from planner_pkg.grid import OccupancyGrid
 from planner_pkg.occupancy_map import ObstacleMap, auto_bounds
@@ -39,8 +40,6 @@ from planner_pkg.planner import PlanResult, plan
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.segment_check import nearest_segment
 from sim_pkg.ros_io import schema
-
-_KEY_OFFSET = 1 << 20          # voxel keys: 21 bits per axis in one int64
 
 
 class Code(enum.IntEnum):
@@ -100,7 +99,7 @@ class Replanner:
                  log: Optional[Callable[[str], None]] = None) -> None:
         self.params = params
         self._log = log or (lambda text: None)
-        self._keys = np.zeros(0, dtype=np.int64)      # sorted unique voxel keys of obstacles
+        self._keys = KeySet()                         # voxel keys of the obstacles
         self._origins: list[np.ndarray] = []          # sensing positions (unknown_is_occupied)
         self.map: Optional[ObstacleMap] = None
         self.map_received = False                     # a map_cloud (even an empty one) arrived
@@ -115,14 +114,28 @@ class Replanner:
     # --- inputs ------------------------------------------------------------------------------
     def add_map_points(self, points: np.ndarray) -> int:
         """The known map (map_cloud, (N, 3) m); returns the number of new obstacle voxels."""
+        return self.add_map_voxels(self.voxels(points))
+
+    def add_map_voxels(self, batch: VoxelBatch) -> int:
+        """The known map as voxels (``voxels()`` or ``cloud_voxels.voxelize`` of the map_cloud,
+        at this resolution and max_extent: the node computes them off the executor thread);
+        returns the number of new obstacle voxels."""
         self.map_received = True
-        return self._add(points, None)
+        return self._add(batch, None)
 
     def add_sensed_points(self, points: np.ndarray,
                           origin: Optional[np.ndarray] = None) -> int:
         """Obstacle points sensed from `origin` (the vehicle position) [m]; returns the number
         of new obstacle voxels (a check of the remaining path follows at the next step)."""
-        return self._add(points, origin)
+        return self._add(self.voxels(points), origin)
+
+    def voxels(self, points: np.ndarray) -> VoxelBatch:
+        """The voxel keys of points (N, 3) m at the current resolution and max_extent."""
+        return points_batch(points, self.params.resolution, self.params.max_extent)
+
+    def obstacle_map(self) -> ObstacleMap:
+        """The dense map over the current box (built / grown as needed), before inflation."""
+        return self._ensure_map()
 
     def set_position(self, position: np.ndarray) -> None:
         """The vehicle's position [m, map]: the start of every plan."""
@@ -182,14 +195,10 @@ class Replanner:
         return self._ensure_map().inflated()
 
     # --- map upkeep --------------------------------------------------------------------------
-    def _add(self, points: np.ndarray, origin: Optional[np.ndarray]) -> int:
-        pts = np.asarray(points, dtype=float).reshape(-1, 3)
-        pts = pts[np.all(np.isfinite(pts), axis=1)]
-        far = np.any(np.abs(pts) > self.params.max_extent, axis=1)
-        if np.any(far):
-            self._dropped(int(far.sum()), f'obstacle points farther than max_extent '
-                                          f'{self.params.max_extent} m from the map origin')
-            pts = pts[~far]
+    def _add(self, batch: VoxelBatch, origin: Optional[np.ndarray]) -> int:
+        if batch.far:
+            self._dropped(batch.far, f'obstacle points farther than max_extent '
+                                     f'{self.params.max_extent} m from the map origin')
         if origin is not None and self.params.unknown_is_occupied:
             o = _point(origin)
             last = self._origins[-1] if self._origins else None
@@ -199,13 +208,11 @@ class Replanner:
                 if self.map is not None:
                     self.map.add_points(np.zeros((0, 3)), o, self.params.r_det)
                     self._map_dirty = True
-        keys = np.unique(self._encode(pts))
-        new = keys[~np.isin(keys, self._keys, assume_unique=True)]
+        new = self._keys.add(batch.keys)
         if not len(new):
             return 0
-        self._keys = np.union1d(self._keys, new)
         if self.map is not None:
-            centres = self._decode(new)
+            centres = decode(new, self.params.resolution)
             inside = self.map.contains_points(centres)
             if not np.all(inside) and self.params.bounds_min == self.params.bounds_max:
                 self.map = None             # the box must grow: rebuilt at the next use
@@ -220,15 +227,6 @@ class Replanner:
         before, self.dropped_points = self.dropped_points, self.dropped_points + count
         if before == 0 or before.bit_length() < self.dropped_points.bit_length():
             self._log(f'{count} {what} dropped ({self.dropped_points} so far)')
-
-    def _encode(self, pts: np.ndarray) -> np.ndarray:
-        idx = np.floor(pts / self.params.resolution).astype(np.int64) + _KEY_OFFSET
-        return (idx[:, 0] << 42) | (idx[:, 1] << 21) | idx[:, 2]
-
-    def _decode(self, keys: np.ndarray) -> np.ndarray:
-        mask = (1 << 21) - 1
-        idx = np.stack([(keys >> 42) & mask, (keys >> 21) & mask, keys & mask], axis=1)
-        return (idx - _KEY_OFFSET + 0.5) * self.params.resolution
 
     def _floor(self) -> Optional[float]:
         p = self.params
@@ -255,7 +253,8 @@ class Replanner:
             return float(np.prod(np.ceil((hi - lo) / p.resolution - 1e-9)))
 
         anchors = self._anchors()
-        points = self._decode(self._keys)
+        box = self._keys.box(p.resolution)   # the points' box is all the bounds need
+        points = np.zeros((0, 3)) if box is None else box
         if not len(anchors):                # no start or goal yet: the box of the points
             if not len(points):
                 raise errors.EmptyMapError('nothing known yet: no points, start or goal')
@@ -296,7 +295,7 @@ class Replanner:
                 return self.map
         self.map = ObstacleMap(lo, hi, p.resolution, p.d_safe,
                                unknown_is_occupied=p.unknown_is_occupied, floor=self._floor())
-        centres = self._decode(self._keys)
+        centres = decode(self._keys.keys(), p.resolution)
         inside = self.map.contains_points(centres)
         if not np.all(inside):
             self._dropped(int((~inside).sum()), f'obstacle voxels outside the largest map that '
