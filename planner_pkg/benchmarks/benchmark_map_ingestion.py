@@ -14,10 +14,11 @@ numpy allocations included) is that of the ingestion alone, the input message ex
   the first inflation (d_safe, the planning grid) reported separately;
 - ``obstacles``: K clouds of P points each (default 100 x 2000, as a 100 Hz sensor floods it,
   each cloud partly new obstacles), on top of that map with a path being checked: the time per
-  cloud of ``add_sensed_points`` + the step (incremental inflation and the path check).
+  cloud of ``add_sensed_points`` + the step (incremental inflation and the check of the
+  remaining path; ``replan_on_obstacles`` off, so no replanning is timed).
 
-Times are wall clock (``time.perf_counter``) on this shared machine; say the load with the
-numbers.  Usage::
+Times are wall clock (``time.perf_counter``) and CPU (``time.process_time``, all threads) on
+this shared machine; say the load with the numbers.  Usage::
 
     python planner_pkg/benchmarks/benchmark_map_ingestion.py            # 5 M points, 3 repeats
     python planner_pkg/benchmarks/benchmark_map_ingestion.py --points 1000000 --repeats 1
@@ -80,15 +81,17 @@ def child(args) -> dict:
     pts = synthetic_cloud(args.points, args.seed)
     msg = xyz_to_cloud(pts, Header(frame_id='map'))
     del pts
-    params = replace(PlannerParameters(), plan_without_map=True)
+    params = replace(PlannerParameters(), plan_without_map=True, replan_on_obstacles=False)
     out = {'points': args.points, 'rss_before_mb': rss_mb()}
     r = Replanner(params)
     tracemalloc.start()
+    c0 = time.process_time()
     t0 = time.perf_counter()
     added = ingest(r, msg)
     t1 = time.perf_counter()
     occupancy = r.obstacle_map()
     t2 = time.perf_counter()
+    out['ingest_cpu_s'] = time.process_time() - c0
     out['ingest_traced_peak_mb'] = tracemalloc.get_traced_memory()[1] / 1e6
     tracemalloc.stop()
     out['rss_after_ingest_mb'] = rss_mb()
@@ -104,17 +107,19 @@ def child(args) -> dict:
     r.set_goal(goal)
     first = r.step()
     rng = np.random.default_rng(args.seed + 1)
-    times = []
+    times, cpu = [], []
     for k in range(args.clouds):
         centre = rng.uniform([10, 10, 1], [90, 90, 25])
         cloud = (centre + rng.normal(0.0, 1.5, size=(args.cloud_points, 3))).astype(np.float32)
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         r.add_sensed_points(cloud, centre)
         r.step()
         times.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
     out.update(first_plan=first[0].code.name if first else None, cloud_points=args.cloud_points,
                clouds=args.clouds, obstacles_median_ms=1e3 * float(np.median(times)),
                obstacles_p95_ms=1e3 * float(np.percentile(times, 95)),
+               obstacles_cpu_median_ms=1e3 * float(np.median(cpu)),
                grid_cells=int(np.prod(grid.shape)), rss_peak_mb=rss_mb())
     return out
 

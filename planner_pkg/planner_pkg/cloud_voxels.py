@@ -3,10 +3,10 @@
 Why: a map_cloud of millions of points was read into a float64 (N, 3) array (plus the
 structured copy of the message buffer and the filtered copies), then encoded, sorted and merged:
 about 150 bytes per point at the peak.  Here the message buffer is viewed in place (numpy
-structured view, no copy) and converted in chunks of ``CHUNK`` points: each chunk becomes
-float64 only while it is encoded (the same arithmetic as ``encode``, so the keys are exactly
-those of the point path), is deduplicated at once, and only the sorted unique keys are kept.
-Peak memory is the message plus a few chunks plus the keys.
+structured view, no copy) and converted in chunks of ``CHUNK`` points (float64 only while a
+chunk is encoded, the same arithmetic as ``encode``, so the keys are exactly those of the point
+path) into int32 voxel indices, deduplicated through a bitmap over their box (``voxelize``):
+about 17 bytes per point plus one byte per cell of the cloud's box.
 
 Keys: the voxel of a point p (m, map frame) at ``resolution`` is ``floor(p / resolution)`` per
 axis, a lattice anchored at the map origin; the three indices (offset by 2**20, 21 bits each)
@@ -85,29 +85,66 @@ def xyz_layout(fields: list, point_step: int, row_step: int, width: int, height:
 
 def voxelize(data, layout: CloudLayout, resolution: float, max_extent: float) -> VoxelBatch:
     """Voxel keys of the finite points of a cloud buffer (bytes-like, read in place), without
-    those with a coordinate beyond `max_extent` m. Pure: safe to run in a worker thread."""
-    if layout.count == 0:
+    those with a coordinate beyond `max_extent` m. Pure: safe to run in a worker thread.
+
+    Pass 1 (chunks of ``CHUNK`` points) turns each coordinate into its voxel index (float64
+    division and floor, as ``encode``) stored as int32, and the box of the indices; pass 2
+    writes the points into a bitmap over that box, whose set bits in C order are the sorted
+    unique keys (no sort of N keys). A box much larger than the cloud (sparse outliers) falls
+    back to sorting the keys."""
+    n = layout.count
+    if n == 0:
         return VoxelBatch(np.zeros(0, dtype=np.int64), 0, 0)
-    view = np.frombuffer(data, dtype=np.uint8, count=layout.count * layout.point_step)
+    view = np.frombuffer(data, dtype=np.uint8, count=n * layout.point_step)
     fields = np.dtype({'names': ['x', 'y', 'z'], 'formats': [layout.dtype] * 3,
                        'offsets': list(layout.offsets), 'itemsize': layout.point_step})
     rec = view.view(fields)
-    parts, read, far = [], 0, 0
-    buf = np.empty((min(CHUNK, layout.count), 3), dtype=np.float64)
-    for i in range(0, layout.count, CHUNK):
-        chunk = rec[i:i + CHUNK]
-        pts = buf[:len(chunk)]
+    idx = np.empty((n, 3), dtype=np.int32)
+    ok = np.ones(n, dtype=bool)
+    finite = np.ones(n, dtype=bool)
+    limit = np.float64(max_extent)
+    tmp = np.empty(min(CHUNK, n), dtype=np.float64)
+    lo = np.full(3, np.iinfo(np.int32).max, dtype=np.int64)
+    hi = np.full(3, np.iinfo(np.int32).min, dtype=np.int64)
+    for i in range(0, n, CHUNK):
+        j = min(n, i + CHUNK)
+        t = tmp[:j - i]
         for k, name in enumerate('xyz'):
-            pts[:, k] = chunk[name]
-        finite = np.isfinite(pts).all(axis=1)
-        near = finite & (np.abs(pts) <= max_extent).all(axis=1)
-        read += int(finite.sum())
-        far += int((finite & ~near).sum())
-        sel = pts if near.all() else pts[near]
+            col = rec[name][i:j]
+            finite[i:j] &= np.isfinite(col)
+            ok[i:j] &= np.abs(col, dtype=np.float64) <= limit        # False for NaN and inf
+            np.divide(col, resolution, out=t, dtype=np.float64)
+            np.floor(t, out=t)
+            t[~ok[i:j]] = 0.0                                        # keep the cast defined
+            idx[i:j, k] = t
+        sel = idx[i:j][ok[i:j]]
         if len(sel):
-            parts.append(np.unique(encode(sel, resolution)))
-    keys = np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
-    return VoxelBatch(keys, read, far)
+            lo = np.minimum(lo, sel.min(axis=0))
+            hi = np.maximum(hi, sel.max(axis=0))
+    read = int(finite.sum())
+    near = int(ok.sum())
+    if near == 0:
+        return VoxelBatch(np.zeros(0, dtype=np.int64), read, read - near)
+    dims = hi - lo + 1
+    cells = int(np.prod(dims))
+    if cells <= max(8 * n, 1 << 24):
+        bitmap = np.zeros(cells, dtype=bool)
+        for i in range(0, n, CHUNK):
+            sel = (idx[i:i + CHUNK][ok[i:i + CHUNK]] - lo).astype(np.int64)
+            bitmap[(sel[:, 0] * dims[1] + sel[:, 1]) * dims[2] + sel[:, 2]] = True
+        flat = np.flatnonzero(bitmap)
+        del bitmap
+        x, r = np.divmod(flat, dims[1] * dims[2])
+        y, z = np.divmod(r, dims[2])
+        keys = (((x + (lo[0] + KEY_OFFSET)) << 42) | ((y + (lo[1] + KEY_OFFSET)) << 21)
+                | (z + (lo[2] + KEY_OFFSET)))
+    else:
+        parts = []
+        for i in range(0, n, CHUNK):
+            sel = idx[i:i + CHUNK][ok[i:i + CHUNK]].astype(np.int64) + KEY_OFFSET
+            parts.append(np.unique((sel[:, 0] << 42) | (sel[:, 1] << 21) | sel[:, 2]))
+        keys = np.unique(np.concatenate(parts))
+    return VoxelBatch(keys, read, read - near)
 
 
 def points_batch(points: np.ndarray, resolution: float, max_extent: float) -> VoxelBatch:

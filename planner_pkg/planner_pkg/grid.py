@@ -63,6 +63,50 @@ def _sample_cells(fn, bmin, res, lo, hi, subsamples, chunk_points):
     return occ
 
 
+def dilate_ball(mask: np.ndarray, radius: float) -> np.ndarray:
+    """Cells whose centre lies within ``radius`` cells (1e-9 cells^2 tolerance) of a True cell's
+    centre: the union of Euclidean balls, exactly as thresholding the squared distance transform.
+
+    Why not the distance transform: inflation needs only the threshold, and the ball is a union of
+    z-columns: for every (dx, dy) with dx^2 + dy^2 <= r^2 the offsets |dz| <= h(dx, dy) =
+    floor(sqrt(r^2 - dx^2 - dy^2)).  The mask is packed along z into 64-bit words (1 bit per
+    cell), dilated along z by 1 cell at a time (h = 0, 1, .. r), and after each step OR-ed,
+    shifted by every (dx, dy) of that h, into the result: about (2r + 1)^2 whole-array word
+    operations on 1/8 of the bytes of a bool grid.
+    """
+    m = np.asarray(mask, dtype=bool)
+    nx, ny, nz = m.shape
+    r2 = float(radius) ** 2 + 1e-9
+    n = int(np.floor(np.sqrt(r2)))
+    words = -(-nz // 64)
+    padded = np.zeros((nx, ny, words * 64), dtype=bool)
+    padded[:, :, :nz] = m
+    col = np.packbits(padded, axis=2, bitorder='little').view('<u8')   # (nx, ny, words)
+    del padded
+    out = np.zeros_like(col)
+    by_height = {}
+    for dx in range(-n, n + 1):
+        for dy in range(-n, n + 1):
+            rest = r2 - dx * dx - dy * dy
+            if rest >= 0:
+                by_height.setdefault(int(np.floor(np.sqrt(rest))), []).append((dx, dy))
+    one, top = np.uint64(1), np.uint64(63)
+    for h in range(n + 1):
+        if h:   # col |= col shifted by +-1 cell along z (bits carried across words)
+            up = col << one
+            up[:, :, 1:] |= col[:, :, :-1] >> top
+            down = col >> one
+            down[:, :, :-1] |= (col[:, :, 1:] & one) << top
+            col |= up
+            col |= down
+            del up, down
+        for dx, dy in by_height.get(h, ()):
+            out[max(dx, 0):nx + min(dx, 0), max(dy, 0):ny + min(dy, 0)] |= \
+                col[max(-dx, 0):nx - max(dx, 0), max(-dy, 0):ny - max(dy, 0)]
+    bits = np.unpackbits(out.view(np.uint8), axis=2, bitorder='little')
+    return np.ascontiguousarray(bits[:, :, :nz]).view(bool)
+
+
 class GridBox:
     """The metric box of a voxel array: ``origin`` (its minimum corner, m, map frame),
     ``shape`` (cells per axis) and ``resolution`` (m), set by the subclass."""
@@ -246,10 +290,10 @@ class OccupancyGrid(GridBox):
         Precisely: cell c is blocked after inflation iff there is a blocked cell o with
         ``||centre(c) - centre(o)||_2 <= d_safe`` (1e-9 cell tolerance, so a radius of
         exactly 2 cells includes the cells at distance 2).  The shape is a discrete
-        Euclidean ball, computed from an exact distance transform.  ``d_safe <= 0`` returns
-        ``self``.  Note for clearance guarantees: a segment passing line of sight on the
-        inflated grid stays at least ``d_safe - sqrt(3) * resolution`` m away from any
-        obstacle point (both the path point and the obstacle can be anywhere in their
+        Euclidean ball (``dilate_ball``, equal to thresholding the exact distance transform).
+        ``d_safe <= 0`` returns ``self``.  Note for clearance guarantees: a segment passing line
+        of sight on the inflated grid stays at least ``d_safe - sqrt(3) * resolution`` m away
+        from any obstacle point (both the path point and the obstacle can be anywhere in their
         cells), so inflate by ``clearance + sqrt(3) * resolution`` for a strict bound.
         """
         d = float(d_safe)
@@ -257,11 +301,9 @@ class OccupancyGrid(GridBox):
             raise InvalidInputError(f'd_safe must be finite, got {d_safe}')
         if d <= 0:
             return self
-        r_cells = d / self.resolution
-        d2 = self.squared_distance_cells(max_cells=r_cells)
-        inflated = d2 <= r_cells * r_cells + 1e-9
+        inflated = dilate_ball(self.blocked, d / self.resolution)
         return OccupancyGrid(inflated, self.origin, self.resolution, known=self.known,
-                             unknown_is_occupied=self.unknown_is_occupied)
+                             unknown_is_occupied=self.unknown_is_occupied, copy=False)
 
     def __repr__(self):
         return (f'OccupancyGrid(shape={self.shape}, origin={self.origin.tolist()}, '

@@ -21,7 +21,7 @@ from typing import Optional
 import numpy as np
 
 from planner_pkg.errors import InvalidInputError
-from planner_pkg.grid import GridBox, OccupancyGrid
+from planner_pkg.grid import GridBox, OccupancyGrid, _shape_from_bounds
 from planner_pkg.segment_check import path_free, segment_free
 
 
@@ -43,8 +43,8 @@ class ObstacleMap(GridBox):
     def __init__(self, bounds_min: np.ndarray, bounds_max: np.ndarray, resolution: float,
                  d_safe: float, unknown_is_occupied: bool = False,
                  floor: Optional[float] = None) -> None:
-        empty = OccupancyGrid.from_points(np.zeros((0, 3)), bounds_min, bounds_max, resolution)
-        self.origin, self.resolution, self.shape = empty.origin, empty.resolution, empty.shape
+        self.origin, self.shape, self.resolution = _shape_from_bounds(bounds_min, bounds_max,
+                                                                      resolution)
         if not np.isfinite(d_safe) or d_safe < 0.0:
             raise InvalidInputError(f'd_safe must be finite and >= 0, got {d_safe}')
         self.d_safe = float(d_safe)
@@ -53,6 +53,7 @@ class ObstacleMap(GridBox):
         self._known: Optional[np.ndarray] = (np.zeros(self.shape, dtype=bool)
                                              if unknown_is_occupied else None)
         self._inflated: Optional[OccupancyGrid] = None
+        self._shared = False            # the inflated grid was handed out: copy before a change
         self.floor = None if floor is None else float(floor)
 
     @classmethod
@@ -99,28 +100,37 @@ class ObstacleMap(GridBox):
 
     def _grow_inflated(self, new: np.ndarray) -> None:
         """New occupied cells (flat indices) only add blocked cells to the inflated grid: the
-        ball around each of them. Stamping those balls onto a copy of the cached inflated grid
-        gives exactly the grid a full inflation would, for work proportional to the new cells
-        (plus one copy of the bool grid, so grids handed out earlier stay unchanged); when that
-        work would approach a full inflation, the cache is dropped instead."""
+        ball around each of them. Stamping those balls onto the cached inflated grid gives
+        exactly the grid a full inflation would, for work proportional to the new cells. A grid
+        handed out by ``inflated()`` (a plan holds it, planners cache derived structures on it)
+        is never changed: it is copied once first (copy on write). When the stamping would
+        approach a full inflation, the cache is dropped instead."""
         if self._inflated is None:
             return
         ball = self._ball()
         if len(new) * len(ball) > self.cell_count // 8:
             self._changed()
             return
-        blocked = np.array(self._inflated.occupied)
-        out = blocked.reshape(-1)
+        old = self._inflated
+        if self._shared:
+            grid = OccupancyGrid(old.occupied, self.origin, self.resolution, known=old.known,
+                                 unknown_is_occupied=old.unknown_is_occupied)
+            self._inflated, self._shared = grid, False
+        grid = self._inflated
+        targets = [grid.occupied] + ([grid.blocked] if grid.blocked is not grid.occupied else [])
         cells = np.stack(np.unravel_index(new, self.shape), axis=1)
         top = np.array(self.shape)
         step = max(1, (1 << 20) // len(ball))
+        for arr in targets:
+            arr.setflags(write=True)
         for i in range(0, len(cells), step):
             t = (cells[i:i + step, None, :] + ball[None]).reshape(-1, 3)
-            t = t[np.all((t >= 0) & (t < top), axis=1)]
-            out[np.ravel_multi_index(t.T, self.shape)] = True
-        old = self._inflated
-        self._inflated = OccupancyGrid(blocked, self.origin, self.resolution, known=old.known,
-                                       unknown_is_occupied=old.unknown_is_occupied, copy=False)
+            t = np.ravel_multi_index(t[np.all((t >= 0) & (t < top), axis=1)].T, self.shape)
+            for arr in targets:
+                arr.reshape(-1)[t] = True
+        for arr in targets:
+            arr.setflags(write=False)
+        grid.cache.clear()
 
     def contains_points(self, points: np.ndarray) -> np.ndarray:
         """True where a point (N, 3) [m] lies in the closed box of the map."""
@@ -144,6 +154,7 @@ class ObstacleMap(GridBox):
 
     def _changed(self) -> None:
         self._inflated = None
+        self._shared = False
 
     def raw_grid(self) -> OccupancyGrid:
         """The sensed occupancy (not inflated)."""
@@ -152,7 +163,14 @@ class ObstacleMap(GridBox):
 
     def inflated(self) -> OccupancyGrid:
         """Obstacles (and unknown cells, if they count as occupied) grown by d_safe: a cell is
-        blocked iff its centre is within d_safe of a blocked cell's centre (Euclidean ball)."""
+        blocked iff its centre is within d_safe of a blocked cell's centre (Euclidean ball).
+        The grid returned never changes (later obstacles go into a copy)."""
+        grid = self._current()
+        self._shared = True
+        return grid
+
+    def _current(self) -> OccupancyGrid:
+        """The inflated grid for a check that does not keep it (may change in place later)."""
         if self._inflated is None:
             grid = self.raw_grid().inflate(self.d_safe)
             if self.floor is not None:
@@ -168,11 +186,11 @@ class ObstacleMap(GridBox):
 
     def segment_free(self, a: np.ndarray, b: np.ndarray) -> bool:
         """Exact test of the segment a-b [m] against the inflated map (outside = blocked)."""
-        return segment_free(self.inflated(), a, b)
+        return segment_free(self._current(), a, b)
 
     def path_free(self, waypoints: np.ndarray) -> bool:
         """Every segment of the polyline `waypoints` (N, 3) [m] is free on the inflated map."""
-        return path_free(self.inflated(), waypoints)
+        return path_free(self._current(), waypoints)
 
     @property
     def occupied_count(self) -> int:

@@ -37,9 +37,9 @@ def cloud_buffer(points, dtype, point_step, offsets):
     return raw.tobytes()
 
 
-def sample_points(n, seed):
+def sample_points(n, seed, spread=120.0):
     rng = np.random.default_rng(seed)
-    pts = rng.uniform(-120.0, 120.0, (n, 3))
+    pts = rng.uniform(-spread, spread, (n, 3))
     pts[::7] = np.round(pts[::7] / RES) * RES          # points exactly on voxel faces
     pts[3] = [np.nan, 0.0, 0.0]
     pts[4] = [0.0, np.inf, 1.0]
@@ -50,16 +50,18 @@ def test_point_field_constants_match_the_message():
     assert (FLOAT32, FLOAT64) == (PointField.FLOAT32, PointField.FLOAT64)
 
 
+@pytest.mark.parametrize('spread', [120.0, 6.0])   # a sparse box (sorting), a dense one (bitmap)
 @pytest.mark.parametrize('dtype, point_step, offsets', [
     ('<f4', 12, (0, 4, 8)),                 # the simulator's layout
     ('<f4', 16, (4, 8, 12)),                # padded, fields not first
     ('>f4', 12, (0, 4, 8)),                 # big-endian
     ('<f8', 32, (0, 8, 16)),                # float64 fields
 ])
-def test_voxelize_matches_per_point_reference(dtype, point_step, offsets, monkeypatch):
+def test_voxelize_matches_per_point_reference(dtype, point_step, offsets, spread, monkeypatch):
     import planner_pkg.cloud_voxels as cv
     monkeypatch.setattr(cv, 'CHUNK', 1000)          # many chunks: duplicates across chunks
-    pts = sample_points(5000, 1)
+    pts = sample_points(5000, 1, spread)
+    pts[10] = [3000.0, 0.0, 0.0]                     # beyond max_extent
     stored = pts.astype(dtype).astype(np.float64)    # what the buffer holds
     data = cloud_buffer(pts, dtype, point_step, offsets)
     fields = [('x', offsets[0], FLOAT64 if dtype.endswith('8') else FLOAT32, 1),

@@ -145,3 +145,21 @@ def test_distance_to_obstacle():
     d = OccupancyGrid(occ, resolution=0.5).distance_to_obstacle()
     assert d[0, 0, 0] == 0 and np.isclose(d[4, 4, 4], 0.5 * np.sqrt(48))
     assert np.isinf(OccupancyGrid(np.zeros((2, 2, 2), bool)).distance_to_obstacle()).all()
+
+
+@pytest.mark.parametrize('shape, density, radius', [
+    ((20, 17, 70), 0.01, 2.5), ((9, 9, 5), 0.05, 1.0), ((12, 11, 64), 0.01, 3.0),
+    ((6, 5, 130), 0.003, 4.0), ((5, 5, 3), 0.2, 0.0), ((7, 8, 9), 0.02, 2.0)])
+def test_ball_dilation_equals_the_thresholded_distance_transform(shape, density, radius):
+    """The bit-packed z-column dilation that inflates grids against the exact distance transform
+    (and, where small, plain loops): z lengths across 64-bit words, radii exactly on cells."""
+    from planner_pkg.grid import dilate_ball
+    m = np.random.default_rng(int(radius * 10) + shape[2]).random(shape) < density
+    got = dilate_ball(m, radius)
+    assert np.array_equal(got, squared_edt(m) <= radius * radius + 1e-9)
+    if m.size <= 600:
+        idx = np.indices(shape).reshape(3, -1).T
+        occ = np.argwhere(m)
+        want = [bool(len(occ)) and bool((((occ - c) ** 2).sum(axis=1) <= radius ** 2 + 1e-9).any())
+                for c in idx]
+        assert got.reshape(-1).tolist() == want

@@ -85,8 +85,11 @@ def test_incremental_inflation_equals_a_build_from_scratch(d_safe, floor, unknow
         seen.append(pts)
         before = live.inflated()
         frozen = before.blocked.copy()
-        live.add_points(pts)
+        live.add_points(pts[::2])                       # copy on write (before is handed out)
         assert live._inflated is not None               # stamped, not dropped
+        live.segment_free([0.1, 0.1, 0.1], [9.9, 9.9, 5.9])   # a check keeps no grid ...
+        live.add_points(pts[1::2])                      # ... so this one stamps in place
+        assert live._inflated is not None
         grid = live.inflated()
         assert np.array_equal(before.blocked, frozen)        # a grid handed out never changes
         scratch = ObstacleMap(lo, hi, res, d_safe, unknown_is_occupied=unknown, floor=floor)
