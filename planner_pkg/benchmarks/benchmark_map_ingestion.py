@@ -42,17 +42,21 @@ except ImportError:
     sys.path.insert(0, str(HERE.parent))
 
 
-def synthetic_cloud(n: int, seed: int = 0) -> np.ndarray:
-    """(n, 3) float32 points on the faces of 80 random boxes in [0, 100] x [0, 100] x [0, 30] m."""
+def synthetic_cloud_bytes(n: int, seed: int = 0) -> bytes:
+    """Little-endian float32 x, y, z of n points on the faces of 80 random boxes in
+    [0, 100] x [0, 100] x [0, 30] m, generated in chunks (the input's memory is the buffer)."""
     rng = np.random.default_rng(seed)
     lo = rng.uniform([0, 0, 0], [92, 92, 0], size=(80, 3)).astype(np.float32)
     size = rng.uniform([2, 2, 5], [8, 8, 30], size=(80, 3)).astype(np.float32)
-    box = rng.integers(0, 80, n)
-    face = rng.integers(0, 6, n)
-    u = rng.random((n, 3), dtype=np.float32)
-    axis = face // 2
-    u[np.arange(n), axis] = (face % 2).astype(np.float32)
-    return lo[box] + u * size[box]
+    out = bytearray()
+    for i in range(0, n, 1 << 18):
+        m = min(1 << 18, n - i)
+        box = rng.integers(0, 80, m)
+        face = rng.integers(0, 6, m)
+        u = rng.random((m, 3), dtype=np.float32)
+        u[np.arange(m), face // 2] = (face % 2).astype(np.float32)
+        out += (lo[box] + u * size[box]).astype('<f4').tobytes()
+    return bytes(out)
 
 
 def rss_mb() -> float:
@@ -73,14 +77,16 @@ def ingest(r, msg) -> int:
 def child(args) -> dict:
     from dataclasses import replace
 
-    from sim_pkg.ros_io.point_cloud import xyz_to_cloud
-    from std_msgs.msg import Header
+    from sensor_msgs.msg import PointCloud2, PointField
 
     from planner_pkg.planner_params import PlannerParameters
     from planner_pkg.replanner import Replanner
-    pts = synthetic_cloud(args.points, args.seed)
-    msg = xyz_to_cloud(pts, Header(frame_id='map'))
-    del pts
+    msg = PointCloud2(height=1, width=args.points, point_step=12, row_step=12 * args.points,
+                      is_bigendian=False, is_dense=True)
+    msg.header.frame_id = 'map'
+    msg.fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1)
+                  for i, n in enumerate('xyz')]
+    msg.data = synthetic_cloud_bytes(args.points, args.seed)
     params = replace(PlannerParameters(), plan_without_map=True, replan_on_obstacles=False)
     out = {'points': args.points, 'rss_before_mb': rss_mb()}
     r = Replanner(params)

@@ -6,6 +6,12 @@ planners run one after the other in this process (so machine load hits all of th
 alike), through the ``planner.plan`` façade on the raw grid (inflation 0: the benchmark's
 optimal lengths are for the raw grid), start/goal at the scenario's cell centres.
 
+With ``--repeats R`` all scenarios are timed R times (R runs); the times reported are the
+median of the R run medians (and of the run p95s), with every run's value in the JSON
+(``run_medians_s``, ``run_p95s_s``): wall clock (``PlanResult.planning_time``).
+``--reference CSV`` takes the lengths of algorithms not run now from an earlier run of the same
+scenarios (deterministic), e.g. to get HLT*/LT* without re-running Lazy Theta*.
+
 Reported per map and algorithm: median / p95 planning time (s; one-time per-map
 preprocessing excluded and reported separately), median expansions and line-of-sight
 checks, path length / 26-neighbour optimum and / straight line, failures and timeouts,
@@ -134,15 +140,28 @@ def main(argv=None):
     ap.add_argument('--memory-scenarios', type=int, default=5,
                     help='median-length scenarios of the tracemalloc pass (0: skip)')
     ap.add_argument('--hlt', default='{}', help='JSON dict of HLTParams overrides')
+    ap.add_argument('--repeats', type=int, default=1,
+                    help='timed runs over all scenarios; times are the median of the run medians')
+    ap.add_argument('--reference', type=Path, default=None,
+                    help='results CSV of an earlier run (same seed): lengths of the algorithms '
+                         'not run now, for the HLT*/LT* ratio')
     ap.add_argument('--out', type=Path, default=HERE / 'results')
     args = ap.parse_args(argv)
+    reference = {}
+    if args.reference is not None:
+        with open(args.reference, newline='') as f:
+            for r in csv.DictReader(f):
+                if r['status'] == 'found':
+                    reference[(r['map'], int(r['scenario']), r['alg'])] = float(r['length'])
 
     algs = [a for a in args.algorithms.split(',') if a]
     params = {'hlt_star': json.loads(args.hlt)}
     hp = {**HLTParams().__dict__, **params['hlt_star']}
     args.out.mkdir(parents=True, exist_ok=True)
     stamp = time.strftime('%Y%m%d-%H%M%S')
-    all_rows, summary = [], {'args': {k: str(v) for k, v in vars(args).items()}, 'hlt_params': hp,
+    all_rows, summary = [], {'clock': 'wall (time.perf_counter: PlanResult.planning_time)',
+                             'loadavg_1_5_15': os.getloadavg(),
+                             'args': {k: str(v) for k, v in vars(args).items()}, 'hlt_params': hp,
                              'line_of_sight_backend': BACKEND, 'maps': {}}
     print(f'planner_pkg from {Path(planner_pkg.__file__).parent}; line-of-sight backend: {BACKEND} '
           '(PLANNER_PKG_PURE_PYTHON=1 forces python)')
@@ -161,6 +180,11 @@ def main(argv=None):
         print(f'\n== {name} {grid.shape}: load {t_load:.2f} s, search grid {t_fine:.2f} s, '
               f'HLT* hierarchy {t_hier:.2f} s, {len(scens)} scenarios', flush=True)
         rows = []
+        run_times = {alg: [] for alg in algs}          # per repeat: the times of all scenarios
+        for repeat in range(1, args.repeats):           # extra timed runs (quality: the first)
+            for alg in algs:
+                run_times[alg].append([run_one(grid, alg, sc, args.time_limit,
+                                               params.get(alg, {}))['time'] for sc in scens])
         for k, sc in enumerate(scens):
             straight = math.dist(sc.start, sc.goal)
             for alg in algs:
@@ -180,6 +204,12 @@ def main(argv=None):
             if (k + 1) % 20 == 0:
                 print(f'  {k + 1}/{len(scens)} scenarios', flush=True)
         ms = {alg: summarise(rows, alg) for alg in algs}
+        for alg in algs:
+            runs = run_times[alg] + [[r['time'] for r in rows if r['alg'] == alg]]
+            meds = [float(np.median(t)) for t in runs]
+            p95s = [float(np.percentile(t, 95)) for t in runs]
+            ms[alg].update(time_median_s=float(np.median(meds)), time_p95_s=float(np.median(p95s)),
+                           run_medians_s=meds, run_p95s_s=p95s)
         if args.memory_scenarios > 0:  # the problems of median length: representative, not slowest
             by_len = sorted(scens, key=lambda sc: sc.length)
             mid = len(by_len) // 2
@@ -189,8 +219,11 @@ def main(argv=None):
             for alg in algs:
                 ms[alg]['peak_traced_mb'] = peaks[alg]
         # length ratio HLT*/LT* on problems both solved
-        if 'hlt_star' in algs and 'lazy_theta_star' in algs:
+        if 'hlt_star' in algs and ('lazy_theta_star' in algs or reference):
             by = {}
+            for (m, scenario, alg), length in reference.items():
+                if m == name and alg not in algs:
+                    by.setdefault(scenario, {})[alg] = length
             for r in rows:
                 if r['status'] == 'found':
                     by.setdefault(r['scenario'], {})[r['alg']] = r['length']
@@ -236,6 +269,10 @@ def print_table(name, ms, checks):
            f"{'t/o':>4} {'bad':>4}")
     print(f"\n{name}\n{hdr}\n{'-' * len(hdr)}")
     for alg, s in ms.items():
+        if len(s['run_medians_s']) > 1:
+            print(f"{alg}: median / p95 of {len(s['run_medians_s'])} runs: median ms "
+                  + ' '.join(f'{v * 1e3:.2f}' for v in s['run_medians_s']) + '; p95 ms '
+                  + ' '.join(f'{v * 1e3:.2f}' for v in s['run_p95s_s']))
         print(f"{alg:16} {s['time_median_s'] * 1e3:8.1f} {s['time_p95_s'] * 1e3:8.1f} "
               f"{s['expansions_median']:8.0f} {s['los_checks_median']:7.0f} "
               f"{s['len_over_opt_mean']:7.4f} "
