@@ -21,6 +21,8 @@ from typing import Optional
 
 import numpy as np
 
+from planner_pkg.arrays import merge_unique, sorted_unique
+
 KEY_OFFSET = 1 << 20           # voxel keys: 21 bits per axis in one int64
 _MASK = (1 << 21) - 1
 CHUNK = 1 << 18                # points converted to float64 at once (6 MB per chunk)
@@ -142,8 +144,8 @@ def voxelize(data, layout: CloudLayout, resolution: float, max_extent: float) ->
         parts = []
         for i in range(0, n, CHUNK):
             sel = idx[i:i + CHUNK][ok[i:i + CHUNK]].astype(np.int64) + KEY_OFFSET
-            parts.append(np.unique((sel[:, 0] << 42) | (sel[:, 1] << 21) | sel[:, 2]))
-        keys = np.unique(np.concatenate(parts))
+            parts.append(sorted_unique((sel[:, 0] << 42) | (sel[:, 1] << 21) | sel[:, 2]))
+        keys = sorted_unique(np.concatenate(parts))
     return VoxelBatch(keys, read, read - near)
 
 
@@ -152,7 +154,7 @@ def points_batch(points: np.ndarray, resolution: float, max_extent: float) -> Vo
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     finite = np.isfinite(pts).all(axis=1)
     near = finite & (np.abs(pts) <= max_extent).all(axis=1)
-    keys = np.unique(encode(pts[near], resolution))
+    keys = sorted_unique(encode(pts[near], resolution))
     return VoxelBatch(keys, int(finite.sum()), int((finite & ~near).sum()))
 
 
@@ -182,9 +184,9 @@ class KeySet:
         new = keys[~(self._member(self._main, keys) | self._member(self._recent, keys))]
         if not len(new):
             return new
-        self._recent = np.union1d(self._recent, new)
+        self._recent = merge_unique(self._recent, new)
         if len(self._recent) > max(4096, len(self._main) // 16):
-            self._main = np.union1d(self._main, self._recent)
+            self._main = merge_unique(self._main, self._recent)
             self._recent = np.zeros(0, dtype=np.int64)
         idx = np.stack([(new >> 42) & _MASK, (new >> 21) & _MASK, new & _MASK], axis=1)
         lo, hi = idx.min(axis=0), idx.max(axis=0)
@@ -195,7 +197,7 @@ class KeySet:
     def keys(self) -> np.ndarray:
         """All keys, sorted."""
         if len(self._recent):
-            self._main = np.union1d(self._main, self._recent)
+            self._main = merge_unique(self._main, self._recent)
             self._recent = np.zeros(0, dtype=np.int64)
         return self._main
 

@@ -19,6 +19,7 @@ from typing import Optional
 
 import numpy as np
 
+from planner_pkg.arrays import sorted_unique
 from planner_pkg.grid import OccupancyGrid
 
 #: coarse cells a fill may visit before it gives up
@@ -71,7 +72,7 @@ class _Coarse:
         found = None
         while len(frontier):
             nb = (frontier[:, None] + self.offsets[None, :]).ravel()
-            nb = np.unique(nb[self.free[nb] & ~self._mark[nb]])
+            nb = sorted_unique(nb[self.free[nb] & ~self._mark[nb]])
             self._mark[nb] = True
             visited.append(nb)
             count += len(nb)

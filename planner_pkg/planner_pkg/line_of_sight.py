@@ -31,6 +31,7 @@ from typing import Callable
 
 import numpy as np
 
+from planner_pkg.arrays import sorted_unique
 from planner_pkg.search_grid import SearchGrid
 
 try:  # optional compiled kernel (see module docstring)
@@ -236,7 +237,7 @@ def supercover(c0: tuple, c1: tuple) -> list:
     cells = start + np.cumsum(st)
     extra = _tie_extras(ks, st, cells)
     flat = np.concatenate(([start], cells) if extra is None else ([start], cells, extra))
-    flat = np.unique(flat)
+    flat = sorted_unique(flat)
     x, r = np.divmod(flat, sx)
     y, z = np.divmod(r, sy)
     return np.stack([x, y, z], axis=1) + lo

@@ -20,6 +20,7 @@ from typing import Optional
 
 import numpy as np
 
+from planner_pkg.arrays import sorted_unique
 from planner_pkg.errors import InvalidInputError
 from planner_pkg.grid import GridBox, OccupancyGrid, _shape_from_bounds
 from planner_pkg.segment_check import path_free, segment_free
@@ -83,7 +84,7 @@ class ObstacleMap(GridBox):
         idx = np.minimum(idx, np.array(self.shape) - 1)      # the max faces: the last cells
         flat = np.ravel_multi_index(idx.T, self.shape)
         occupied = self._occupied.reshape(-1)                 # a view: C-contiguous
-        new = np.unique(flat[~occupied[flat]])
+        new = sorted_unique(flat[~occupied[flat]])
         if len(new):
             occupied[new] = True
             self._grow_inflated(new)
