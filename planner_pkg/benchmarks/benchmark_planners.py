@@ -8,7 +8,8 @@ optimal lengths are for the raw grid), start/goal at the scenario's cell centres
 
 With ``--repeats R`` all scenarios are timed R times (R runs); the times reported are the
 median of the R run medians (and of the run p95s), with every run's value in the JSON
-(``run_medians_s``, ``run_p95s_s``): wall clock (``PlanResult.planning_time``).
+(``run_medians_s``, ``run_p95s_s``): wall clock (``PlanResult.planning_time``), or with
+``--clock cpu`` the CPU time of each call (steadier on a shared machine).
 ``--reference CSV`` takes the lengths of algorithms not run now from an earlier run of the same
 scenarios (deterministic), e.g. to get HLT*/LT* without re-running Lazy Theta*.
 
@@ -75,16 +76,25 @@ def mean(values: list) -> float:
     return float(np.mean(values)) if len(values) else float('nan')
 
 
+CLOCK = {'wall': time.perf_counter, 'cpu': time.process_time}
+_clock = ['wall']
+
+
 def run_one(grid, alg, sc, time_limit, params):
+    """One plan() call; 'time' is its wall time (PlanResult.planning_time) or, with
+    ``--clock cpu``, the CPU time of the call (less sensitive to other jobs on the machine)."""
     c = grid.cell_to_world(np.array([sc.start, sc.goal], dtype=float))
-    t = time.perf_counter()
+    now = CLOCK[_clock[0]]
+    t = now()
     try:
         r = plan(grid, c[0], c[1], alg, time_limit=time_limit, verify=False, **params)
     except PlanningTimeoutError:
-        return {'status': 'timeout', 'time': time.perf_counter() - t}
+        return {'status': 'timeout', 'time': now() - t}
     except PlanningError as e:
-        return {'status': 'error:' + type(e).__name__, 'time': time.perf_counter() - t}
-    return {'status': 'found', 'time': r.planning_time, 'result': r}
+        return {'status': 'error:' + type(e).__name__, 'time': now() - t}
+    elapsed = now() - t
+    return {'status': 'found', 'time': r.planning_time if _clock[0] == 'wall' else elapsed,
+            'result': r}
 
 
 def valid_path(grid, cells):
@@ -145,8 +155,11 @@ def main(argv=None):
     ap.add_argument('--reference', type=Path, default=None,
                     help='results CSV of an earlier run (same seed): lengths of the algorithms '
                          'not run now, for the HLT*/LT* ratio')
+    ap.add_argument('--clock', choices=sorted(CLOCK), default='wall',
+                    help='wall: PlanResult.planning_time; cpu: process time of the plan() call')
     ap.add_argument('--out', type=Path, default=HERE / 'results')
     args = ap.parse_args(argv)
+    _clock[0] = args.clock
     reference = {}
     if args.reference is not None:
         with open(args.reference, newline='') as f:
@@ -159,7 +172,9 @@ def main(argv=None):
     hp = {**HLTParams().__dict__, **params['hlt_star']}
     args.out.mkdir(parents=True, exist_ok=True)
     stamp = time.strftime('%Y%m%d-%H%M%S')
-    all_rows, summary = [], {'clock': 'wall (time.perf_counter: PlanResult.planning_time)',
+    all_rows, summary = [], {'clock': ('wall (time.perf_counter: PlanResult.planning_time)'
+                                       if args.clock == 'wall' else
+                                       'cpu (time.process_time of each plan() call)'),
                              'loadavg_1_5_15': os.getloadavg(),
                              'args': {k: str(v) for k, v in vars(args).items()}, 'hlt_params': hp,
                              'line_of_sight_backend': BACKEND, 'maps': {}}

@@ -4,7 +4,8 @@
 1. Time vs map cells: seeded synthetic maps of growing size with the same clutter (random
    boxes, about 4 % of the cells) and the same query distribution (random free pairs 40-60 cells
    apart, seed 0); per map the median and p95 of HLT* (``planner.plan``, wall clock
-   ``PlanResult.planning_time``), the median of ``--repeats`` run medians, and the one-time
+   ``PlanResult.planning_time``, or the CPU time of the call with ``--clock cpu``, the
+   default), the median of ``--repeats`` run medians, and the one-time
    hierarchy build (per-map preprocessing, excluded from the plan times).  With the map growing
    and the queries not, the plan time should stay flat: the search never touches the whole map.
 2. Time vs path length: the HLT* rows of a Warframe results CSV of ``benchmark_planners.py``
@@ -66,6 +67,13 @@ def queries(grid, count, seed=0, dist=(40.0, 60.0)):
     return out
 
 
+def timed_plan(grid, start, goal, clock):
+    """Seconds of one HLT* plan: wall (PlanResult.planning_time) or CPU of the call."""
+    t = time.process_time()
+    r = plan(grid, start, goal, 'hlt_star', verify=False)
+    return r.planning_time if clock == 'wall' else time.process_time() - t
+
+
 def map_scaling(args):
     rows = []
     for shape in SIZES:
@@ -77,7 +85,7 @@ def map_scaling(args):
         qs = queries(grid, args.queries, args.seed)
         meds, p95s = [], []
         for _ in range(args.repeats):
-            times = [plan(grid, s, g, 'hlt_star', verify=False).planning_time for s, g in qs]
+            times = [timed_plan(grid, s, g, args.clock) for s, g in qs]
             meds.append(float(np.median(times)))
             p95s.append(float(np.percentile(times, 95)))
         rows.append({'shape': shape, 'cells': int(np.prod(shape)), 'build_s': build,
@@ -97,7 +105,7 @@ def map_scaling(args):
     ax.set_xscale('log')
     ax.set_yscale('log')
     ax.set_xlabel('map cells')
-    ax.set_ylabel('wall time [ms]')
+    ax.set_ylabel(f'time [ms] (plans: {args.clock}; build: wall)')
     ax.set_title(f'HLT* vs map size ({args.queries} queries 40-60 cells long per map)')
     ax.grid(True, which='both', alpha=0.3)
     ax.legend(fontsize=8)
@@ -113,6 +121,10 @@ def newest_csv():
 
 
 def length_scaling(path):
+    meta = path.with_suffix('.json')
+    clock = 'wall'
+    if meta.exists():
+        clock = json.loads(meta.read_text()).get('clock', 'wall').split()[0]
     by_map = {}
     with open(path, newline='') as f:
         for r in csv.DictReader(f):
@@ -134,7 +146,7 @@ def length_scaling(path):
         out[name] = {'bin_length_median': mids, 'bin_time_median_s': meds}
     ax.set_yscale('log')
     ax.set_xlabel('optimal 26-neighbour path length [cells]')
-    ax.set_ylabel('HLT* wall time [ms]')
+    ax.set_ylabel(f'HLT* time [ms] ({clock})')
     ax.set_title('HLT* vs path length (lines: binned medians)')
     ax.grid(True, which='both', alpha=0.3)
     ax.legend(fontsize=8)
@@ -149,6 +161,8 @@ def main(argv=None):
     ap.add_argument('--repeats', type=int, default=3)
     ap.add_argument('--seed', type=int, default=0)
     ap.add_argument('--csv', type=Path, default=None, help='Warframe results CSV')
+    ap.add_argument('--clock', choices=('cpu', 'wall'), default='cpu',
+                    help='plan times: CPU of each call (steadier on a shared machine) or wall')
     ap.add_argument('--out', type=Path, default=HERE / 'results')
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -157,7 +171,7 @@ def main(argv=None):
     fig, lengths = length_scaling(path)
     fig.savefig(args.out / 'hlt_time_vs_length.png', dpi=110)
     plt.close(fig)
-    result = {'clock': 'wall (PlanResult.planning_time; build: time.perf_counter)',
+    result = {'clock': f'plans: {args.clock}; hierarchy build: wall (time.perf_counter)',
               'loadavg_1_5_15': os.getloadavg(), 'map_scaling': rows,
               'length_scaling': {'csv': str(path), 'maps': lengths},
               'date': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}

@@ -116,7 +116,11 @@ class HltPlannerNode(Node):
     def _on_map_voxels(self) -> None:
         """Executor thread: apply the finished map_clouds, in arrival order."""
         while self._map_jobs and self._map_jobs[0].done():
-            batch = self._map_jobs.popleft().result()
+            try:
+                batch = self._map_jobs.popleft().result()
+            except (ValueError, TypeError, MemoryError) as exc:    # a cloud that cannot be read
+                self.get_logger().error(f'map_cloud could not be read: {exc}')
+                batch = None
             if batch is None:
                 self._status(Outcome(Code.INVALID_INPUT, 'map_cloud in another frame or '
                                                          'malformed; ignored'))
