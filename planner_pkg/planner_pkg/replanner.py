@@ -193,7 +193,7 @@ class Replanner:
     @property
     def occupied_voxels(self) -> int:
         """Obstacle voxels in the map so far (map_cloud and sensed clouds), for diagnostics."""
-        return int(self._keys.size)
+        return len(self._keys)
 
     def inflated(self) -> OccupancyGrid:
         """The inflated grid over the current box (built / grown as needed)."""
