@@ -84,8 +84,31 @@ class ObstacleMap(GridBox):
         count = int(len(np.unique(idx[new], axis=0))) if np.any(new) else 0
         if count:
             self._occupied[idx[:, 0], idx[:, 1], idx[:, 2]] = True
-            self._changed()
+            if self._inflated is not None and self._known is None and self.d_safe > 0.0:
+                self._inflate_cells(np.unique(idx[new], axis=0))
+            else:
+                self._changed()
         return count
+
+    def _inflate_cells(self, cells: np.ndarray) -> None:
+        """Grow the cached inflated grid by the d_safe ball of each new occupied cell (M, 3):
+        the inflation is the union of those balls, so this equals inflating the whole map again
+        (the same ball as OccupancyGrid.inflate; the floor layers stay blocked) at a cost of
+        M balls instead of a distance transform of every cell (100-250 ms per sensed cloud in
+        a lockstep flight of paper_obstacles, tools/benchmark_closed_loop.py)."""
+        r = self.d_safe / self.resolution
+        n = int(np.floor(r + 1e-9))
+        axis = np.arange(-n, n + 1)
+        d = np.stack(np.meshgrid(axis, axis, axis, indexing='ij'), axis=-1).reshape(-1, 3)
+        ball = d[(d * d).sum(axis=1) <= r * r + 1e-9]
+        stamped = (cells[:, None, :] + ball[None, :, :]).reshape(-1, 3)
+        inside = np.all((stamped >= 0) & (stamped < np.array(self.shape)), axis=1)
+        stamped = stamped[inside]
+        blocked = np.array(self._inflated.occupied)
+        blocked[stamped[:, 0], stamped[:, 1], stamped[:, 2]] = True
+        self._inflated = OccupancyGrid(blocked, self.origin, self.resolution,
+                                       known=self._inflated.known,
+                                       unknown_is_occupied=self._inflated.unknown_is_occupied)
 
     def contains_points(self, points: np.ndarray) -> np.ndarray:
         """True where a point (N, 3) [m] lies in the closed box of the map."""

@@ -54,3 +54,23 @@ def test_auto_bounds_grow_the_known_box_but_not_below_the_ground():
     lo, hi = auto_bounds([[0.0, 0.0, 1.0]], 0.1, -3.0)           # margin at least 0.5 m
     np.testing.assert_allclose(lo, [-0.5, -0.5, 0.5])
     np.testing.assert_allclose(hi, [0.5, 0.5, 1.5])
+
+
+@pytest.mark.parametrize('d_safe, resolution', [(1.0, 0.25), (0.6, 0.25), (1.0, 0.5)])
+def test_points_added_to_an_inflated_map_grow_it_as_inflating_it_again(d_safe, resolution):
+    """The cached inflated grid is grown by the balls of new cells (no distance transform of
+    the whole map per sensed cloud): exactly the grid a fresh inflation gives, floor included,
+    and balls cut at the map's faces."""
+    rng = np.random.default_rng(3)
+    grown = ObstacleMap([0, 0, 0], [12, 10, 6], resolution, d_safe=d_safe, floor=1.0)
+    grown.add_points(rng.uniform([0, 0, 0], [12, 10, 6], (40, 3)))
+    first = grown.inflated()
+    batches = [rng.uniform([0, 0, 0], [12, 10, 6], (30, 3)), [[0.0, 0.0, 0.0], [12, 10, 6]]]
+    for batch in batches:
+        assert grown.add_points(batch) > 0
+    assert grown.inflated() is not first
+    fresh = ObstacleMap([0, 0, 0], [12, 10, 6], resolution, d_safe=d_safe, floor=1.0)
+    fresh.add_points(np.vstack([p for p in [grown.raw_grid().cell_to_world(
+        np.argwhere(grown.raw_grid().occupied))]]))
+    assert np.array_equal(grown.raw_grid().occupied, fresh.raw_grid().occupied)
+    assert np.array_equal(grown.inflated().blocked, fresh.inflated().blocked)

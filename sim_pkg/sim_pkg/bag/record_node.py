@@ -47,6 +47,7 @@ from typing import Optional
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -66,6 +67,11 @@ WARN_QOS_PERIOD = 1.0     # s (wall) between checks of new publishers on subscri
 STATUS_PERIOD = 0.5       # s (wall): ~/recording is republished at most this often
 STOP_QUIET_PERIOD = 0.3   # s (wall) without a message that ends the drain at stop
 STOP_DRAIN_MAX = 3.0      # s (wall): the drain at stop never takes longer
+# No QoS event handlers on the recorded topics: rclpy adds two per subscription by default
+# (incompatible QoS / type warnings), and the executor rebuilds its wait set from every one of
+# them at each wake-up, several times per lockstep step; _warn_about_new_publishers reports the
+# publishers whose QoS the subscription cannot receive.
+NO_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
 def default_bag_name() -> str:
@@ -178,7 +184,8 @@ class BagRecorder(Node):
         self.writer.create_topic(name, type_name, offers, type_hash)
         self._steps[name] = TopicSteps(stamped=_is_stamped(msg_class))
         self._bag_subs[name] = self.create_subscription(
-            msg_class, name, self._make_callback(name), qos_to_rclpy(request), raw=True)
+            msg_class, name, self._make_callback(name), qos_to_rclpy(request), raw=True,
+            event_callbacks=NO_EVENTS)
         self._used_qos[name] = request
         self._status_due = True
         self.get_logger().info(f"subscribed to topic '{name}' [{type_name}] "
@@ -309,6 +316,8 @@ def main(args=None) -> int:
         except (BagWriterError, *CONFIGURATION_ERRORS) as exc:   # bad parameters or output
             print(f'[FATAL] cannot start: {exc}', file=sys.stderr)
             return 1
+        # not the EventsExecutor of run_node: in rclpy 7.1 it cannot hand a callback its
+        # MessageInfo (SystemError), and the bag's publish times come from it
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.is_set() and rclpy.ok():

@@ -1,15 +1,41 @@
-"""The common `main` of our nodes: spin until Ctrl-C / SIGTERM / shutdown, then exit cleanly."""
+"""The common `main` of our nodes: spin until Ctrl-C / SIGTERM / shutdown, then exit cleanly.
+
+The executor is rclpy's EventsExecutor (C++, event queue): a lockstep step is a chain of DDS
+hops through four processes, and the SingleThreadedExecutor rebuilds its wait set from every
+entity of the node in Python at each wake-up (the largest share of the recorder's CPU and a
+large one of the others', tools/benchmark_closed_loop.py). ``ROS_IO_EXECUTOR=single`` selects
+the SingleThreadedExecutor (A/B comparisons, or an rclpy without the EventsExecutor). Results
+do not depend on it: lockstep is ordered by stamps, not by the order callbacks run in.
+
+rclpy 7.1's EventsExecutor fires no timer in ``spin()`` or an unbounded ``spin_once()``, and
+cannot call a subscription callback that takes a MessageInfo: we spin it in ``spin_once`` with
+a bounded timeout (SPIN_TIMEOUT), and no callback of a node run here takes a MessageInfo (the
+recorder, which needs it, keeps its own SingleThreadedExecutor).
+"""
 from __future__ import annotations
 
+import os
 import sys
 from typing import Callable
 
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 
 # What a node raises while it is being built from bad parameters or files: one line, exit 1.
 CONFIGURATION_ERRORS = (ValueError, OSError, ParameterException)
+SPIN_TIMEOUT = 0.1     # s (wall): bound of one wait (module docstring); events end it at once
+
+
+def make_executor() -> Executor:
+    """The executor our processes spin (module docstring)."""
+    if os.environ.get('ROS_IO_EXECUTOR', 'events') == 'single':
+        return SingleThreadedExecutor()
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:      # an rclpy before Jazzy's
+        return SingleThreadedExecutor()
+    return EventsExecutor()
 
 
 def run_node(factory: Callable[[], 'rclpy.node.Node'], args=None) -> None:
@@ -21,7 +47,10 @@ def run_node(factory: Callable[[], 'rclpy.node.Node'], args=None) -> None:
     code = 0
     try:
         node = factory()
-        rclpy.spin(node)
+        executor = make_executor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
         pass
     except CONFIGURATION_ERRORS as exc:
