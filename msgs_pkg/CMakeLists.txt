@@ -6,13 +6,17 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(builtin_interfaces REQUIRED)
+find_package(nav_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/RotorThrust.msg"
   "msg/MpcStatus.msg"
   "msg/PlannerStatus.msg"
   "msg/SimStatus.msg"
-  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
+  "srv/ComputePathToPose.srv"
+  "action/FlyTo.action"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -3,7 +3,7 @@
 <package format="3">
   <name>msgs_pkg</name>
   <version>0.1.0</version>
-  <description>Interfaces of the HLT* + Bezier + NMPC quadrotor stack: rotor thrusts and the status messages of the simulator, planner and NMPC.</description>
+  <description>Interfaces of the HLT* + Bezier + NMPC quadrotor stack: rotor thrusts, the status messages of the simulator, planner and NMPC, the FlyTo action and the ComputePathToPose service.</description>
   <maintainer email="maintainers@quadrotor-nmpc.dev">Quadrotor NMPC maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,6 +13,8 @@
   <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>nav_msgs</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>
