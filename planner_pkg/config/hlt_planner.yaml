@@ -27,3 +27,5 @@
     frame_id: map
     lockstep_sync: true
     ack_timeout: 0.5
+    autostart: true
+    controller: nmpc_controller

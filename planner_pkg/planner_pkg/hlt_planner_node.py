@@ -6,22 +6,38 @@ converts messages (map frame = ENU), holds the parameters (``planner_params``) a
 With use_sim_time and ``lockstep_sync`` it feeds the Replanner in simulated-time order, one step
 per ``sim_status`` (``step_sync.StepSync``; the lockstep protocol of the top README), and
 acknowledges every step on ``planner_status``.
+
+Managed (lifecycle) node: the parameters are declared and checked at construction (a bad one:
+one [FATAL] line, exit 1); configure makes the Replanner, the topics, the ``fly_to`` action and
+the ``compute_path_to_pose`` service; activate accepts goals; deactivate refuses new goals (steps
+are still processed and acknowledged, a running FlyTo goes on); cleanup and shutdown drop them.
+``autostart`` (default) configures and activates at start, so a plain ``ros2 run`` works.
+FlyTo's state machine is ``flight.FlightTask``.
 """
 from __future__ import annotations
 
 from typing import Optional
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import Point, PoseStamped
+from msgs_pkg.action import FlyTo
+from msgs_pkg.srv import ComputePathToPose
 from nav_msgs.msg import Odometry, Path
+from rcl_interfaces.srv import SetParameters
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.duration import Duration
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.task import Future
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from msgs_pkg.msg import PlannerStatus, SimStatus
+from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
+from planner_pkg.flight import Ending, FlightTask, Result
 from planner_pkg.line_of_sight import BACKEND as LOS_BACKEND
+from planner_pkg.planner import ALGORITHMS
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Code, Outcome, Replanner
 from planner_pkg.step_sync import Step, StepSync
@@ -32,7 +48,7 @@ from sim_pkg.ros_io.path_msg import path_from_points
 from sim_pkg.ros_io.point_cloud import read_cloud
 
 
-class HltPlannerNode(Node):
+class HltPlannerNode(LifecycleNode):
     """Parameters: planner_params.PlannerParameters (planner_pkg/README.md)."""
 
     def __init__(self) -> None:
@@ -40,12 +56,36 @@ class HltPlannerNode(Node):
         self.params = NodeParameters(self, PlannerParameters, on_change=self._on_params)
         p = self.params.values
         self.frame_id = p.frame_id
-        self.replanner = Replanner(p, log=self.get_logger().info)
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and p.lockstep_sync
+        self.replanner: Optional[Replanner] = None       # made at configure
+        self.active = False                              # accepting goals (lifecycle active)
+        self.goal_param_taken = False
+        self.managed: list = []                          # what configure made, cleanup drops
+        # the last statuses stay readable for late subscribers (transient local); a plain
+        # publisher: it reports in every lifecycle state
+        self.status_pub = self.create_publisher(PlannerStatus, 'planner_status', QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        if p.autostart:
+            self.trigger_configure()
+            self.trigger_activate()
+
+    # --- lifecycle ---------------------------------------------------------------------------
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        """The Replanner, the topics, the fly_to action and the compute_path_to_pose service."""
+        p = self.params.values
+        self.replanner = Replanner(p, log=self.get_logger().info)
         self.path_count = 0
         self.last_code: Optional[Code] = None
         self.own_goal = False            # a goal_pose (or the goal parameter) was received
         self.sync = StepSync()                   # lockstep: inputs ordered by stamp
+        self.flight: Optional[FlightTask] = None     # the FlyTo goal being served
+        self.flight_handle = None
+        self.flight_futures: dict = {}               # goal handle -> Future of its Ending
+        self.positions: dict[int, np.ndarray] = {}   # recent odometry by stamp [ns]
+        self.trajectory: Optional[tuple[np.ndarray, np.ndarray]] = None
+        self.active_goal_msg: Optional[PoseStamped] = None
+        self.feedback_ns = -1
 
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -54,27 +94,78 @@ class HltPlannerNode(Node):
         sensor = (QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE) if self.lockstep
                   else qos_profile_sensor_data)
         self.path_pub = self.create_publisher(Path, 'planned_path', latched)
-        # the last statuses stay readable for late subscribers (transient local)
-        self.status_pub = self.create_publisher(PlannerStatus, 'planner_status', QoSProfile(
-            depth=10, reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self.create_subscription(PointCloud2, 'map_cloud', self._on_map_cloud, latched)
-        self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles, sensor)
-        self.create_subscription(Odometry, 'odom', self._on_odom, sensor)
-        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, qos_profile_sensor_data)
-        self.create_subscription(PoseStamped, 'active_goal', self._on_active_goal, latched)
+        subs = [(PointCloud2, 'map_cloud', self._on_map_cloud, latched),
+                (PointCloud2, 'obstacles', self._on_obstacles, sensor),
+                (Odometry, 'odom', self._on_odom, sensor),
+                (PoseStamped, 'goal_pose', self._on_goal, qos_profile_sensor_data),
+                (PoseStamped, 'active_goal', self._on_active_goal, latched),
+                (MpcStatus, 'mpc_status', self._on_mpc_status,
+                 QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)),
+                (MultiDOFJointTrajectory, 'reference_trajectory', self._on_trajectory, latched)]
         if self.lockstep:
-            self.create_subscription(SimStatus, 'sim_status', self._on_sim_status, sensor)
-        if p.use_goal_param:
-            self.own_goal = True
-            self._take_goal(0, np.asarray(p.goal, dtype=float))
+            subs.append((SimStatus, 'sim_status', self._on_sim_status, sensor))
+        self.managed = [self.path_pub] + [self.create_subscription(*s) for s in subs]
+        self.fly_server = ActionServer(
+            self, FlyTo, 'fly_to', execute_callback=self._fly_execute,
+            goal_callback=self._fly_goal, handle_accepted_callback=self._fly_accepted,
+            cancel_callback=self._fly_cancel)
+        self.path_service = self.create_service(ComputePathToPose, 'compute_path_to_pose',
+                                                self._on_compute_path)
+        self.managed += [self.fly_server, self.path_service]
+        self.cruise_client = None
         self.get_logger().info(
             f'{p.algorithm} at {p.resolution} m, d_safe {p.d_safe} m; map from map_cloud/'
             f"obstacles; {'lockstep (sim_status steps)' if self.lockstep else 'real time'}; "
             f'line of sight: {LOS_BACKEND}')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        self.active = True
+        p = self.params.values
+        if p.use_goal_param and not self.goal_param_taken:
+            self.goal_param_taken = self.own_goal = True
+            self._take_goal(0, np.asarray(p.goal, dtype=float))
+        self._adopt_active_goal()
+        self.get_logger().info('active: accepting goals')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        self.active = False
+        self.get_logger().info('inactive: goals are refused (steps are still acknowledged)')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        self._drop()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        self._drop()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _drop(self) -> None:
+        """Undo configure: end a running FlyTo goal, destroy the topics, action and service."""
+        self.active = False
+        if self.replanner is None:
+            return
+        if self.flight is not None and not self.flight.done:
+            self._finish(self.flight.end(Result.PREEMPTED, 'the planner was cleaned up', None))
+        for entity in self.managed:
+            if isinstance(entity, ActionServer):
+                entity.destroy()
+            elif hasattr(entity, 'publish'):
+                self.destroy_publisher(entity)
+            elif hasattr(entity, 'srv_type'):
+                self.destroy_service(entity)
+            else:
+                self.destroy_subscription(entity)
+        if self.cruise_client is not None:
+            self.destroy_client(self.cruise_client)
+        self.managed, self.replanner = [], None
 
     # --- parameters --------------------------------------------------------------------------
     def _on_params(self, old: PlannerParameters, new: PlannerParameters, names: set) -> None:
+        if self.replanner is None:
+            return                                      # taken at configure
         self.replanner.set_params(new)
         if not self.lockstep:
             self._run()
@@ -117,7 +208,12 @@ class HltPlannerNode(Node):
             self._advance()
             return
         self.replanner.set_position(state.position)
+        self._remember(state.stamp_ns, state.position)
         self._run()
+        now = self.get_clock().now().nanoseconds
+        if now - self.feedback_ns >= 100_000_000:          # real time: feedback at 10 Hz
+            self.feedback_ns = now
+            self._feedback()
 
     def _goal_of(self, msg: PoseStamped, topic: str) -> Optional[np.ndarray]:
         p = msg.pose.position
@@ -133,15 +229,29 @@ class HltPlannerNode(Node):
         return goal
 
     def _on_goal(self, msg: PoseStamped) -> None:
+        if not self.active:
+            self.get_logger().warn('goal_pose ignored: the planner is not active')
+            return
         goal = self._goal_of(msg, 'goal_pose')
         if goal is not None:
             self.own_goal = True
+            if self.flight is not None and not self.flight.done:
+                self._finish(self.flight.end(Result.PREEMPTED, 'replaced by a goal_pose',
+                                             self.replanner.position))
             self.get_logger().info(f'goal {np.round(goal, 3).tolist()}')
             self._take_goal(stamp_ns(msg.header.stamp), goal)
 
     def _on_active_goal(self, msg: PoseStamped) -> None:
         """A (re)started planner adopts the goal the controller flies to (active_goal)."""
-        if self.own_goal:
+        p = msg.pose.position
+        if self.flight is not None:
+            self.flight.on_active_goal(np.array([p.x, p.y, p.z]), stamp_ns(msg.header.stamp))
+        self.active_goal_msg = msg
+        self._adopt_active_goal()
+
+    def _adopt_active_goal(self) -> None:
+        msg = self.active_goal_msg
+        if self.own_goal or not self.active or msg is None:
             return
         goal = self._goal_of(msg, 'active_goal')
         if goal is not None:
@@ -160,9 +270,7 @@ class HltPlannerNode(Node):
             self.sync.goal(stamp, goal)
             self._advance()
             return
-        refused = self.replanner.set_goal(goal)
-        if refused is not None:
-            self._status(refused)
+        if not self._apply_goal(goal, None):
             return
         if self.replanner.position is None:
             self.get_logger().info('waiting for odometry to plan from')
@@ -189,12 +297,14 @@ class HltPlannerNode(Node):
         for _t, points, origin in step.clouds:
             self.replanner.add_sensed_points(points, origin)
         self.replanner.set_position(step.position)
+        self._remember(step.stamp, step.position)
         for _t, goal in step.goals:
-            refused = self.replanner.set_goal(goal)
-            if refused is not None:
-                self._status(refused, step.stamp)
+            self._apply_goal(goal, step.stamp)
+        if self.flight is not None and self.flight.cancel_requested and not self.flight.done:
+            self._hold(step.stamp, Result.CANCELLED, 'cancelled')
         self._run(step.stamp)
         self._ack(step.stamp)
+        self._feedback()
 
     def _ack(self, stamp: int) -> None:
         """The step acknowledgement: every input up to `stamp` is handled, its path published."""
@@ -214,15 +324,20 @@ class HltPlannerNode(Node):
 
     def _run(self, stamp: Optional[int] = None) -> None:
         for outcome in self.replanner.step():
-            if outcome.waypoints is not None:
-                self.path_pub.publish(path_from_points(outcome.waypoints, self._header(stamp)))
-                self.path_count += 1
-                timeout = self.params.values.ack_timeout
-                if timeout > 0 and not self.path_pub.wait_for_all_acked(
-                        Duration(nanoseconds=int(timeout * 1e9))):
-                    self.get_logger().warn(f'planned_path not acknowledged by every reliable '
-                                           f'subscriber within {timeout} s')
+            self._publish_path(outcome, stamp)
             self._status(outcome, stamp)
+            self._flight_outcome(outcome, stamp)
+
+    def _publish_path(self, outcome: Outcome, stamp: Optional[int]) -> None:
+        if outcome.waypoints is None:
+            return
+        self.path_pub.publish(path_from_points(outcome.waypoints, self._header(stamp)))
+        self.path_count += 1
+        timeout = self.params.values.ack_timeout
+        if timeout > 0 and not self.path_pub.wait_for_all_acked(
+                Duration(nanoseconds=int(timeout * 1e9))):
+            self.get_logger().warn(f'planned_path not acknowledged by every reliable '
+                                   f'subscriber within {timeout} s')
 
     def _map_status(self, text: str) -> None:
         """MAP_UPDATED: a map was taken in (not a result: last_code stays)."""
@@ -248,6 +363,206 @@ class HltPlannerNode(Node):
             msg.path_length = float(r.length)
             msg.waypoint_count = len(outcome.waypoints)
         self.status_pub.publish(msg)
+
+
+    # --- FlyTo (action fly_to) and compute_path_to_pose --------------------------------------
+    def _apply_goal(self, goal: np.ndarray, stamp: Optional[int]) -> bool:
+        """Hand a goal to the Replanner (with the FlyTo goal's algorithm if it is that one)."""
+        algorithm = None
+        if self.flight is not None and not self.flight.done and self.flight.goal_applied(goal):
+            algorithm = self.flight.algorithm
+        refused = self.replanner.set_goal(goal, algorithm)
+        if refused is not None:
+            self._status(refused, stamp)
+            self._flight_outcome(refused, stamp)
+        return refused is None
+
+    def _remember(self, stamp: int, position: np.ndarray) -> None:
+        """Odometry by stamp, so a controller status is judged at its own step."""
+        self.positions[stamp] = position
+        if len(self.positions) > 200:
+            del self.positions[min(self.positions)]
+
+    def _refusal(self, goal: FlyTo.Goal) -> Optional[Outcome]:
+        """Why a FlyTo goal is refused at acceptance (None: accepted)."""
+        if not self.active:
+            return Outcome(Code.INVALID_INPUT, 'fly_to refused: the planner is not active')
+        msg = goal.pose
+        point = np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
+        if msg.header.frame_id != self.frame_id:
+            return Outcome(Code.INVALID_INPUT, f"fly_to goal in frame '{msg.header.frame_id}', "
+                                               f"expected '{self.frame_id}'")
+        refused = self.replanner.check_goal(point)
+        if refused is not None:
+            return Outcome(refused.code, f'fly_to refused: {refused.message}')
+        if goal.planner_algorithm and goal.planner_algorithm not in ALGORITHMS:
+            return Outcome(Code.INVALID_INPUT, f"fly_to planner_algorithm "
+                                               f"'{goal.planner_algorithm}' is not one of "
+                                               f"{', '.join(ALGORITHMS)}")
+        if not (np.isfinite(goal.cruise_speed) and goal.cruise_speed >= 0.0):
+            return Outcome(Code.INVALID_INPUT, f'fly_to cruise_speed {goal.cruise_speed} must be '
+                                               ">= 0 (0: the controller's v_cruise)")
+        return None
+
+    async def _fly_goal(self, goal: FlyTo.Goal) -> GoalResponse:
+        """Accept or reject at once with the reason (log and planner_status); a cruise_speed is
+        set on the controller (its v_cruise, which checks it against v_max) before accepting."""
+        refused = self._refusal(goal)
+        if refused is None and goal.cruise_speed > 0.0:
+            refused = await self._set_cruise_speed(goal.cruise_speed)
+        if refused is not None:
+            self._status(refused)
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    async def _set_cruise_speed(self, speed: float) -> Optional[Outcome]:
+        name = self.params.values.controller
+        if self.cruise_client is None:
+            self.cruise_client = self.create_client(SetParameters, f'{name}/set_parameters')
+        if not self.cruise_client.service_is_ready():
+            return Outcome(Code.INVALID_INPUT, f'fly_to cruise_speed: the controller {name} '
+                                               'does not answer (set_parameters)')
+        request = SetParameters.Request(
+            parameters=[Parameter('v_cruise', value=float(speed)).to_parameter_msg()])
+        answer = (await self.cruise_client.call_async(request)).results[0]
+        if not answer.successful:
+            return Outcome(Code.INVALID_INPUT, f'fly_to cruise_speed {speed} m/s refused by '
+                                               f'{name}: {answer.reason}')
+        return None
+
+    def _fly_accepted(self, handle) -> None:
+        """A new goal preempts the running one, then goes to the planner like a goal_pose."""
+        if self.flight is not None and not self.flight.done:
+            self._finish(self.flight.end(Result.PREEMPTED, 'replaced by a newer fly_to goal',
+                                         self.replanner.position))
+        msg = handle.request.pose
+        goal = np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
+        self.flight = FlightTask(goal, handle.request.planner_algorithm)
+        self.flight_handle = handle
+        self.flight_futures[id(handle)] = Future()
+        self.own_goal = True
+        self.get_logger().info(f'fly_to {np.round(goal, 3).tolist()}')
+        handle.execute()
+        self._take_goal(stamp_ns(msg.header.stamp), goal)
+
+    def _fly_cancel(self, handle) -> CancelResponse:
+        """Cancel: hold where the vehicle is (lockstep: at the next step processed)."""
+        if handle is not self.flight_handle or self.flight is None or self.flight.done:
+            return CancelResponse.REJECT
+        self.flight.cancel_requested = True
+        if not self.lockstep:
+            self._hold(None, Result.CANCELLED, 'cancelled')
+        return CancelResponse.ACCEPT
+
+    async def _fly_execute(self, handle) -> FlyTo.Result:
+        """Waits (without blocking the executor) for the goal's Ending."""
+        ending: Ending = await self.flight_futures[id(handle)]
+        del self.flight_futures[id(handle)]
+        if ending.code == Result.REACHED:
+            handle.succeed()
+        elif ending.code == Result.CANCELLED and handle.is_cancel_requested:
+            handle.canceled()
+        else:
+            handle.abort()
+        return FlyTo.Result(code=int(ending.code), message=ending.message,
+                            position_error=ending.position_error)
+
+    def _finish(self, ending: Optional[Ending]) -> None:
+        if ending is None or self.flight_handle is None:
+            return
+        self.get_logger().info(f'fly_to ended: {ending.code.name} ({ending.message}), '
+                               f'{ending.position_error:.2f} m from the goal')
+        future = self.flight_futures.get(id(self.flight_handle))
+        if future is not None and not future.done():
+            future.set_result(ending)
+
+    def _hold(self, stamp: Optional[int], code: Result, message: str) -> None:
+        """End the FlyTo goal with `code` and hover where the vehicle is (a path of that point:
+        the controller takes it up like any path, in lockstep at the next step)."""
+        outcome = self.replanner.hold()
+        if outcome is not None:
+            self._publish_path(outcome, stamp)
+            self._status(outcome, stamp)
+        self._finish(self.flight.end(code, message, self.replanner.position))
+
+    def _flight_outcome(self, outcome: Outcome, stamp: Optional[int]) -> None:
+        if self.flight is None or self.flight.done:
+            return
+        ending = self.flight.on_outcome(outcome.code, outcome.message, outcome.waypoints,
+                                        self.replanner.position)
+        if ending is not None:
+            self.flight.ending = None
+            self._hold(stamp, ending.code, ending.message)     # no path: hover, not the old one
+
+    def _on_mpc_status(self, msg: MpcStatus) -> None:
+        if self.flight is None or self.flight.done:
+            return
+        stamp = stamp_ns(msg.header.stamp)
+        position = self.positions.get(stamp, self.replanner.position)
+        ending = self.flight.on_controller(msg.status, msg.message, stamp, position)
+        if ending is None:
+            return
+        if ending.code == Result.FAILSAFE:
+            self.flight.ending = None
+            self._hold(None, ending.code, ending.message)
+        else:
+            self._finish(ending)
+
+    def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
+        """The controller's timed reference: the time remaining in the feedback."""
+        times = np.array([p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec
+                          for p in msg.points])
+        points = np.array([[p.transforms[0].translation.x, p.transforms[0].translation.y,
+                            p.transforms[0].translation.z] for p in msg.points
+                           if p.transforms]).reshape(-1, 3)
+        if len(points) == len(times):
+            self.trajectory = (times, points)
+
+    def _feedback(self) -> None:
+        if self.flight is None or self.flight.done or self.flight_handle is None:
+            return
+        position = self.replanner.position
+        progress = self.flight.progress(position, self.trajectory)
+        here = Point() if position is None else Point(x=float(position[0]),
+                                                      y=float(position[1]),
+                                                      z=float(position[2]))
+        self.flight_handle.publish_feedback(FlyTo.Feedback(
+            status=int(progress.phase), distance_remaining=progress.distance_remaining,
+            estimated_time_remaining=progress.time_remaining, position=here))
+
+    def _on_compute_path(self, request, response):
+        """Plan on the current map without flying (Nav2's compute_path_to_pose)."""
+        outcome = self._path_query(request)
+        response.result, response.message = int(outcome.code), outcome.message
+        response.path = Path(header=self._header(None))
+        if outcome.waypoints is not None:
+            response.path = path_from_points(outcome.waypoints, self._header(None))
+            response.path_length = float(outcome.result.length)
+            response.planning_time_ms = 1e3 * float(outcome.result.planning_time)
+        self.get_logger().info(f'compute_path_to_pose: {outcome.code.name}: {outcome.message}')
+        return response
+
+    def _path_query(self, request) -> Outcome:
+        if not self.active:
+            return Outcome(Code.INVALID_INPUT, 'the planner is not active')
+        poses = [(request.goal, 'goal')] + ([(request.start, 'start')] if request.use_start
+                                            else [])
+        for pose, what in poses:
+            if pose.header.frame_id != self.frame_id:
+                return Outcome(Code.INVALID_INPUT, f"{what} in frame '{pose.header.frame_id}', "
+                                                   f"expected '{self.frame_id}'")
+        if request.planner_id and request.planner_id not in ALGORITHMS:
+            return Outcome(Code.INVALID_INPUT, f"planner_id '{request.planner_id}' is not one of "
+                                               f"{', '.join(ALGORITHMS)}")
+        start = self.replanner.position
+        if request.use_start:
+            p = request.start.pose.position
+            start = np.array([p.x, p.y, p.z])
+        if start is None:
+            return Outcome(Code.START_INVALID, 'no odometry yet (set use_start)')
+        p = request.goal.pose.position
+        return self.replanner.plan_query(start, np.array([p.x, p.y, p.z]),
+                                         request.planner_id or None)
 
 
 def main(args: Optional[list] = None) -> None:

@@ -61,6 +61,10 @@ class PlannerParameters:
                                 'one step per sim_status, acknowledged on planner_status')
     ack_timeout: float = param(0.5, 'wait at most this long (wall) for reliable subscribers to '
                                'acknowledge a planned_path', 's', low=0.0)
+    autostart: bool = param(True, 'configure and activate by itself (lifecycle); false: wait '
+                            'for a lifecycle manager (ros2 lifecycle set)')
+    controller: str = param('nmpc_controller', "the controller node (name relative to the "
+                            "planner's namespace) whose v_cruise a FlyTo cruise_speed sets")
 
     @staticmethod
     def consistency(values: dict) -> list[str]:

@@ -106,6 +106,7 @@ class Replanner:
         self.map_received = False                     # a map_cloud (even an empty one) arrived
         self.position: Optional[np.ndarray] = None
         self.goal: Optional[np.ndarray] = None
+        self.goal_algorithm: Optional[str] = None      # this goal's algorithm (FlyTo option)
         self.path: Optional[np.ndarray] = None
         self.dropped_points = 0                       # beyond max_extent, or outside max_cells
         self._plan_pending = False
@@ -130,18 +131,59 @@ class Replanner:
         if p is not None:
             self.position = p
 
-    def set_goal(self, goal: np.ndarray) -> Optional[Outcome]:
-        """A new goal [m, map], planned at the next step; an Outcome if it is refused."""
+    def check_goal(self, goal: np.ndarray) -> Optional[Outcome]:
+        """Why `goal` [m, map] would be refused before any plan (an Outcome), or None."""
         g = np.asarray(goal, dtype=float).reshape(-1)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             return Outcome(Code.INVALID_INPUT, f'goal has non-finite coordinates {g.tolist()}')
         if np.any(np.abs(g) > self.params.max_extent):
             return Outcome(Code.GOAL_INVALID, f'goal {g.tolist()} is farther than max_extent '
                                               f'{self.params.max_extent} m from the map origin')
-        self.goal = g
+        return None
+
+    def set_goal(self, goal: np.ndarray, algorithm: Optional[str] = None) -> Optional[Outcome]:
+        """A new goal [m, map], planned at the next step (with `algorithm` instead of the
+        parameter's for this goal and its replans, when given); an Outcome if it is refused."""
+        refused = self.check_goal(goal)
+        if refused is not None:
+            return refused
+        self.goal = np.asarray(goal, dtype=float).reshape(3)
+        self.goal_algorithm = algorithm
         self._plan_pending = True
         self._waiting_reported = False
         return None
+
+    def hold(self) -> Optional[Outcome]:
+        """Drop the goal and hold where the vehicle is (a FlyTo cancel): the path of the
+        current position alone, no replans; None without a position."""
+        self.goal, self.path, self._plan_pending = None, None, False
+        if self.position is None:
+            return None
+        here = self.position.copy()
+        return Outcome(Code.SUCCESS, f'holding position at {np.round(here, 3).tolist()}',
+                       here[None])
+
+    def plan_query(self, start: np.ndarray, goal: np.ndarray,
+                   algorithm: Optional[str] = None) -> Outcome:
+        """One plan from `start` to `goal` [m, map] on the current map (compute_path_to_pose),
+        leaving the goal, the path and the map box being flown untouched."""
+        if _point(start) is None:
+            return Outcome(Code.INVALID_INPUT, f'start has non-finite coordinates '
+                                               f'{np.asarray(start).tolist()}')
+        refused = self.check_goal(goal)
+        if refused is not None:
+            return refused
+        if not (self.map_received or self.params.plan_without_map):
+            return Outcome(Code.WAITING_FOR_MAP, 'no map_cloud yet (plan_without_map: false)')
+        saved = (self.position, self.goal, self.goal_algorithm, self.path, self.map)
+        self.position, self.goal = _point(start), np.asarray(goal, dtype=float).reshape(3)
+        self.goal_algorithm = algorithm
+        try:
+            return self._plan()
+        finally:
+            self.position, self.goal, self.goal_algorithm, self.path = saved[:4]
+            if self.map is not saved[4] and saved[4] is not None:
+                self.map = saved[4]          # a box grown for the query: the flight keeps its own
 
     def set_params(self, params: PlannerParameters) -> None:
         """Apply new parameter values; d_safe, algorithm and the map limits replan an active
@@ -331,10 +373,11 @@ class Replanner:
         except errors.PlanningError as exc:
             return Outcome(Code.GOAL_INVALID, str(exc))
         grid = obstacle_map.inflated()
+        algorithm = self.goal_algorithm or p.algorithm
         hlt = ({'levels': p.levels, 'cluster_size': p.cluster_size}
-               if p.algorithm == 'hlt_star' else {})
+               if algorithm == 'hlt_star' else {})
         try:
-            result = plan(grid, self.position, self.goal, algorithm=p.algorithm,
+            result = plan(grid, self.position, self.goal, algorithm=algorithm,
                           snap_radius=p.snap_radius, time_limit=p.time_limit,
                           component_factor=factor_for(p.d_safe, p.resolution), **hlt)
         except errors.PlanningError as exc:
