@@ -16,6 +16,9 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
   <exec_depend>msgs_pkg</exec_depend>
   <exec_depend>sim_pkg</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

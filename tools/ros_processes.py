@@ -119,3 +119,56 @@ def spin_until(node, condition, timeout: float) -> bool:
             return True
         rclpy.spin_once(node, timeout_sec=0.02)
     return condition()
+
+
+def change_state(node, target: str, transition: str, timeout: float = 60.0) -> bool:
+    """Trigger the lifecycle transition `transition` ('configure', 'activate', 'deactivate',
+    'cleanup', 'shutdown') of the node `target` (fully qualified name) through its
+    lifecycle_msgs/ChangeState service, as `ros2 lifecycle set TARGET TRANSITION` does;
+    returns the service's `success`."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+    ids = {'configure': Transition.TRANSITION_CONFIGURE,
+           'activate': Transition.TRANSITION_ACTIVATE,
+           'deactivate': Transition.TRANSITION_DEACTIVATE,
+           'cleanup': Transition.TRANSITION_CLEANUP}
+    if transition == 'shutdown':
+        # the shutdown transition's id depends on the state: ask by label
+        request = ChangeState.Request(transition=Transition(label='shutdown'))
+    else:
+        request = ChangeState.Request(transition=Transition(id=ids[transition]))
+    client = node.create_client(ChangeState, f'{target}/change_state')
+    try:
+        if not spin_until(node, client.service_is_ready, timeout):
+            raise TimeoutError(f'{target}/change_state is not available')
+        future = client.call_async(request)
+        if not spin_until(node, future.done, timeout):
+            raise TimeoutError(f'{target}/change_state did not answer ({transition})')
+        return bool(future.result().success)
+    finally:
+        node.destroy_client(client)
+
+
+def get_state(node, target: str, timeout: float = 10.0) -> str:
+    """The lifecycle state label of `target` ('unconfigured', 'inactive', 'active',
+    'finalized'), from its lifecycle_msgs/GetState service (`ros2 lifecycle get`)."""
+    from lifecycle_msgs.srv import GetState
+    client = node.create_client(GetState, f'{target}/get_state')
+    try:
+        if not spin_until(node, client.service_is_ready, timeout):
+            raise TimeoutError(f'{target}/get_state is not available')
+        future = client.call_async(GetState.Request())
+        if not spin_until(node, future.done, timeout):
+            raise TimeoutError(f'{target}/get_state did not answer')
+        return future.result().current_state.label
+    finally:
+        node.destroy_client(client)
+
+
+def bring_up(node, targets: list[str], timeout: float = 600.0) -> None:
+    """What Nav2's lifecycle manager does: configure every node of `targets` in order, then
+    activate them in order; a RuntimeError names the node whose transition failed."""
+    for transition in ('configure', 'activate'):
+        for target in targets:
+            if not change_state(node, target, transition, timeout):
+                raise RuntimeError(f'{target}: lifecycle {transition} failed')

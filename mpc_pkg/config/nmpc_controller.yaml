@@ -40,3 +40,4 @@
     lockstep_sync: true
     sync_timeout: 3.0                # [s]
     frame_id: 'map'
+    autostart: true

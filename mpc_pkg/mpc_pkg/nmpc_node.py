@@ -15,6 +15,13 @@ obstacle memory of ``tracking``, the NMPC, the safety layer); this node converts
 - use_sim_time without lockstep_sync: one solve per new odometry stamp.
 A re-announced step (odometry of an already answered stamp) gets the same command again.
 Long paths are smoothed in a worker thread: the control step never waits for it in real time.
+
+Managed (lifecycle) node: parameters are declared and checked at construction (a bad one: one
+[FATAL] line, exit 1); configure builds (or loads from the cache) the compiled NMPC and makes
+the topics; activate starts the commands; deactivate hovers where the vehicle is (commands go
+on, a path received meanwhile is kept for activation); cleanup / shutdown stop the commands.
+``autostart`` (default) configures and activates at start. When a path is taken up, the timed
+reference goes out as ``reference_trajectory`` (``trajectory.py``).
 """
 from __future__ import annotations
 
@@ -23,21 +30,24 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Optional
 
 import numpy as np
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped, Vector3
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import PoseStamped, Quaternion, Transform, Twist, Vector3
 from msgs_pkg.msg import MpcStatus, PlannerStatus, RotorThrust, SimStatus
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from mpc_pkg.control_loop import ControlLoop, StepOutput
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_params import NmpcParameters
 from mpc_pkg.path_cdr import PathFormatError, path_points
 from mpc_pkg.tracking import PreparedPath
+from mpc_pkg.trajectory import SampledReference, sample_reference
+from sim_pkg.model import frames
 from sim_pkg.ros_io.node_main import run_node
 from sim_pkg.ros_io.odometry import OdometryState, read_odometry, stamp_ns
 from sim_pkg.ros_io.parameters import NodeParameters
@@ -48,12 +58,72 @@ from sim_pkg.ros_io.point_cloud import read_cloud
 REFERENCE_POSES = 1000     # reference_path is thinned to about this many poses (publish cost)
 
 
-class NmpcNode(Node):
+class NmpcNode(LifecycleNode):
     """Parameters: mpc_pkg/README.md (generated from NmpcParameters)."""
 
     def __init__(self) -> None:
         super().__init__('nmpc_controller')
         self.params = NodeParameters(self, NmpcParameters, on_change=self._on_params)
+        v = self.params.values
+        self.loop: Optional[ControlLoop] = None        # made at configure
+        self.commanding = False     # rotor_thrusts go out (active, or holding after deactivate)
+        self.active = False
+        self.managed: list = []                        # what configure made, cleanup drops
+        self.status_pub = self.create_publisher(       # a plain publisher: every state
+            MpcStatus, 'mpc_status', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        if v.autostart:
+            self.trigger_configure()
+            self.trigger_activate()
+
+    # --- lifecycle -----------------------------------------------------------------------------
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        """Build (or load) the NMPC, make the control loop, the topics and the timers."""
+        self._configure()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        """Commands start; a path kept while inactive (or the one left at deactivation) is
+        re-joined from where the vehicle is."""
+        self.active = self.commanding = True
+        waiting, self.inactive_path = self.inactive_path, None
+        resume = waiting or self.loop.reference.prepared
+        if resume is not None and self.odom is not None:
+            self._rejoin(resume.waypoints, self.odom.position, self.odom.velocity)
+        self.get_logger().info('active: commanding')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        """Hover where the vehicle is (the NMPC holds that point; commands go on)."""
+        self.active = False
+        if self.odom is not None:
+            self.loop.reference.hold(self.odom.position)
+        self.get_logger().info('inactive: holding position')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        self._drop()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        self._drop()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _drop(self) -> None:
+        """Undo configure: no more commands, topics or timers."""
+        self.active = self.commanding = False
+        if self.loop is None:
+            return
+        for entity in self.managed:
+            if hasattr(entity, 'publish'):
+                self.destroy_publisher(entity)
+            elif hasattr(entity, 'timer_period_ns'):
+                self.destroy_timer(entity)
+            else:
+                self.destroy_subscription(entity)
+        self.worker.shutdown(wait=False, cancel_futures=True)
+        self.managed, self.loop = [], None
+
+    def _configure(self) -> None:
         v = self.params.values
         t0 = time.monotonic()
         nmpc = NmpcController(v.nmpc_config(), v.quadrotor())
@@ -95,36 +165,46 @@ class NmpcNode(Node):
         self.ack_path_count = 0
         self.wait_since: Optional[float] = None
         self.sync_timeouts = 0
+        self.inactive_path: Optional[PreparedPath] = None   # taken up while inactive
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.thrust_pub = self.create_publisher(RotorThrust, 'rotor_thrusts', reliable)
-        self.status_pub = self.create_publisher(MpcStatus, 'mpc_status', reliable)
         self.reference_pub = self.create_publisher(Path, 'reference_path', latched)
         self.predicted_pub = self.create_publisher(Path, 'predicted_path', reliable)
         self.goal_pub = self.create_publisher(PoseStamped, 'active_goal', latched)
-        self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles,
-                                 qos_profile_sensor_data)
-        self.create_subscription(PointCloud2, 'map_cloud', self._on_map_cloud, latched)
-        self.create_subscription(Path, 'planned_path', self._on_path, latched, raw=True)
-        self.create_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
+        self.trajectory_pub = self.create_publisher(MultiDOFJointTrajectory,
+                                                    'reference_trajectory', latched)
+        made = [self.thrust_pub, self.reference_pub, self.predicted_pub, self.goal_pub,
+                self.trajectory_pub]
+        made.append(self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles,
+                                             qos_profile_sensor_data))
+        made.append(self.create_subscription(PointCloud2, 'map_cloud', self._on_map_cloud,
+                                             latched))
+        made.append(self.create_subscription(Path, 'planned_path', self._on_path, latched,
+                                             raw=True))
+        made.append(self.create_subscription(Odometry, 'odom', self._on_odom,
+                                             qos_profile_sensor_data))
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep:
             # best effort: accepts reliable and best-effort publishers (a lost marker costs a
             # sync_timeout, counted)
             markers = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
-            self.create_subscription(SimStatus, 'sim_status', self._on_sim_status, markers)
-            self.create_subscription(PlannerStatus, 'planner_status', self._on_planner_status,
-                                     markers)
+            made.append(self.create_subscription(SimStatus, 'sim_status', self._on_sim_status,
+                                                 markers))
+            made.append(self.create_subscription(PlannerStatus, 'planner_status',
+                                                 self._on_planner_status, markers))
         elif not self.get_parameter('use_sim_time').value:
-            self.create_timer(v.dt, self._on_control_timer)
-        self.create_timer(0.01, self._poll, clock=steady)
-        self.create_timer(0.1, self._watchdog, clock=steady)
+            made.append(self.create_timer(v.dt, self._on_control_timer))
+        made.append(self.create_timer(0.01, self._poll, clock=steady))
+        made.append(self.create_timer(0.1, self._watchdog, clock=steady))
+        self.managed = made
 
     # --- parameters ----------------------------------------------------------------------------
     def _on_params(self, old, new, names) -> None:
-        self.loop.set_values(new)
+        if self.loop is not None:
+            self.loop.set_values(new)
 
     # --- inputs --------------------------------------------------------------------------------
     def _on_obstacles(self, msg: PointCloud2) -> None:
@@ -211,11 +291,23 @@ class NmpcNode(Node):
     def _adopt(self, prepared: PreparedPath) -> None:
         """Fly `prepared` from the next step on. With sim time, reference_path and active_goal
         are stamped with the last step answered before it (a replay feeds the path after that
-        step's command and gets the same flight)."""
-        self.loop.adopt(prepared)
+        step's command and gets the same flight). Inactive: kept for activation."""
+        if not self.active:
+            self.inactive_path = prepared
+            self.get_logger().info('new path kept: taken up at activation (inactive)')
+            return
+        if prepared.path.length < 1e-6:
+            # a path of the current point alone (a planner's hold): hover there
+            self.loop.reference.hold(prepared.goal)
+        else:
+            self.loop.adopt(prepared)
         stamp = (self._stamp_of(self.solved_ns) if self.solved_ns is not None and
                  self.get_parameter('use_sim_time').value else self._stamp())
         header = Header(stamp=stamp, frame_id=self.frame_id)
+        yaw = self.loop.yaw_enu if self.loop.yaw_enu is not None else self.odom.yaw
+        self.trajectory_pub.publish(self._trajectory_msg(
+            sample_reference(prepared.timed, self.params.values.dt, REFERENCE_POSES), yaw,
+            header))
         pts = prepared.path.points
         every = max(4, int(np.ceil(len(pts) / REFERENCE_POSES)))
         self.reference_pub.publish(path_from_points(
@@ -231,6 +323,26 @@ class NmpcNode(Node):
             f'new path: {len(prepared.waypoints)} waypoints, smoothed {prepared.path.length:.2f}'
             f' m, {timed.duration:.1f} s at up to {self.loop.reference.limits.v_cruise} m/s '
             f'(smoothing {prepared.smoothing_ms:.0f} ms, in the worker)')
+
+    @staticmethod
+    def _trajectory_msg(ref: SampledReference, yaw: float,
+                        header: Header) -> MultiDOFJointTrajectory:
+        """reference_trajectory: one joint (base_link) in map; velocities and accelerations
+        in map (ENU) too; the heading held along the flight."""
+        q = frames.enu_yaw_to_quaternion(yaw)          # (x, y, z, w)
+        rotation = Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
+        msg = MultiDOFJointTrajectory(header=header, joint_names=['base_link'])
+        for t, p, v, a in zip(ref.times, ref.positions, ref.velocities, ref.accelerations):
+            sec, nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
+            msg.points.append(MultiDOFJointTrajectoryPoint(
+                transforms=[Transform(translation=Vector3(x=float(p[0]), y=float(p[1]),
+                                                          z=float(p[2])), rotation=rotation)],
+                velocities=[Twist(linear=Vector3(x=float(v[0]), y=float(v[1]),
+                                                 z=float(v[2])))],
+                accelerations=[Twist(linear=Vector3(x=float(a[0]), y=float(a[1]),
+                                                    z=float(a[2])))],
+                time_from_start=Duration(sec=sec, nanosec=nanosec)))
+        return msg
 
     def _on_sim_status(self, msg: SimStatus) -> None:
         self.sim_status_ns = stamp_ns(msg.header.stamp)
@@ -250,7 +362,7 @@ class NmpcNode(Node):
         odom = read_odometry(msg, self.frame_id, self.get_logger())
         if odom is None:
             return
-        if self.solved_ns is not None and odom.stamp_ns == self.solved_ns:
+        if self.solved_ns is not None and odom.stamp_ns == self.solved_ns and self.commanding:
             # a re-announced step (a paused or waiting simulator): the same answer again, so a
             # subscriber that joined late (a recorder) has the step too
             self._publish_command(self.last_command, msg.header.stamp)
@@ -265,12 +377,13 @@ class NmpcNode(Node):
         self._start_job()
         if self.lockstep:
             self._try_lockstep()
-        elif self.get_parameter('use_sim_time').value:
+        elif self.get_parameter('use_sim_time').value and self.commanding:
             self._control()
 
     # --- when a step runs --------------------------------------------------------------------
     def _on_control_timer(self) -> None:
-        if self.odom is None or self._odom_age() >= self.params.values.odom_timeout:
+        if not self.commanding or self.odom is None \
+                or self._odom_age() >= self.params.values.odom_timeout:
             return                                     # the watchdog reports it
         self._control()
 
@@ -293,7 +406,8 @@ class NmpcNode(Node):
         return missing
 
     def _try_lockstep(self) -> None:
-        if not self.lockstep or self.odom is None or self.odom.stamp_ns == self.solved_ns:
+        if not self.lockstep or not self.commanding or self.odom is None \
+                or self.odom.stamp_ns == self.solved_ns:
             return
         self._finish_job()
         missing = self._missing()
@@ -383,14 +497,16 @@ class NmpcNode(Node):
             self.get_logger().warning(f'no odometry for {waited:.2f} s: STALE_INPUT, '
                                       'commanding hover')
             self.stale_reported = True
-        self._publish_command(self.loop.hover, now.to_msg())
+        if self.commanding:
+            self._publish_command(self.loop.hover, now.to_msg())
         self.status_pub.publish(MpcStatus(
             header=Header(stamp=now.to_msg(), frame_id=self.frame_id),
             status=MpcStatus.STALE_INPUT, message=f'no odometry for {waited:.1f} s: hover command',
             nearest_obstacle_distance=float('inf'), sync_timeouts=self.sync_timeouts))
 
     def destroy_node(self) -> None:
-        self.worker.shutdown(wait=False, cancel_futures=True)
+        if self.loop is not None:
+            self.worker.shutdown(wait=False, cancel_futures=True)
         super().destroy_node()
 
 

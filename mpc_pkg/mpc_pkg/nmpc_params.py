@@ -94,6 +94,8 @@ class NmpcParameters(ModelParameters):
                                 'before solving with what is there', 's', low=0.0,
                                 low_open=True)
     frame_id: str = param('map', 'world frame (ENU) expected on inputs and used on outputs')
+    autostart: bool = param(True, 'configure and activate by itself (lifecycle); false: wait '
+                            'for a lifecycle manager (ros2 lifecycle set)')
 
     @staticmethod
     def consistency(values: dict) -> list[str]:

@@ -25,6 +25,7 @@ from msgs_pkg.srv import ComputePathToPose
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.parameter import Parameter
@@ -105,14 +106,21 @@ class HltPlannerNode(LifecycleNode):
         if self.lockstep:
             subs.append((SimStatus, 'sim_status', self._on_sim_status, sensor))
         self.managed = [self.path_pub] + [self.create_subscription(*s) for s in subs]
+        # its own reentrant group: a goal's coroutine waits (for its end, or for the
+        # controller's answer on the cruise speed) without holding the default group, which
+        # would stop every other callback of the node
+        waiting = ReentrantCallbackGroup()
         self.fly_server = ActionServer(
             self, FlyTo, 'fly_to', execute_callback=self._fly_execute,
             goal_callback=self._fly_goal, handle_accepted_callback=self._fly_accepted,
-            cancel_callback=self._fly_cancel)
+            cancel_callback=self._fly_cancel, callback_group=waiting)
         self.path_service = self.create_service(ComputePathToPose, 'compute_path_to_pose',
                                                 self._on_compute_path)
         self.managed += [self.fly_server, self.path_service]
-        self.cruise_client = None
+        # made now: discovered by the time a goal with a cruise_speed comes
+        self.cruise_client = self.create_client(SetParameters,
+                                                f'{p.controller}/set_parameters',
+                                                callback_group=waiting)
         self.get_logger().info(
             f'{p.algorithm} at {p.resolution} m, d_safe {p.d_safe} m; map from map_cloud/'
             f"obstacles; {'lockstep (sim_status steps)' if self.lockstep else 'real time'}; "
@@ -417,8 +425,6 @@ class HltPlannerNode(LifecycleNode):
 
     async def _set_cruise_speed(self, speed: float) -> Optional[Outcome]:
         name = self.params.values.controller
-        if self.cruise_client is None:
-            self.cruise_client = self.create_client(SetParameters, f'{name}/set_parameters')
         if not self.cruise_client.service_is_ready():
             return Outcome(Code.INVALID_INPUT, f'fly_to cruise_speed: the controller {name} '
                                                'does not answer (set_parameters)')

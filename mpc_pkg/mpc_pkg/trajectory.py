@@ -1,0 +1,47 @@
+"""The timed reference the NMPC flies, sampled for stacks with their own controller
+(``reference_trajectory``, trajectory_msgs/MultiDOFJointTrajectory), without ROS.
+
+The samples are the ``TimedPath`` the controller tracks: positions on the smoothed curve
+(straight pieces and the quadratic Bézier corners of Eq. (1)), velocities along its tangent at
+the profile's speed, accelerations by central differences of those velocities. Nominal timing:
+the ``PathFollower`` waits when the vehicle lags, the trajectory does not. Map (ENU) frame, m, s.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mpc_pkg.reference import TimedPath
+
+ACCELERATION_STEP = 1e-3      # [s] central-difference step of the accelerations
+
+
+@dataclass(frozen=True)
+class SampledReference:
+    """(n,) times from the start [s] and (n, 3) positions, velocities, accelerations (map)."""
+
+    times: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+
+
+def sample_reference(timed: TimedPath, dt: float, max_points: int = 1000) -> SampledReference:
+    """Samples every `dt` [s] (coarser when the path would need more than `max_points`), the
+    end of the path included; a path of one point (a hold) is that point at rest."""
+    if timed.path.length < 1e-6:
+        zero = np.zeros((1, 3))
+        return SampledReference(np.zeros(1), timed.path.points[-1:].copy(), zero, zero)
+    duration = timed.duration
+    step = max(dt, duration / max(max_points - 1, 1))
+    times = np.arange(0.0, duration, step) if duration > 0 else np.zeros(0)
+    times = np.append(times, duration)
+    positions, velocities = timed.sample(times)
+    h = ACCELERATION_STEP
+    _, ahead = timed.sample(np.minimum(times + h, duration))
+    _, behind = timed.sample(np.maximum(times - h, 0.0))
+    span = np.minimum(times + h, duration) - np.maximum(times - h, 0.0)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        accelerations = np.where(span[:, None] > 0, (ahead - behind) / span[:, None], 0.0)
+    return SampledReference(times, positions, velocities, accelerations)
