@@ -3,8 +3,10 @@
 
 The samples are the ``TimedPath`` the controller tracks: positions on the smoothed curve
 (straight pieces and the quadratic Bézier corners of Eq. (1)), velocities along its tangent at
-the profile's speed, accelerations by central differences of those velocities. Nominal timing:
-the ``PathFollower`` waits when the vehicle lags, the trajectory does not. Map (ENU) frame, m, s.
+the profile's speed, accelerations by central differences of those samples (one-sided at the
+ends: the curve is sampled in chords, so a finer difference sees only the chords' kinks).
+Nominal timing: the ``PathFollower`` waits when the vehicle lags, the trajectory does not.
+Map (ENU) frame, m, s.
 """
 from __future__ import annotations
 
@@ -13,9 +15,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from mpc_pkg.reference import TimedPath
-
-ACCELERATION_STEP = 1e-3      # [s] central-difference step of the accelerations
-
 
 @dataclass(frozen=True)
 class SampledReference:
@@ -38,10 +37,7 @@ def sample_reference(timed: TimedPath, dt: float, max_points: int = 1000) -> Sam
     times = np.arange(0.0, duration, step) if duration > 0 else np.zeros(0)
     times = np.append(times, duration)
     positions, velocities = timed.sample(times)
-    h = ACCELERATION_STEP
-    _, ahead = timed.sample(np.minimum(times + h, duration))
-    _, behind = timed.sample(np.maximum(times - h, 0.0))
-    span = np.minimum(times + h, duration) - np.maximum(times - h, 0.0)
-    with np.errstate(invalid='ignore', divide='ignore'):
-        accelerations = np.where(span[:, None] > 0, (ahead - behind) / span[:, None], 0.0)
+    accelerations = np.zeros_like(velocities)
+    if len(times) > 1:
+        accelerations = np.gradient(velocities, times, axis=0)
     return SampledReference(times, positions, velocities, accelerations)
