@@ -2,7 +2,9 @@
 
 Starts quadrotor_sim, hlt_planner, nmpc_controller and bag_record as separate processes, exactly
 as `ros2 run` starts them (the executables of the colcon install tree, with the packages' YAML
-parameter files), sends the goal on goal_pose, prints progress until the goal is reached or the
+parameter files), brings the managed nodes up through their lifecycle services (planner and
+NMPC: configure, then activate, as Nav2's lifecycle manager does), gives the planner its goal
+(the `goal` parameter: planned at step 0), prints progress until the goal is reached or the
 time is up, stops everything with SIGINT, prints a summary and draws the figures from the bag.
 Run it through ./demo.sh, which prepares and sources the workspace first.
 """
@@ -25,7 +27,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from diagnostic_msgs.msg import DiagnosticStatus
 from mpc_pkg.nmpc_params import NmpcParameters
 from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
-from ros_processes import RosProcess, executable, set_parameters, spin_until
+from ros_processes import RosProcess, bring_up, executable, set_parameters, spin_until
 from sim_pkg.bag.ros import recorder_ready
 from sim_pkg.model.quadrotor_model import QuadrotorParams
 from sim_pkg.sim.worlds import load_world
@@ -169,13 +171,29 @@ def main() -> int:
                     params={'world': args.world, 'clock_mode': args.clock, 'paused': True,
                             'command_source': 'nmpc_controller'})
         wait('the simulator did not start', lambda: flight.odom, sim, 30.0)
+        # planner and NMPC are managed nodes: started unconfigured, then brought up in order
+        # (configure all, activate all), as Nav2's lifecycle manager does
+        managed = []
         if not args.spiral:
             # the goal as the planner's parameter: planned from the state of step 0, the same in
             # every run (a goal_pose message would arrive at a time that depends on the machine)
             planner = start('planner_pkg', 'hlt_planner',
                             params_file=_config('planner_pkg', 'hlt_planner'),
                             params={'use_sim_time': sim_time, 'use_goal_param': True,
-                                    'goal': goal.tolist()})
+                                    'goal': goal.tolist(), 'autostart': False})
+            managed.append(('hlt_planner', planner))
+        nmpc = start('mpc_pkg', 'nmpc_controller',
+                     params_file=[_config('mpc_pkg', 'nmpc_controller'), table1],
+                     params={'use_sim_time': sim_time, 'compiled': not args.uncompiled,
+                             'mode': 'spiral' if args.spiral else 'path',
+                             'spiral_duration': args.duration, 'autostart': False})
+        managed.append(('nmpc_controller', nmpc))
+        try:
+            bring_up(node, [f'{prefix or "/"}{name}' for name, _p in managed], timeout=600.0)
+        except (RuntimeError, TimeoutError) as exc:
+            raise RuntimeError(f'lifecycle bring-up: {exc}:\n' +
+                               ''.join(p.output() for _n, p in managed)) from exc
+        if not args.spiral:
             wait('the planner did not plan', lambda: flight.results(), planner, 60.0)
             result = flight.results()[-1]
             spin_until(node, lambda: flight.paths, 5.0)
@@ -184,11 +202,6 @@ def main() -> int:
                   f'{len(flight.paths[-1].poses) if flight.paths else 0} waypoints')
             if result.result not in (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED):
                 raise RuntimeError('no path to fly:\n' + planner.output())
-        nmpc = start('mpc_pkg', 'nmpc_controller',
-                     params_file=[_config('mpc_pkg', 'nmpc_controller'), table1],
-                     params={'use_sim_time': sim_time, 'compiled': not args.uncompiled,
-                             'mode': 'spiral' if args.spiral else 'path',
-                             'spiral_duration': args.duration})
         wait('the NMPC did not start', lambda: flight.mpc, nmpc, 600.0)
         # lockstep: every topic of step 0 is in the bag (the paused simulator re-announces the
         # step and every node answers it again), so the recording holds the flight from its

@@ -132,7 +132,14 @@ class HltPlannerNode(LifecycleNode):
         p = self.params.values
         if p.use_goal_param and not self.goal_param_taken:
             self.goal_param_taken = self.own_goal = True
-            self._take_goal(0, np.asarray(p.goal, dtype=float))
+            if self.lockstep and self.sync.done >= 0:
+                # steps were processed while inactive (a paused simulator repeats the last
+                # one): the goal is planned as part of that step, acknowledged again
+                self._apply_goal(np.asarray(p.goal, dtype=float), self.sync.done)
+                self._run(self.sync.done)
+                self._ack(self.sync.done)
+            else:
+                self._take_goal(0, np.asarray(p.goal, dtype=float))
         self._adopt_active_goal()
         self.get_logger().info('active: accepting goals')
         return TransitionCallbackReturn.SUCCESS
