@@ -47,5 +47,6 @@ setup(
     license='Apache-2.0',
     entry_points={'console_scripts': [
         'hlt_planner = planner_pkg.hlt_planner_node:main',
+        'lifecycle_manager = planner_pkg.lifecycle_manager_node:main',
     ]},
 )

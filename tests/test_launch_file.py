@@ -121,14 +121,20 @@ def test_launch_file_is_installed_and_describes_the_stack(monkeypatch):
     args, nodes, processes = interpret(load_description(monkeypatch), {})
     assert [(n[0], n[1]) for n in nodes] == [('sim_pkg', 'quadrotor_sim'),
                                             ('planner_pkg', 'hlt_planner'),
-                                            ('mpc_pkg', 'nmpc_controller')]
+                                            ('mpc_pkg', 'nmpc_controller'),
+                                            ('planner_pkg', 'lifecycle_manager')]
     for package, name, files, params, _ns in nodes:
         executable(package, name)                           # what `ros2 run` would start
+        if name == 'lifecycle_manager':                     # no parameter file of its own
+            continue
         assert files and all(f.is_file() and f.parent.name == 'config' for f in files), files
         assert set(yaml.safe_load(files[0].read_text())) == {f'/**/{name}'}  # any namespace
         if name in ('quadrotor_sim', 'nmpc_controller'):      # Table 1 from the one model file
             assert [f.name for f in files] == [f'{name}.yaml', 'quadrotor_model.yaml']
-    sim, planner, mpc = (n[3] for n in nodes)
+    sim, planner, mpc, manager = (n[3] for n in nodes)
+    # managed nodes, brought up in order by the lifecycle manager
+    assert planner['autostart'] is False and mpc['autostart'] is False
+    assert manager == {'node_names': ['hlt_planner', 'nmpc_controller']}
     assert sim == {'world': 'paper_obstacles', 'clock_mode': 'lockstep'}
     assert planner['use_sim_time'] is True and mpc['use_sim_time'] is True  # lockstep -> sim time
     assert planner['use_goal_param'] is True and planner['goal'] == [20.0, 15.0, 6.0]
@@ -143,12 +149,13 @@ def test_launch_file_overrides_are_declared_parameters(monkeypatch):
     """Every override the launch file sets is a parameter of its node's schema (a typo would be
     silently ignored by rclpy), with a value the schema accepts."""
     from mpc_pkg.nmpc_params import NmpcParameters
+    from planner_pkg.lifecycle_params import LifecycleManagerParameters
     from planner_pkg.planner_params import PlannerParameters
     from sim_pkg.ros_io import schema
     from sim_pkg.sim.sim_params import SimParameters
     _, nodes, _ = interpret(load_description(monkeypatch), {})
     schemas = {'quadrotor_sim': SimParameters, 'hlt_planner': PlannerParameters,
-               'nmpc_controller': NmpcParameters}
+               'nmpc_controller': NmpcParameters, 'lifecycle_manager': LifecycleManagerParameters}
     for _package, name, _files, params, _ns in nodes:
         names = {n for n, _default, _spec in schema.specs(schemas[name])}
         for key in params:

@@ -4,7 +4,9 @@
     ros2 launch sim_pkg flight.launch.py namespace:=/drone1 record:=true
 
 Same nodes and YAML parameter files as ./demo.sh. With clock_mode:=lockstep (default) the
-simulator publishes /clock and the other nodes run on simulated time.
+simulator publishes /clock and the other nodes run on simulated time. The planner and the NMPC
+are managed (lifecycle) nodes started unconfigured; planner_pkg's lifecycle_manager brings them
+up in order (configure both, then activate both), as Nav2's lifecycle manager does.
 """
 import os
 
@@ -44,10 +46,13 @@ def generate_launch_description():
                              {'world': world, 'clock_mode': clock_mode}]),
             Node(package='planner_pkg', executable='hlt_planner', output='screen',
                  parameters=[_config('planner_pkg', 'hlt_planner'),
-                             {'use_sim_time': sim_time, 'use_goal_param': True, 'goal': goal}]),
+                             {'use_sim_time': sim_time, 'use_goal_param': True, 'goal': goal,
+                              'autostart': False}]),
             Node(package='mpc_pkg', executable='nmpc_controller', output='screen',
                  parameters=[_config('mpc_pkg', 'nmpc_controller'), table1,
-                             {'use_sim_time': sim_time}]),
+                             {'use_sim_time': sim_time, 'autostart': False}]),
+            Node(package='planner_pkg', executable='lifecycle_manager', output='screen',
+                 parameters=[{'node_names': ['hlt_planner', 'nmpc_controller']}]),
         ]),
         ExecuteProcess(cmd=['ros2', 'bag', 'record', '-s', 'mcap', '-a'], output='screen',
                        condition=IfCondition(LaunchConfiguration('record'))),
