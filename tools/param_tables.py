@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from mpc_pkg.nmpc_params import NmpcParameters
+from planner_pkg.lifecycle_params import LifecycleManagerParameters
 from planner_pkg.planner_params import PlannerParameters
 from sim_pkg.bag.params import PlayParameters, RecordParameters
 from sim_pkg.ros_io.schema import markdown_table, table_pattern
@@ -19,7 +20,8 @@ REPO = Path(__file__).resolve().parent.parent
 TABLES = {
     'sim_pkg/README.md': {'quadrotor_sim': SimParameters, 'bag_record': RecordParameters,
                           'bag_play': PlayParameters},
-    'planner_pkg/README.md': {'hlt_planner': PlannerParameters},
+    'planner_pkg/README.md': {'hlt_planner': PlannerParameters,
+                              'lifecycle_manager': LifecycleManagerParameters},
     'mpc_pkg/README.md': {'nmpc_controller': NmpcParameters},
 }
 
