@@ -69,16 +69,25 @@ class NmpcNode(LifecycleNode):
         self.commanding = False     # rotor_thrusts go out (active, or holding after deactivate)
         self.active = False
         self.managed: list = []                        # what configure made, cleanup drops
+        self.configure_error = ''
         self.status_pub = self.create_publisher(       # a plain publisher: every state
             MpcStatus, 'mpc_status', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         if v.autostart:
-            self.trigger_configure()
+            # a configure that fails at start is a start-up error: one [FATAL] line, exit 1
+            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                raise ValueError(f'configure failed: {self.configure_error}')
             self.trigger_activate()
 
     # --- lifecycle -----------------------------------------------------------------------------
     def on_configure(self, state) -> TransitionCallbackReturn:
-        """Build (or load) the NMPC, make the control loop, the topics and the timers."""
-        self._configure()
+        """Build (or load) the NMPC, make the control loop, the topics and the timers; a
+        failure is logged with its reason and leaves the node unconfigured."""
+        try:
+            self._configure()
+        except Exception as exc:  # noqa: BLE001 - reported, the transition fails
+            self.configure_error = str(exc)
+            self.get_logger().error(f'configure failed: {exc}')
+            return TransitionCallbackReturn.FAILURE
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:

@@ -62,18 +62,30 @@ class HltPlannerNode(LifecycleNode):
         self.active = False                              # accepting goals (lifecycle active)
         self.goal_param_taken = False
         self.managed: list = []                          # what configure made, cleanup drops
+        self.configure_error = ''
         # the last statuses stay readable for late subscribers (transient local); a plain
         # publisher: it reports in every lifecycle state
         self.status_pub = self.create_publisher(PlannerStatus, 'planner_status', QoSProfile(
             depth=10, reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL))
         if p.autostart:
-            self.trigger_configure()
+            # a configure that fails at start is a start-up error: one [FATAL] line, exit 1
+            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                raise ValueError(f'configure failed: {self.configure_error}')
             self.trigger_activate()
 
     # --- lifecycle ---------------------------------------------------------------------------
     def on_configure(self, state) -> TransitionCallbackReturn:
-        """The Replanner, the topics, the fly_to action and the compute_path_to_pose service."""
+        """The Replanner, the topics, the fly_to action and the compute_path_to_pose service; a
+        failure is logged with its reason and leaves the node unconfigured."""
+        try:
+            return self._configure()
+        except Exception as exc:  # noqa: BLE001 - reported, the transition fails
+            self.configure_error = str(exc)
+            self.get_logger().error(f'configure failed: {exc}')
+            return TransitionCallbackReturn.FAILURE
+
+    def _configure(self) -> TransitionCallbackReturn:
         p = self.params.values
         self.replanner = Replanner(p, log=self.get_logger().info)
         self.path_count = 0
