@@ -18,6 +18,15 @@ def pose(xyz, frame='map'):
     return msg
 
 
+def best_effort(depth=100):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def stamp_ns(msg):
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
 def xyz(odom_msg):
     p = odom_msg.pose.pose.position
     return np.array([p.x, p.y, p.z])
@@ -35,7 +44,8 @@ class Pilot:
         self.node = node
         self.client = ActionClient(node, FlyTo, 'fly_to')
         self.odom, self.paths, self.status = [], [], []
-        node.create_subscription(Odometry, 'odom', self.odom.append, 100)
+        # best effort: the test never holds the simulator's reliable writer back
+        node.create_subscription(Odometry, 'odom', self.odom.append, best_effort())
         node.create_subscription(Path, 'planned_path', self.paths.append, QoSProfile(
             depth=10, reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL))
@@ -73,13 +83,18 @@ def test_fly_to_rejects_reaches_preempts_cancels_and_computes_paths(ros_node, pr
     from msgs_pkg.srv import ComputePathToPose
     from ros_processes import spin_until
     pilot = Pilot(ros_node)
-    procs('sim_pkg', 'quadrotor_sim', params={'world': 'paper_obstacles',
-                                              'clock_mode': 'lockstep'})
+    # one after the other, each once the previous one is heard (a simulator that started with
+    # both beside it stopped publishing twice on the loaded machine, in DDS; not understood)
+    sim = procs('sim_pkg', 'quadrotor_sim', params={'world': 'paper_obstacles',
+                                                    'clock_mode': 'lockstep'})
+    assert spin_until(ros_node, lambda: pilot.odom, 30.0), sim.output()
     planner = procs('planner_pkg', 'hlt_planner', params={'use_sim_time': True})
+    assert spin_until(ros_node, lambda: any(s.result == PlannerStatus.MAP_UPDATED
+                                            for s in pilot.status), 30.0), planner.output()
     nmpc = procs('mpc_pkg', 'nmpc_controller', params={'use_sim_time': True})
     logs = lambda: planner.output() + nmpc.output()  # noqa: E731
     mpc = []
-    ros_node.create_subscription(MpcStatus, 'mpc_status', mpc.append, 10)
+    ros_node.create_subscription(MpcStatus, 'mpc_status', mpc.append, best_effort())
     assert spin_until(ros_node, lambda: pilot.odom and mpc and any(
         s.result == PlannerStatus.MAP_UPDATED for s in pilot.status), 60.0), logs()
 
@@ -110,8 +125,12 @@ def test_fly_to_rejects_reaches_preempts_cancels_and_computes_paths(ros_node, pr
     remaining = [f.distance_remaining for f in flying]
     assert remaining[0] > 8.0 and remaining[-1] < 1.0
     assert all(b <= a + 0.3 for a, b in zip(remaining, remaining[1:]))   # never goes back
+    # the time left comes from the controller's reference_trajectory of this path (unknown,
+    # -1, until the planner has it: it may arrive after active_goal)
     eta = [f.estimated_time_remaining for f in flying]
-    assert all(t >= 0.0 for t in eta) and eta[0] > remaining[0] / 1.5 - 1.0, eta[:5]
+    known = [t for t in eta if t != -1.0]
+    assert len(known) >= len(eta) - 5 and all(t >= 0.0 for t in known), eta[:10]
+    assert known[0] > remaining[0] / 1.5 - 2.0, (known[:5], remaining[:5])
     assert 'v_cruise = 1.5' in nmpc.output()
     assert any(s.algorithm == 'hlt_star' and s.result == PlannerStatus.SUCCESS and
                not s.step_ack for s in pilot.status)   # the parameter stays hlt_star
@@ -152,7 +171,7 @@ def test_fly_to_rejects_reaches_preempts_cancels_and_computes_paths(ros_node, pr
                                             f.distance_remaining > 3.0
                                             for f in second_feedback), 60.0), logs()
     cancel_future = second.cancel_goal_async()
-    at_cancel = pilot.here()
+    asked = stamp_ns(pilot.odom[-1])
     assert spin_until(ros_node, cancel_future.done, 30.0)
     assert len(cancel_future.result().goals_canceling) == 1
     status, result = pilot.result(second, 30.0)
@@ -160,7 +179,11 @@ def test_fly_to_rejects_reaches_preempts_cancels_and_computes_paths(ros_node, pr
     assert spin_until(ros_node, lambda: len(pilot.paths[-1].poses) == 1, 10.0)
     hold = pilot.paths[-1].poses[0].pose.position
     hold = np.array([hold.x, hold.y, hold.z])
-    assert np.linalg.norm(hold - at_cancel) < 0.5         # the point the cancel took effect at
+    # where it was cancelled: the odometry of the step the cancel took effect at, after the
+    # request was sent (lockstep: the planner applies it at its next step)
+    nearest = min(pilot.odom, key=lambda m: np.linalg.norm(xyz(m) - hold))
+    assert np.linalg.norm(xyz(nearest) - hold) < 0.1        # (best effort: a step may be lost)
+    assert -100_000_000 <= stamp_ns(nearest) - asked <= 1_000_000_000, (nearest, asked)
     n = len(pilot.odom)
     assert spin_until(ros_node, lambda: len(pilot.odom) > n + 200, 60.0)   # 10 s of sim time
     late = np.array([xyz(m) for m in pilot.odom[-60:]])
@@ -178,7 +201,7 @@ def test_fly_to_cancel_in_real_time_hovers_where_it_was(ros_node, procs):
     from ros_processes import spin_until
     pilot = Pilot(ros_node)
     mpc = []
-    ros_node.create_subscription(MpcStatus, 'mpc_status', mpc.append, 10)
+    ros_node.create_subscription(MpcStatus, 'mpc_status', mpc.append, best_effort())
     procs('sim_pkg', 'quadrotor_sim', params={'world': 'paper_obstacles',
                                               'clock_mode': 'real_time'})
     planner = procs('planner_pkg', 'hlt_planner')

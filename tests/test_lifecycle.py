@@ -15,13 +15,14 @@ def test_lifecycle_transitions_refuse_hover_resume_and_shut_down(ros_node, procs
     from msgs_pkg.action import FlyTo
     from msgs_pkg.msg import MpcStatus, RotorThrust
     from ros_processes import change_state, get_state, spin_until
-    from test_fly_to_action import Pilot, pose, xyz
+    from test_fly_to_action import Pilot, best_effort, pose, xyz
     pilot = Pilot(ros_node)
     thrusts, mpc = [], []
-    ros_node.create_subscription(RotorThrust, 'rotor_thrusts', thrusts.append, 100)
-    ros_node.create_subscription(MpcStatus, 'mpc_status', mpc.append, 100)
-    procs('sim_pkg', 'quadrotor_sim', params={'world': 'paper_obstacles',
-                                              'clock_mode': 'lockstep'})
+    ros_node.create_subscription(RotorThrust, 'rotor_thrusts', thrusts.append, best_effort())
+    ros_node.create_subscription(MpcStatus, 'mpc_status', mpc.append, best_effort())
+    sim = procs('sim_pkg', 'quadrotor_sim', params={'world': 'paper_obstacles',
+                                                    'clock_mode': 'lockstep'})
+    assert spin_until(ros_node, lambda: pilot.odom, 30.0), sim.output()   # then the others
     planner = procs('planner_pkg', 'hlt_planner', params={'use_sim_time': True,
                                                           'autostart': False})
     nmpc = procs('mpc_pkg', 'nmpc_controller', params={'use_sim_time': True,
@@ -53,13 +54,16 @@ def test_lifecycle_transitions_refuse_hover_resume_and_shut_down(ros_node, procs
     assert spin_until(ros_node, lambda: np.linalg.norm(pilot.here() - start) > 3.0, 60.0), logs()
 
     # NMPC deactivated mid-flight: it hovers where it was (commands go on)
+    n0 = len(pilot.odom)
     assert change_state(ros_node, '/nmpc_controller', 'deactivate')
-    at = pilot.here()
     n = len(pilot.odom)
     assert spin_until(ros_node, lambda: len(pilot.odom) > n + 200, 60.0), logs()   # 10 s
     late = np.array([xyz(m) for m in pilot.odom[-60:]])
     assert np.max(np.linalg.norm(late - late[-1], axis=1)) < 0.05, late   # hovering
-    assert np.linalg.norm(late[-1] - at) < 0.6                            # where it was
+    # where it was: the NMPC holds its odometry at the deactivation, one of the steps around
+    # the request (the lockstep run goes on while the request travels)
+    around = np.array([xyz(m) for m in pilot.odom[max(n0 - 5, 0):n + 20]])
+    assert np.min(np.linalg.norm(around - late[-1], axis=1)) < 0.3
     assert np.linalg.norm(late[-1] - np.array(GOAL)) > 5.0
 
     # planner deactivated: new goals refused, the running one goes on

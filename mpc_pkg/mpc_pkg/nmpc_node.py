@@ -46,7 +46,7 @@ from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_params import NmpcParameters
 from mpc_pkg.path_cdr import PathFormatError, path_points
 from mpc_pkg.tracking import PreparedPath
-from mpc_pkg.trajectory import SampledReference, sample_reference
+from mpc_pkg.trajectory import SampledReference, at_rest, sample_reference
 from sim_pkg.model import frames
 from sim_pkg.ros_io.node_main import run_node
 from sim_pkg.ros_io.odometry import OdometryState, read_odometry, stamp_ns
@@ -305,18 +305,21 @@ class NmpcNode(LifecycleNode):
             self.inactive_path = prepared
             self.get_logger().info('new path kept: taken up at activation (inactive)')
             return
-        if prepared.path.length < 1e-6:
-            # a path of the current point alone (a planner's hold): hover there
-            self.loop.reference.hold(prepared.goal)
+        hold = len(prepared.waypoints) == 1 or prepared.path.length < 1e-6
+        if hold:
+            # a path of one point (a planner's hold, e.g. a FlyTo cancel): hover at that point
+            # (as at deactivation), not a reversed path from where the vehicle is now
+            self.loop.reference.hold(prepared.waypoints[-1])
+            self.loop.nmpc.reset()
         else:
             self.loop.adopt(prepared)
         stamp = (self._stamp_of(self.solved_ns) if self.solved_ns is not None and
                  self.get_parameter('use_sim_time').value else self._stamp())
         header = Header(stamp=stamp, frame_id=self.frame_id)
         yaw = self.loop.yaw_enu if self.loop.yaw_enu is not None else self.odom.yaw
-        self.trajectory_pub.publish(self._trajectory_msg(
-            sample_reference(prepared.timed, self.params.values.dt, REFERENCE_POSES), yaw,
-            header))
+        sampled = (at_rest(prepared.waypoints[-1]) if hold else
+                   sample_reference(prepared.timed, self.params.values.dt, REFERENCE_POSES))
+        self.trajectory_pub.publish(self._trajectory_msg(sampled, yaw, header))
         pts = prepared.path.points
         every = max(4, int(np.ceil(len(pts) / REFERENCE_POSES)))
         self.reference_pub.publish(path_from_points(

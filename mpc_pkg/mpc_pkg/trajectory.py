@@ -26,12 +26,18 @@ class SampledReference:
     accelerations: np.ndarray
 
 
+def at_rest(point: np.ndarray) -> SampledReference:
+    """A hold: one sample at `point` (map, m), at rest."""
+    zero = np.zeros((1, 3))
+    return SampledReference(np.zeros(1), np.asarray(point, dtype=float).reshape(1, 3), zero,
+                            zero)
+
+
 def sample_reference(timed: TimedPath, dt: float, max_points: int = 1000) -> SampledReference:
     """Samples every `dt` [s] (coarser when the path would need more than `max_points`), the
     end of the path included; a path of one point (a hold) is that point at rest."""
     if timed.path.length < 1e-6:
-        zero = np.zeros((1, 3))
-        return SampledReference(np.zeros(1), timed.path.points[-1:].copy(), zero, zero)
+        return at_rest(timed.path.points[-1])
     duration = timed.duration
     step = max(dt, duration / max(max_points - 1, 1))
     times = np.arange(0.0, duration, step) if duration > 0 else np.zeros(0)
