@@ -502,6 +502,13 @@ class NmpcNode(LifecycleNode):
                 status=MpcStatus.STALE_INPUT, message='waiting for odometry',
                 nearest_obstacle_distance=float('inf'), sync_timeouts=self.sync_timeouts))
             return
+        if not self.commanding:
+            # configured, never activated: no commands, but a status (lifecycle)
+            self.status_pub.publish(MpcStatus(
+                header=Header(stamp=now.to_msg(), frame_id=self.frame_id),
+                status=MpcStatus.NO_REFERENCE, message='inactive (lifecycle): no commands',
+                nearest_obstacle_distance=float('inf'), sync_timeouts=self.sync_timeouts))
+            return
         waited = self._odom_age()
         if waited < self.params.values.odom_timeout:
             return
