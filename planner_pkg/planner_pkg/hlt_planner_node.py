@@ -26,6 +26,7 @@ from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.parameter import Parameter
@@ -121,7 +122,7 @@ class HltPlannerNode(LifecycleNode):
         # its own reentrant group: a goal's coroutine waits (for its end, or for the
         # controller's answer on the cruise speed) without holding the default group, which
         # would stop every other callback of the node
-        waiting = ReentrantCallbackGroup()
+        waiting = self.fly_group = ReentrantCallbackGroup()
         self.fly_server = ActionServer(
             self, FlyTo, 'fly_to', execute_callback=self._fly_execute,
             goal_callback=self._fly_goal, handle_accepted_callback=self._fly_accepted,
@@ -444,6 +445,10 @@ class HltPlannerNode(LifecycleNode):
 
     async def _set_cruise_speed(self, speed: float) -> Optional[Outcome]:
         name = self.params.values.controller
+        for _ in range(20):             # a controller that just started: discovered within 2 s
+            if self.cruise_client.service_is_ready():
+                break
+            await self._pause(0.1)
         if not self.cruise_client.service_is_ready():
             return Outcome(Code.INVALID_INPUT, f'fly_to cruise_speed: the controller {name} '
                                                'does not answer (set_parameters)')
@@ -454,6 +459,18 @@ class HltPlannerNode(LifecycleNode):
             return Outcome(Code.INVALID_INPUT, f'fly_to cruise_speed {speed} m/s refused by '
                                                f'{name}: {answer.reason}')
         return None
+
+    async def _pause(self, seconds: float) -> None:
+        """Wait without blocking the executor (a one-shot steady timer completes a Future)."""
+        done = Future()
+
+        def fire() -> None:
+            timer.cancel()
+            self.destroy_timer(timer)
+            done.set_result(True)
+        timer = self.create_timer(seconds, fire, callback_group=self.fly_group,
+                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
+        await done
 
     def _fly_accepted(self, handle) -> None:
         """A new goal preempts the running one, then goes to the planner like a goal_pose."""
