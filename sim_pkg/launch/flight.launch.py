@@ -5,6 +5,9 @@
     ros2 launch sim_pkg flight.launch.py fleet:=<share/sim_pkg>/config/fleet_crossing3.yaml
 
 Same nodes and YAML parameter files as ./demo.sh. With clock_mode:=lockstep (default) the
+simulator publishes /clock and the other nodes run on simulated time. The planner and the NMPC
+are managed (lifecycle) nodes started unconfigured; planner_pkg's lifecycle_manager brings them
+up in order (configure both, then activate both), as Nav2's lifecycle manager does.
 simulator publishes /clock and the other nodes run on simulated time. With a fleet file
 (``fleet:=FILE``: names, starts, goals; ``sim_pkg.sim.fleet.read_fleet_file``) one simulator
 flies every vehicle and each drone gets a planner and an NMPC under ``/<name>`` (the planner
@@ -48,11 +51,14 @@ def fleet_nodes(context):
                  namespace=str(v['name']), remappings=[('obstacles', 'static_obstacles')],
                  parameters=[_config('planner_pkg', 'hlt_planner'),
                              {'use_sim_time': sim_time, 'use_goal_param': True,
-                              'goal': [float(x) for x in v['goal']]}]),
+                              'goal': [float(x) for x in v['goal']], 'autostart': False}]),
             Node(package='mpc_pkg', executable='nmpc_controller', output='screen',
                  namespace=str(v['name']),
                  parameters=[_config('mpc_pkg', 'nmpc_controller'), table1,
-                             {'use_sim_time': sim_time}])]
+                             {'use_sim_time': sim_time, 'autostart': False}]),
+            Node(package='planner_pkg', executable='lifecycle_manager', output='screen',
+                 namespace=str(v['name']),
+                 parameters=[{'node_names': ['hlt_planner', 'nmpc_controller']}])]
     return nodes
 
 
@@ -83,10 +89,13 @@ def generate_launch_description():
                              {'world': world, 'clock_mode': clock_mode}]),
             Node(package='planner_pkg', executable='hlt_planner', output='screen',
                  parameters=[_config('planner_pkg', 'hlt_planner'),
-                             {'use_sim_time': sim_time, 'use_goal_param': True, 'goal': goal}]),
+                             {'use_sim_time': sim_time, 'use_goal_param': True, 'goal': goal,
+                              'autostart': False}]),
             Node(package='mpc_pkg', executable='nmpc_controller', output='screen',
                  parameters=[_config('mpc_pkg', 'nmpc_controller'), table1,
-                             {'use_sim_time': sim_time}]),
+                             {'use_sim_time': sim_time, 'autostart': False}]),
+            Node(package='planner_pkg', executable='lifecycle_manager', output='screen',
+                 parameters=[{'node_names': ['hlt_planner', 'nmpc_controller']}]),
         ], condition=IfCondition(PythonExpression(["'", LaunchConfiguration('fleet'),
                                                    "' == ''"]))),
         OpaqueFunction(function=fleet_nodes),

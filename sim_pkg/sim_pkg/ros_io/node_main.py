@@ -27,9 +27,11 @@ CONFIGURATION_ERRORS = (ValueError, OSError, ParameterException)
 SPIN_TIMEOUT = 0.1     # s (wall): bound of one wait (module docstring); events end it at once
 
 
-def make_executor() -> Executor:
-    """The executor our processes spin (module docstring)."""
-    if os.environ.get('ROS_IO_EXECUTOR', 'events') == 'single':
+def make_executor(events: bool = True) -> Executor:
+    """The executor our processes spin (module docstring); `events` False: the
+    SingleThreadedExecutor, for a node that needs what rclpy 7.1's EventsExecutor lacks
+    (guard conditions; the planner's action server and its coroutines)."""
+    if not events or os.environ.get('ROS_IO_EXECUTOR', 'events') == 'single':
         return SingleThreadedExecutor()
     try:
         from rclpy.experimental import EventsExecutor
@@ -38,16 +40,17 @@ def make_executor() -> Executor:
     return EventsExecutor()
 
 
-def run_node(factory: Callable[[], 'rclpy.node.Node'], args=None) -> None:
+def run_node(factory: Callable[[], 'rclpy.node.Node'], args=None, events: bool = True) -> None:
     """Create the node with `factory` and spin it. A configuration error (a bad parameter value
     or type, a missing file: CONFIGURATION_ERRORS raised while constructing) is printed as one
-    ``[FATAL]`` line without a traceback and exits with status 1."""
+    ``[FATAL]`` line without a traceback and exits with status 1. `events`: see
+    `make_executor`."""
     rclpy.init(args=args)
     node = None
     code = 0
     try:
         node = factory()
-        executor = make_executor()
+        executor = make_executor(events)
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
