@@ -216,6 +216,7 @@ def test_launch_file_takes_a_fleet_file(monkeypatch):
     parameters only; without a fleet file it describes today's single stack only."""
     from ament_index_python.packages import get_package_share_directory
     from mpc_pkg.nmpc_params import NmpcParameters
+    from planner_pkg.lifecycle_params import LifecycleManagerParameters
     from planner_pkg.planner_params import PlannerParameters
     from sim_pkg.ros_io import schema
     from sim_pkg.sim.fleet import read_fleet_file
@@ -246,14 +247,18 @@ def test_launch_file_takes_a_fleet_file(monkeypatch):
         assert np.allclose(mine['start'], theirs['start']) and np.allclose(mine['goal'],
                                                                            theirs['goal'])
     found = [(n.kwargs['executable'], n.kwargs.get('namespace', '')) for n in nodes]
-    assert found == [('quadrotor_sim', '')] + [(exe, n) for n in names
-                                               for exe in ('hlt_planner', 'nmpc_controller')]
+    assert found == [('quadrotor_sim', '')] + [
+        (exe, n) for n in names for exe in ('hlt_planner', 'nmpc_controller', 'lifecycle_manager')]
     schemas = {'quadrotor_sim': SimParameters, 'hlt_planner': PlannerParameters,
-               'nmpc_controller': NmpcParameters}
+               'nmpc_controller': NmpcParameters, 'lifecycle_manager': LifecycleManagerParameters}
     for n in nodes:
         params = {k: v for item in n.kwargs['parameters'] if isinstance(item, dict)
                   for k, v in item.items() if k != 'use_sim_time'}
         assert schema.errors(schemas[n.kwargs['executable']], params) == [], params
+        if n.kwargs['executable'] in ('hlt_planner', 'nmpc_controller'):
+            assert params['autostart'] is False         # brought up by the drone's manager
+        if n.kwargs['executable'] == 'lifecycle_manager':
+            assert params['node_names'] == ['hlt_planner', 'nmpc_controller']
         if n.kwargs['executable'] == 'hlt_planner':
             assert n.kwargs['remappings'] == [('obstacles', 'static_obstacles')]
             goal = next(v['goal'] for v in vehicles if v['name'] == n.kwargs['namespace'])

@@ -169,7 +169,8 @@ def test_lockstep_flight_publishes_every_marker_and_ok_diagnostics(ros_node, pro
     ref_pts = np.array([[q.x, q.y, q.z] for q in ref.points])
     assert np.linalg.norm(ref_pts[-1] - goal) < 0.2 and ref.type == Marker.LINE_STRIP
     n = values(latest['/nmpc_controller'])
-    assert n['status'] == 'OK' and int(n['slack_steps']) == 0
+    # tracking, or already there: how far a lockstep flight has got in wall time is not fixed
+    assert n['status'] in ('OK', 'GOAL_REACHED') and int(n['slack_steps']) == 0
     # every live-only topic of the Foxglove layout is in the graph, with its type
     from test_foxglove_layout import LIVE_ONLY, layout_names
     _, named, _ = layout_names()

@@ -193,5 +193,6 @@ def test_launched_stack_flies_under_a_namespace(monkeypatch, ros_node, procs):
     end = paths[-1].poses[-1].pose.position
     assert np.allclose([end.x, end.y, end.z], goal, atol=0.2)   # the launch argument's goal
     assert paths[-1].header.frame_id == 'map'
-    assert clock, 'lockstep simulator publishes /clock'
+    # the flight can be over before our /clock reader is matched: the stack keeps stepping
+    assert spin_until(ros_node, lambda: clock, timeout=10.0), 'lockstep simulator publishes /clock'
     assert all(np.all(np.isfinite(t.thrust)) for t in thrusts)
