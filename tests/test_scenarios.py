@@ -72,6 +72,24 @@ def test_section_4_2_paper_obstacles(paper_flight):
     check_flight(data, np.array([20.0, 15.0, 6.0]), clearance_min=1.0 - 0.05)
 
 
+def test_the_demo_flies_a_fly_to_action_goal(tmp_path):
+    """./demo.sh --fly-to: the goal goes through the planner's fly_to action (an rclpy
+    ActionClient in the demo) instead of its goal parameter; the action reports feedback and
+    REACHED with the vehicle at the goal, and the flight holds the paper's bounds."""
+    run, bag = fly(tmp_path, '--world', 'paper_obstacles', '--fly-to')
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert 'FlyTo goal [20.0, 15.0, 6.0] accepted' in run.stdout
+    assert 'FlyTo feedback: status' in run.stdout
+    result = next(line for line in run.stdout.splitlines() if 'FlyTo result' in line)
+    assert 'REACHED' in result, run.stdout
+    error = float(result.split('position error ')[1].split(' m')[0])
+    data = recorded(bag)
+    p = data['odom'][-1].pose.pose.position
+    assert error <= 0.5 and abs(error - np.linalg.norm(
+        np.array([p.x, p.y, p.z]) - [20.0, 15.0, 6.0])) < 0.5
+    check_flight(data, np.array([20.0, 15.0, 6.0]), clearance_min=1.0 - 0.05)
+
+
 @pytest.mark.parametrize('world', ['forest', 'city'])
 def test_forest_and_city_reach_the_goal_without_collision(tmp_path, world):
     from sim_pkg.sim.worlds import load_world

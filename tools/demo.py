@@ -4,7 +4,8 @@ Starts quadrotor_sim, hlt_planner, nmpc_controller and bag_record as separate pr
 as `ros2 run` starts them (the executables of the colcon install tree, with the packages' YAML
 parameter files), brings the managed nodes up through their lifecycle services (planner and
 NMPC: configure, then activate, as Nav2's lifecycle manager does), gives the planner its goal
-(the `goal` parameter: planned at step 0), prints progress until the goal is reached or the
+(the `goal` parameter: planned at step 0; with `--fly-to` a FlyTo action goal sent once the
+simulator runs, its feedback and result printed), prints progress until the goal is reached or the
 time is up, stops everything with SIGINT, prints a summary and draws the figures from the bag.
 Run it through ./demo.sh, which prepares and sources the workspace first.
 
@@ -121,6 +122,52 @@ LANE_SPACING = 3.0          # [m] between lanes (along y), each lane LANE_LENGTH
 LANE_LENGTH = 8.0
 
 
+class FlyToClient:
+    """The goal as a FlyTo action goal (planner_pkg's ``fly_to``): sent once the simulator runs,
+    feedback printed every 2 s of simulated time, the result printed at the end."""
+
+    def __init__(self, node, prefix: str, goal: np.ndarray, planner: RosProcess) -> None:
+        from geometry_msgs.msg import PoseStamped
+        from rclpy.action import ActionClient
+
+        from msgs_pkg.action import FlyTo
+        self.node, self.codes = node, {getattr(FlyTo.Result, n): n for n in dir(FlyTo.Result)
+                                       if n.isupper() and isinstance(getattr(FlyTo.Result, n),
+                                                                     int)}
+        self.client = ActionClient(node, FlyTo, f'{prefix}/fly_to')
+        if not self.client.wait_for_server(timeout_sec=30.0):
+            raise RuntimeError('no fly_to action server:\n' + planner.output())
+        pose = PoseStamped()
+        pose.header.frame_id = 'map'
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = map(float, goal)
+        self.printed = -1e9
+        sent = self.client.send_goal_async(FlyTo.Goal(pose=pose), feedback_callback=self._fb)
+        spin_until(node, sent.done, 30.0)
+        if not sent.done() or not sent.result().accepted:
+            raise RuntimeError('the FlyTo goal was rejected:\n' + planner.output())
+        print(f'FlyTo goal {np.round(goal, 3).tolist()} accepted')
+        self.result = sent.result().get_result_async()
+
+    def _fb(self, msg) -> None:
+        f = msg.feedback
+        now = time.monotonic()
+        if now - self.printed >= 2.0:
+            self.printed = now
+            print(f'  FlyTo feedback: status {f.status}, {f.distance_remaining:.2f} m and '
+                  f'{f.estimated_time_remaining:.1f} s remaining', flush=True)
+
+    def done(self) -> bool:
+        return self.result.done()
+
+    def report(self) -> None:
+        if not self.result.done():
+            print('  FlyTo result         none (time is up)')
+            return
+        r = self.result.result().result
+        print(f'  FlyTo result          {self.codes.get(r.code, r.code)}: {r.message} '
+              f'(position error {r.position_error:.2f} m)')
+
+
 def fleet_layout(layout: str, n: int, world: str) -> list[dict]:
     """The vehicles of `--drones n` as a fleet file has them: name, start, goal [m, map]."""
     if world not in CROSSINGS:
@@ -160,6 +207,10 @@ def main() -> int:
     ap.add_argument('--netns', action='append', default=[], metavar='NODE=NAMESPACE',
                     help='run NODE (quadrotor_sim, hlt_planner, nmpc_controller, bag_record) '
                          'in that network namespace, e.g. another "host" (tools/netns.py)')
+    ap.add_argument('--fly-to', action='store_true',
+                    help="send the goal as a FlyTo action goal (planner_pkg's fly_to) after the "
+                         "start, print its feedback and result (default: the planner's goal "
+                         'parameter, planned at step 0)')
     ap.add_argument('--drones', type=int, metavar='N',
                     help='a fleet of N drones (drone1..N) in one simulator, see --layout')
     ap.add_argument('--layout', choices=('crossing', 'lanes'), default='crossing',
@@ -228,10 +279,11 @@ def main() -> int:
         managed = []
         if not args.spiral:
             # the goal as the planner's parameter: planned from the state of step 0, the same in
-            # every run (a goal_pose message would arrive at a time that depends on the machine)
+            # every run (a goal_pose message would arrive at a time that depends on the machine);
+            # with --fly-to it comes as a FlyTo action goal once the simulator runs
             planner = start('planner_pkg', 'hlt_planner',
                             params_file=_config('planner_pkg', 'hlt_planner'),
-                            params={'use_sim_time': sim_time, 'use_goal_param': True,
+                            params={'use_sim_time': sim_time, 'use_goal_param': not args.fly_to,
                                     'goal': goal.tolist(), 'autostart': False})
             managed.append(('hlt_planner', planner))
         nmpc = start('mpc_pkg', 'nmpc_controller',
@@ -245,7 +297,7 @@ def main() -> int:
         except (RuntimeError, TimeoutError) as exc:
             raise RuntimeError(f'lifecycle bring-up: {exc}:\n' +
                                ''.join(p.output() for _n, p in managed)) from exc
-        if not args.spiral:
+        if not args.spiral and not args.fly_to:
             wait('the planner did not plan', lambda: flight.results(), planner, 60.0)
             result = flight.results()[-1]
             spin_until(node, lambda: flight.paths, 5.0)
@@ -271,12 +323,13 @@ def main() -> int:
                                                     {'paused': False}) if not r.successful]
         if refused:
             raise RuntimeError(f'the simulator refused to start: {refused}')
+        action = FlyToClient(node, prefix, goal, planner) if args.fly_to else None
 
         steps_max = int(round(args.duration / DT))
         next_print = 0.0
         deadline = time.monotonic() + 60.0 + 4.0 * args.duration
-        while (not flight.goal_reached() and flight.last_step < steps_max
-               and time.monotonic() < deadline):
+        while (not (action.done() if action else flight.goal_reached())
+               and flight.last_step < steps_max and time.monotonic() < deadline):
             rclpy.spin_once(node, timeout_sec=0.05)
             if flight.odom and flight.last_step * DT >= next_print and flight.sim and flight.mpc:
                 k = flight.last_step
@@ -289,6 +342,8 @@ def main() -> int:
                       f'clearance {min(s.clearance, 99.0):5.2f} m  solve {m.solve_time_ms:4.1f} ms'
                       f'  status {m.status}', flush=True)
                 next_print = k * DT + 2.0
+        if action is not None:
+            action.report()
     except (RuntimeError, TimeoutError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         for p in procs:
@@ -296,6 +351,10 @@ def main() -> int:
         node.destroy_node()
         rclpy.try_shutdown()
         return 1
+    except BaseException:      # a bug or Ctrl-C: no node is left running (they have sessions)
+        for p in procs:
+            p.stop()
+        raise
     wall = time.monotonic() - wall0
     # the simulator first (nothing steps any more), the recorder last (it drains what is sent)
     codes = {p.name: p.stop()[0] for p in [procs[1], *procs[2:][::-1], procs[0]]}

@@ -21,9 +21,11 @@ from typing import Callable
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 # What a node raises while it is being built from bad parameters or files: one line, exit 1.
 CONFIGURATION_ERRORS = (ValueError, OSError, ParameterException)
+RCLError = _rclpy.RCLError     # what rcl raises (rclpy exports no name for it)
 SPIN_TIMEOUT = 0.1     # s (wall): bound of one wait (module docstring); events end it at once
 
 
@@ -68,6 +70,16 @@ def run_node(factory: Callable[[], 'rclpy.node.Node'], args=None, events: bool =
     finally:
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        _shutdown()
     if code:
         sys.exit(code)
+
+
+def _shutdown() -> None:
+    """rclpy.try_shutdown, also when the SIGINT handler shut the context down between its check
+    and its call (seen with the EventsExecutor: RCLError 'rcl_shutdown already called')."""
+    try:
+        rclpy.try_shutdown()
+    except RCLError:
+        if rclpy.ok():
+            raise
