@@ -36,7 +36,7 @@ from geometry_msgs.msg import PoseStamped, Quaternion, Transform, Twist, Vector3
 from msgs_pkg.msg import MpcStatus, PlannerStatus, RotorThrust, SimStatus
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
-from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
@@ -53,6 +53,7 @@ from mpc_pkg.trajectory import SampledReference, at_rest, sample_reference
 from sim_pkg.model import frames
 from sim_pkg.ros_io import diagnostics_msg, marker_geometry, markers
 from sim_pkg.ros_io.health import PERIOD, Health
+from sim_pkg.ros_io.managed import ManagedNode
 from sim_pkg.ros_io.node_main import run_node
 from sim_pkg.ros_io.odometry import OdometryState, read_odometry, stamp_ns
 from sim_pkg.ros_io.parameters import NodeParameters
@@ -64,7 +65,7 @@ REFERENCE_POSES = 1000     # reference_path is thinned to about this many poses 
 HORIZON_MARKER_PERIOD = 0.1   # wall seconds between two ~/markers/horizon (publish cost)
 
 
-class NmpcNode(LifecycleNode):
+class NmpcNode(ManagedNode):
     """Parameters: mpc_pkg/README.md (generated from NmpcParameters)."""
 
     def __init__(self) -> None:
@@ -75,7 +76,6 @@ class NmpcNode(LifecycleNode):
         self.commanding = False     # rotor_thrusts go out (active, or holding after deactivate)
         self.active = False
         self.managed: list = []                        # what configure made, cleanup drops
-        self.configure_error = ''
         self.status_pub = self.create_publisher(       # a plain publisher: every state
             MpcStatus, 'mpc_status', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         # /diagnostics in every lifecycle state (configure sets these again)
@@ -84,23 +84,9 @@ class NmpcNode(LifecycleNode):
         self.sync_timeouts = 0
         self._setup_health(v, Clock(clock_type=ClockType.STEADY_TIME))
         if v.autostart:
-            # a configure that fails at start is a start-up error: one [FATAL] line, exit 1
-            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-                raise ValueError(f'configure failed: {self.configure_error}')
-            self.trigger_activate()
+            self.autostart()
 
     # --- lifecycle -----------------------------------------------------------------------------
-    def on_configure(self, state) -> TransitionCallbackReturn:
-        """Build (or load) the NMPC, make the control loop, the topics and the timers; a
-        failure is logged with its reason and leaves the node unconfigured."""
-        try:
-            self._configure()
-        except Exception as exc:  # noqa: BLE001 - reported, the transition fails
-            self.configure_error = str(exc)
-            self.get_logger().error(f'configure failed: {exc}')
-            return TransitionCallbackReturn.FAILURE
-        return TransitionCallbackReturn.SUCCESS
-
     def on_activate(self, state) -> TransitionCallbackReturn:
         """Commands start; a path kept while inactive (or the one left at deactivation) is
         re-joined from where the vehicle is."""
@@ -120,14 +106,6 @@ class NmpcNode(LifecycleNode):
         self.get_logger().info('inactive: holding position')
         return TransitionCallbackReturn.SUCCESS
 
-    def on_cleanup(self, state) -> TransitionCallbackReturn:
-        self._drop()
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_shutdown(self, state) -> TransitionCallbackReturn:
-        self._drop()
-        return TransitionCallbackReturn.SUCCESS
-
     def _drop(self) -> None:
         """Undo configure: no more commands, topics or timers."""
         self.active = self.commanding = False
@@ -144,6 +122,7 @@ class NmpcNode(LifecycleNode):
         self.managed, self.loop = [], None
 
     def _configure(self) -> None:
+        """Build (or load) the NMPC, make the control loop, the topics and the timers."""
         v = self.params.values
         t0 = time.monotonic()
         nmpc = NmpcController(v.nmpc_config(), v.quadrotor())

@@ -31,7 +31,7 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.task import Future
@@ -51,6 +51,7 @@ from planner_pkg.replanner import Code, Outcome, Replanner
 from planner_pkg.step_sync import Step, StepSync
 from sim_pkg.ros_io import diagnostics_msg, marker_geometry, markers
 from sim_pkg.ros_io.health import PERIOD, Health
+from sim_pkg.ros_io.managed import ManagedNode
 from sim_pkg.ros_io.node_main import run_node
 from sim_pkg.ros_io.odometry import read_odometry, stamp_ns
 from sim_pkg.ros_io.parameters import NodeParameters
@@ -61,7 +62,7 @@ from sim_pkg.ros_io.point_cloud import read_cloud
 INFLATED_MARKER_VOXEL = 0.5     # m: the inflated map in ~/markers/paths, thinned to this voxel
 
 
-class HltPlannerNode(LifecycleNode):
+class HltPlannerNode(ManagedNode):
     """Parameters: planner_params.PlannerParameters (planner_pkg/README.md)."""
 
     def __init__(self) -> None:
@@ -74,7 +75,6 @@ class HltPlannerNode(LifecycleNode):
         self.active = False                              # accepting goals (lifecycle active)
         self.goal_param_taken = False
         self.managed: list = []                          # what configure made, cleanup drops
-        self.configure_error = ''
         # the last statuses stay readable for late subscribers (transient local); a plain
         # publisher: it reports in every lifecycle state
         self.status_pub = self.create_publisher(PlannerStatus, 'planner_status', QoSProfile(
@@ -85,23 +85,11 @@ class HltPlannerNode(LifecycleNode):
         self._init_map_ingestion()
         self._setup_health()
         if p.autostart:
-            # a configure that fails at start is a start-up error: one [FATAL] line, exit 1
-            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-                raise ValueError(f'configure failed: {self.configure_error}')
-            self.trigger_activate()
+            self.autostart()
 
     # --- lifecycle ---------------------------------------------------------------------------
-    def on_configure(self, state) -> TransitionCallbackReturn:
-        """The Replanner, the topics, the fly_to action and the compute_path_to_pose service; a
-        failure is logged with its reason and leaves the node unconfigured."""
-        try:
-            return self._configure()
-        except Exception as exc:  # noqa: BLE001 - reported, the transition fails
-            self.configure_error = str(exc)
-            self.get_logger().error(f'configure failed: {exc}')
-            return TransitionCallbackReturn.FAILURE
-
-    def _configure(self) -> TransitionCallbackReturn:
+    def _configure(self) -> None:
+        """The Replanner, the topics, the fly_to action and the compute_path_to_pose service."""
         p = self.params.values
         self.replanner = Replanner(p, log=self.get_logger().info)
         self.path_count = 0
@@ -153,7 +141,6 @@ class HltPlannerNode(LifecycleNode):
             f'{p.algorithm} at {p.resolution} m, d_safe {p.d_safe} m; map from map_cloud/'
             f"obstacles; {'lockstep (sim_status steps)' if self.lockstep else 'real time'}; "
             f'line of sight: {LOS_BACKEND}')
-        return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:
         self.active = True
@@ -175,14 +162,6 @@ class HltPlannerNode(LifecycleNode):
     def on_deactivate(self, state) -> TransitionCallbackReturn:
         self.active = False
         self.get_logger().info('inactive: goals are refused (steps are still acknowledged)')
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_cleanup(self, state) -> TransitionCallbackReturn:
-        self._drop()
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_shutdown(self, state) -> TransitionCallbackReturn:
-        self._drop()
         return TransitionCallbackReturn.SUCCESS
 
     def _drop(self) -> None:
