@@ -14,9 +14,10 @@ GOAL = [20.0, 15.0, 6.0]
 def test_controller_killed_and_restarted_mid_flight_reaches_the_goal(ros_node, procs):
     from msgs_pkg.msg import MpcStatus, SimStatus
     from nav_msgs.msg import Odometry
-    from ros_processes import spin_until
+    from ros_processes import set_parameters, spin_until
     odom, mpc, sim_status = [], [], []
-    ros_node.create_subscription(Odometry, 'odom', odom.append, 100)
+    # a short queue: the lockstep run may go far ahead of this reader, x() is its newest state
+    ros_node.create_subscription(Odometry, 'odom', odom.append, 5)
     ros_node.create_subscription(MpcStatus, 'mpc_status', mpc.append, 100)
     ros_node.create_subscription(SimStatus, 'sim_status', sim_status.append, 100)
     procs('sim_pkg', 'quadrotor_sim', params={'world': 'paper_obstacles',
@@ -31,15 +32,21 @@ def test_controller_killed_and_restarted_mid_flight_reaches_the_goal(ros_node, p
         return np.array([p.x, p.y, p.z])
     assert spin_until(ros_node, lambda: odom and x()[0] > 2.0, 120.0), \
         first.output() + planner.output()
+    # the simulator is held while the controller is killed, so the kill lands mid-flight however
+    # far the fast lockstep run got ahead of this test; it runs again before the new controller
+    # starts, so it waits for that controller as after any crash
+    assert all(r.successful for r in set_parameters(ros_node, '/quadrotor_sim', {'paused': True}))
     first.stop(signal.SIGKILL)                       # mid-flight, without warning
+    spin_until(ros_node, lambda: False, 0.5)         # the held step's odometry
     killed_at = x()
+    assert all(r.successful for r in set_parameters(ros_node, '/quadrotor_sim', {'paused': False}))
     second = procs('mpc_pkg', 'nmpc_controller', params=nmpc_params)
     n = len(mpc)
     assert spin_until(ros_node, lambda: any(m.status == MpcStatus.GOAL_REACHED
                                             for m in mpc[n:]), 180.0), \
         second.output() + planner.output()
     assert np.linalg.norm(x() - GOAL) <= 0.5
-    # it really was mid-flight (the lockstep run goes on fast until the kill lands)
+    # it really was mid-flight
     assert np.linalg.norm(killed_at - GOAL) > 3.0
     assert sim_status[-1].collision_count == 0
     assert 'new path' in second.output()             # it took up the planner's latched path

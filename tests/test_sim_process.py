@@ -464,7 +464,21 @@ def test_real_time_command_loss_engages_the_failsafe(ros_node, procs):
     print(f'failsafe: largest tilt before loss {tilt_at_loss:.3f} rad; level and still at '
           f'({p.x:.2f}, {p.y:.2f}, {p.z:.2f}) m')
     assert tilt_at_loss > 0.05                 # the pitch command really tilted the vehicle
-    assert abs(p.z - 10.0) < 1.0 and math.hypot(p.x, p.y) < 5.0
+    # from where the loss was seen (speed v0, tilt t0), the failsafe's design bounds the travel:
+    # its attitude loop settles in 4 / (zeta omega) s, while the tilt still accelerates the
+    # vehicle (up to g tan t0), then the braking law a = -BRAKE_GAIN v stops it within v / gain
+    from sim_pkg.sim.failsafe import ATTITUDE_OMEGA, ATTITUDE_ZETA, BRAKE_GAIN
+    o = odom[lost_at - 1]
+    v = o.twist.twist.linear
+    v0 = math.sqrt(v.x ** 2 + v.y ** 2 + v.z ** 2)
+    t0 = 2.0 * math.asin(min(1.0, math.hypot(o.pose.pose.orientation.x,
+                                             o.pose.pose.orientation.y)))
+    settle = 4.0 / (ATTITUDE_ZETA * ATTITUDE_OMEGA)
+    v_peak = v0 + G * math.tan(t0) * settle / 2.0
+    q = o.pose.pose.position
+    travelled = math.hypot(p.x - q.x, p.y - q.y)
+    assert abs(p.z - 10.0) < 1.0 and travelled <= v_peak / BRAKE_GAIN + v0 * settle, \
+        (travelled, v0, t0)
     assert status[-1].command_losses == 1
     assert 'failsafe (level, brake, hold altitude' in sim.output()
     for _ in range(3):
