@@ -307,16 +307,6 @@ def main() -> int:
             if result.result not in (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED):
                 raise RuntimeError('no path to fly:\n' + planner.output())
         wait('the NMPC did not start', lambda: flight.mpc, nmpc, 600.0)
-        if sim_time and not args.spiral and not args.fly_to:
-            # step 0 answered with the planned path, not the hover of a controller that has not
-            # taken it up yet: unpaused before that, the simulator would step with the hover and
-            # the whole flight would shift by a step on a loaded machine
-            flying = []
-            node.create_subscription(
-                MpcStatus, prefix + 'mpc_status',
-                lambda m: flying.append(m.status not in (MpcStatus.NO_REFERENCE,
-                                                         MpcStatus.STALE_INPUT)), HISTORY)
-            wait('the NMPC did not take up the path', lambda: any(flying), nmpc, 60.0)
         # lockstep: every topic of step 0 is in the bag (the paused simulator re-announces the
         # step and every node answers it again), so the recording holds the flight from its
         # first step; real time (nothing is published while paused): subscribed to every topic
