@@ -1,7 +1,7 @@
 """tools/foxglove/flight_layout.json opens the sample bags: every topic and message path it names
-is in the bags' recorded schemas (read from the MCAP, not from the installed messages), except
-the live-only topics (markers, /diagnostics), which test_health_process checks in the graph of a
-running flight. The Foxglove app itself cannot run here (no GUI, no network install)."""
+is in the bags' recorded schemas (read from the MCAP, not from the installed messages), the
+markers and /diagnostics included (test_health_process also checks them in the graph of a
+running flight). The Foxglove app itself cannot run here (no GUI, no network install)."""
 import json
 import re
 from pathlib import Path
@@ -11,9 +11,6 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 LAYOUT = REPO / 'tools' / 'foxglove' / 'flight_layout.json'
 BAGS = [REPO / 'bags' / 'paper_obstacles', REPO / 'bags' / 'spiral']
-LIVE_ONLY = {'/diagnostics', '/quadrotor_sim/markers/map', '/quadrotor_sim/markers/obstacles',
-             '/hlt_planner/markers/paths', '/nmpc_controller/markers/horizon',
-             '/nmpc_controller/markers/reference'}
 PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
               'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
 
@@ -92,14 +89,15 @@ def test_layout_panels_are_laid_out():
 def test_every_layout_topic_and_field_is_in_the_sample_bag(bag):
     topics, schemas = bag_types(bag)
     _, named, paths = layout_names()
-    missing = sorted(t for t in named | {p.split('.')[0] for p in paths}
-                     if t not in topics and t not in LIVE_ONLY)
-    assert not missing, f'{missing} neither in {bag.name} nor live-only'
+    missing = sorted(t for t in named | {p.split('.')[0] for p in paths} if t not in topics)
+    assert not missing, f'{missing} not in {bag.name}'
     kinds = {p: resolve(p, topics, schemas) for p in paths}
     assert all(k in ('float64', 'float32') for k in kinds.values()), kinds
-    # the 3D panel's bag topics are types Foxglove draws in the map frame
-    assert {topics[t] for t in named if t in topics} == {
-        'sensor_msgs/PointCloud2', 'nav_msgs/Odometry', 'nav_msgs/Path'}
+    # the 3D panel's topics are types Foxglove draws in the map frame; the Diagnostics panel's
+    assert topics['/diagnostics'] == 'diagnostic_msgs/DiagnosticArray'
+    assert {topics[t] for t in named - {'/diagnostics'}} == {
+        'sensor_msgs/PointCloud2', 'nav_msgs/Odometry', 'nav_msgs/Path',
+        'visualization_msgs/MarkerArray'}
 
 
 def test_the_resolver_refuses_what_the_bag_lacks():

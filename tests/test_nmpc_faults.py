@@ -274,3 +274,45 @@ def test_odometry_of_an_answered_stamp_gets_the_same_command_again(ros_node, pro
     assert [m.header.stamp.nanosec for m in got] == [50_000_000, 50_000_000, 100_000_000]
     assert list(got[0].thrust) == list(got[1].thrust)
     assert list(got[2].thrust) != list(got[0].thrust)
+
+
+@pytest.mark.parametrize('named', [True, False])
+def test_lockstep_waits_for_the_map_its_sim_status_names(ros_node, procs, named):
+    """The known map enters the NMPC's obstacle memory: in lockstep a step whose sim_status
+    names a map_cloud (map_count 1) is solved only once that map is in, whenever it arrives
+    (a late map on a loaded machine must not change the answer); one that names none is
+    solved at once."""
+    from builtin_interfaces.msg import Time
+    from msgs_pkg.msg import RotorThrust, SimStatus
+    from ros_processes import publishes, spin_until
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import PointCloud2
+    from sim_pkg.ros_io.odometry import odometry_msg
+    from sim_pkg.ros_io.point_cloud import xyz_to_cloud
+    from std_msgs.msg import Header
+
+    got = []
+    ros_node.create_subscription(RotorThrust, 'rotor_thrusts', got.append, 10)
+    odom_pub = ros_node.create_publisher(type(odometry_msg(np.zeros(12), Time())), 'odom', 10)
+    status_pub = ros_node.create_publisher(SimStatus, 'sim_status', 10)
+    map_pub = ros_node.create_publisher(PointCloud2, 'map_cloud', QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    nmpc = procs('mpc_pkg', 'nmpc_controller', params={
+        'compiled': False, 'use_sim_time': True, 'mode': 'spiral', 'sync_timeout': 60.0})
+    assert spin_until(ros_node, lambda: all(p.get_subscription_count() > 0 for p in (
+        odom_pub, status_pub, map_pub)) and publishes(ros_node, '/rotor_thrusts',
+                                                      'nmpc_controller'), 30.0), nmpc.output()
+    spin_until(ros_node, lambda: False, 0.3)
+    x = np.zeros(12)
+    x[2] = -1.0                                        # 1 m up (NED), at rest
+    odom_pub.publish(odometry_msg(x, Time()))
+    status_pub.publish(SimStatus(header=Header(frame_id='map'), map_count=int(named)))
+    spin_until(ros_node, lambda: bool(got), 2.0)
+    if not named:
+        assert len(got) == 1 and got[0].header.stamp == Time(), nmpc.output()
+        return
+    assert got == [], 'step 0 was solved without the map its sim_status names'
+    map_pub.publish(xyz_to_cloud(np.array([[5.0, 0.0, 1.0]]), Header(frame_id='map')))
+    assert spin_until(ros_node, lambda: bool(got), 10.0), nmpc.output()
+    assert got[0].header.stamp == Time() and 'sync timeouts' not in nmpc.output()

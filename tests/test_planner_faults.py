@@ -303,6 +303,49 @@ def test_lockstep_result_does_not_depend_on_message_order(ros_node, procs):
         assert other_acks == acks, order
 
 
+@pytest.mark.parametrize('named', [True, False])
+def test_lockstep_step_0_waits_for_the_map_its_sim_status_names(ros_node, procs, named):
+    """A loaded machine can deliver the latched map_cloud after step 0's odometry and
+    sim_status. When sim_status names the map (map_count 1, map_stamp 0) step 0 is processed
+    with it: one acknowledgement, after the map, with the path around the obstacles. When it
+    names none, the planner has nothing to wait for: step 0 is acknowledged at once as
+    WAITING_FOR_MAP (what made the loaded run of the demo differ from the idle one)."""
+    from geometry_msgs.msg import PoseStamped
+    from msgs_pkg.msg import PlannerStatus, SimStatus
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from ros_processes import spin_until
+    from sensor_msgs.msg import PointCloud2
+    planner = procs('planner_pkg', 'hlt_planner', params={'use_sim_time': True})
+    paths, status = listen(ros_node)
+    clock_pub = ros_node.create_publisher(Clock, '/clock', 10)
+    odom_pub = ros_node.create_publisher(Odometry, 'odom', 10)
+    status_pub = ros_node.create_publisher(SimStatus, 'sim_status', 10)
+    goal_pub = ros_node.create_publisher(PoseStamped, 'goal_pose', 10)
+    map_pub = ros_node.create_publisher(PointCloud2, 'map_cloud', latched())
+    wait_matched(ros_node, [odom_pub, status_pub, goal_pub, map_pub])
+    clock_pub.publish(Clock(clock=stamp(0)))
+    goal_pub.publish(pose([20.0, 15.0, 6.0]))          # stamp 0: applied at the next step
+    spin_until(ros_node, lambda: False, 0.3)
+    odom_pub.publish(odom(START))
+    status_pub.publish(SimStatus(header=header(), map_count=int(named)))
+
+    def acks():
+        return [s for s in status if s.step_ack]
+    spin_until(ros_node, lambda: bool(acks()), 1.5)
+    if not named:
+        assert [a.result for a in acks()] == [PlannerStatus.WAITING_FOR_MAP], planner.output()
+        return
+    assert acks() == [] and paths == [], 'step 0 was processed without the map it names'
+    map_pub.publish(paper_cloud())
+    assert spin_until(ros_node, lambda: bool(acks()), 20.0), planner.output()
+    spin_until(ros_node, lambda: False, 0.3)
+    assert [(a.result, a.path_count) for a in acks()] == [(PlannerStatus.SUCCESS, 1)]
+    assert len(paths) == 1 and len(points_of(paths[0])) > 2   # around the obstacles
+    assert not any(s.result == PlannerStatus.WAITING_FOR_MAP for s in status)
+
+
+
 @pytest.mark.parametrize('params', [{'d_safe': -1.0}, {'algorithm': 'bogus'},
                                     {'resolution': 0.0},
                                     {'bounds_min': [0.0, 0.0, 5.0], 'bounds_max': [9.0, 9.0, 5.0]}])

@@ -9,7 +9,8 @@ obstacle memory of ``tracking``, the NMPC, the safety layer); this node converts
 - real time (no use_sim_time): a timer every dt on the node clock, one solve per period on
   the latest odometry (a faster odometry does not run the reference faster);
 - use_sim_time with lockstep_sync (the lockstep protocol, top README): step k is solved once odom k,
-  sim_status k, the cloud sim_status names and (once a planner acknowledges steps) the
+  sim_status k, the cloud and the map_cloud sim_status names and (once a planner acknowledges
+  steps) the
   planner's step_ack k and the path it counts are in, and a path received is smoothed;
   bounded by sync_timeout (wall time);
 - use_sim_time without lockstep_sync: one solve per new odometry stamp.
@@ -156,6 +157,9 @@ class NmpcNode(ManagedNode):
         self.obstacles_stamp_ns = 0
         self.cloud_ns = -1                # stamp of the newest obstacles cloud received
         self.obstacles_count = 0
+        self.map_stamp_ns = 0             # the map_cloud sim_status names (map_count > 0)
+        self.map_count = 0
+        self.map_ns = -1                  # stamp of the newest map_cloud handled
         # a planner acknowledges steps (until it misses one): expected from the start when a
         # planner is in the loop (path mode), so the first step waits for it whatever arrives
         # first at start-up
@@ -218,6 +222,9 @@ class NmpcNode(ManagedNode):
         pts = read_cloud(msg, self.frame_id, 'map_cloud', self.get_logger())
         if pts is not None:
             self.loop.obstacles.add_known(pts)
+        # handled, even when refused: a step waits for the map, not for a readable one
+        self.map_ns = max(self.map_ns, stamp_ns(msg.header.stamp))
+        self._try_lockstep()
 
     def _on_path(self, data: bytes) -> None:
         """planned_path arrives serialized (raw subscription): reading a long path is the
@@ -354,6 +361,8 @@ class NmpcNode(ManagedNode):
         self.sim_status_ns = stamp_ns(msg.header.stamp)
         self.obstacles_stamp_ns = stamp_ns(msg.obstacles_stamp)
         self.obstacles_count = msg.obstacles_count
+        self.map_stamp_ns = stamp_ns(msg.map_stamp)
+        self.map_count = msg.map_count
         self._try_lockstep()
 
     def _on_planner_status(self, msg: PlannerStatus) -> None:
@@ -403,6 +412,8 @@ class NmpcNode(ManagedNode):
             missing.append('sim_status')
         elif self.obstacles_count and self.cloud_ns < self.obstacles_stamp_ns:
             missing.append('obstacles cloud')
+        if self.map_count and self.map_ns < self.map_stamp_ns:
+            missing.append('map_cloud')
         if self.planner_acks:
             if self.ack_ns is None or self.ack_ns < k:
                 missing.append('planner step_ack')

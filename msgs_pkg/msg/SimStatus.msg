@@ -27,6 +27,9 @@ float64[4] applied_thrust        # rotor thrusts F1..F4 applied during the step 
 builtin_interfaces/Time obstacles_stamp  # newest obstacles cloud published so far
 uint32 obstacles_count           # obstacles clouds published so far; 0: none yet (then
                                  # obstacles_stamp names no cloud; a cloud of step 0 is stamped 0)
+builtin_interfaces/Time map_stamp        # stamp of the map_cloud published (latched) so far
+uint32 map_count                 # map_cloud messages published so far; 0: none, and lockstep consumers
+                                 # wait for no map (the planner and NMPC use map_stamp's map at step k)
 # Fleets (parameter vehicles): one SimStatus per vehicle, on <name>/sim_status.
 string vehicle                   # the vehicle this status describes; '' = the single default vehicle
 float64 vehicle_distance         # centre distance to the nearest other vehicle [m]; +inf alone

@@ -196,9 +196,9 @@ class HltPlannerNode(ManagedNode):
     # --- inputs ------------------------------------------------------------------------------
     def _on_map_cloud(self, msg: PointCloud2) -> None:
         self._heard('map_cloud', msg.header.stamp)
-        self._map_jobs.append(self._map_worker.submit(self._map_voxels, msg,
-                                                      self.params.values))
-        self._map_jobs[-1].add_done_callback(lambda _job: self._map_ready.trigger())
+        job = self._map_worker.submit(self._map_voxels, msg, self.params.values)
+        self._map_jobs.append((stamp_ns(msg.header.stamp), job))
+        job.add_done_callback(lambda _job: self._map_ready.trigger())
 
     # --- map ingestion off the executor thread -------------------------------------------------
     def _init_map_ingestion(self) -> None:
@@ -208,7 +208,7 @@ class HltPlannerNode(ManagedNode):
         arrived before it is in the worker, so a step's plan uses exactly the map_clouds
         received before the step was processed, as when they were ingested inline."""
         self._map_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='map_cloud')
-        self._map_jobs: deque[Job] = deque()
+        self._map_jobs: deque[tuple[int, Job]] = deque()   # (stamp [ns], voxelisation)
         self._map_ready = self.create_guard_condition(self._on_map_voxels)
 
     def _map_voxels(self, msg: PointCloud2, p: PlannerParameters) -> Optional[VoxelBatch]:
@@ -229,9 +229,11 @@ class HltPlannerNode(ManagedNode):
         if self.replanner is None:        # cleaned up while the worker read them
             self._map_jobs.clear()
             return
-        while self._map_jobs and self._map_jobs[0].done():
+        while self._map_jobs and self._map_jobs[0][1].done():
+            stamp, job = self._map_jobs.popleft()
+            self.sync.map(stamp)
             try:
-                batch = self._map_jobs.popleft().result()
+                batch = job.result()
             except (ValueError, TypeError, MemoryError) as exc:    # a cloud that cannot be read
                 self.get_logger().error(f'map_cloud could not be read: {exc}')
                 batch = None
@@ -351,7 +353,8 @@ class HltPlannerNode(ManagedNode):
             self._ack(self.sync.done)      # a re-announced step: acknowledged again (recorders)
             return
         self.sync.status(stamp_ns(msg.header.stamp),
-                         stamp_ns(msg.obstacles_stamp) if msg.obstacles_count else None)
+                         stamp_ns(msg.obstacles_stamp) if msg.obstacles_count else None,
+                         stamp_ns(msg.map_stamp) if msg.map_count else None)
         self._advance()
 
     def _advance(self) -> None:

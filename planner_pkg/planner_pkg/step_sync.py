@@ -6,6 +6,9 @@ arrive in any order; ``StepSync`` hands out step k only when ``sim_status`` k, `
 every cloud up to ``obstacles_stamp`` have arrived, strictly in stamp order, with the goals
 whose stamp is <= t_k (a zero stamp: the next step). A step with ``obstacles_count`` 0 (passed
 as None) waits for no cloud; a cloud of step 0 is stamped 0 and waited for like any other.
+Likewise a step waits for the ``map_cloud`` its ``sim_status`` names (``map_stamp``, when
+``map_count`` > 0) to be handled (ingested or refused): the latched map is an input of the
+steps, not of the moment it happens to arrive.
 A step that lacks its odometry or cloud
 while a later step is complete is skipped (each topic arrives in order, so they never will).
 Stamps are integer nanoseconds of simulated time.
@@ -36,11 +39,12 @@ class StepSync:
         self._history = history
         self._odom: dict[int, np.ndarray] = {}
         self._clouds: dict[int, np.ndarray] = {}
-        self._steps: dict[int, Optional[int]] = {}   # sim_status stamp -> obstacles_stamp
+        self._steps: dict[int, tuple] = {}   # sim_status stamp -> (obstacles_stamp, map_stamp)
         self._goals: list[tuple[int, int, np.ndarray]] = []   # (stamp, arrival, goal)
         self._arrivals = 0
         self.done = -1                               # stamp of the last step released
         self.applied_cloud = -1                      # newest cloud stamp released
+        self.map_handled = -1                        # newest map_cloud stamp handled
 
     def odom(self, stamp: int, position: np.ndarray) -> None:
         self._odom[stamp] = np.asarray(position, dtype=float)
@@ -51,11 +55,16 @@ class StepSync:
             self._clouds[stamp] = points
             self._trim(self._clouds)
 
-    def status(self, stamp: int, obstacles_stamp: Optional[int]) -> None:
-        """A sim_status (obstacles_stamp None: no cloud published yet); a re-announced step
-        (paused simulator) is ignored."""
+    def status(self, stamp: int, obstacles_stamp: Optional[int],
+               map_stamp: Optional[int] = None) -> None:
+        """A sim_status (obstacles_stamp / map_stamp None: no cloud / map published yet); a
+        re-announced step (paused simulator) is ignored."""
         if stamp > self.done:
-            self._steps.setdefault(stamp, obstacles_stamp)
+            self._steps.setdefault(stamp, (obstacles_stamp, map_stamp))
+
+    def map(self, stamp: int) -> None:
+        """A map_cloud stamped `stamp` is handled (in the map, or refused)."""
+        self.map_handled = max(self.map_handled, stamp)
 
     def goal(self, stamp: int, goal: np.ndarray) -> None:
         self._arrivals += 1
@@ -73,13 +82,13 @@ class StepSync:
                     skipped.append(head)
                     continue
                 return
-            yield self._release(head, self._steps.pop(head), skipped)
+            yield self._release(head, self._steps.pop(head)[0], skipped)
             skipped = []
 
     def _complete(self, stamp: int) -> bool:
-        cloud = self._steps[stamp]
-        return stamp in self._odom and (cloud is None or cloud <= self.applied_cloud
-                                        or cloud in self._clouds)
+        cloud, map_stamp = self._steps[stamp]
+        return (stamp in self._odom and (map_stamp is None or map_stamp <= self.map_handled)
+                and (cloud is None or cloud <= self.applied_cloud or cloud in self._clouds))
 
     def _release(self, stamp: int, cloud_stamp: Optional[int], skipped: list) -> Step:
         position = self._odom[stamp]

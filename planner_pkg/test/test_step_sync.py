@@ -101,3 +101,25 @@ def test_a_cloud_of_step_0_is_waited_for():
     feed(sync2, ('odom', 0, np.array([0.0, 0.0, 2.0])), log2)
     feed(sync2, ('status', 0, None), log2)             # no cloud published: nothing to wait for
     assert [s[0] for s in log2] == [0] and log2[0][2] == []
+
+
+def test_a_step_waits_for_the_map_its_status_names():
+    """sim_status names the latched map_cloud (map_stamp, map_count > 0): the step is released
+    only once that map is handled, so a map arriving after the step's odometry and sim_status
+    (a loaded machine) is still part of the step; an older map does not count, and a status
+    that names no map waits for none."""
+    sync, log = StepSync(), []
+    feed(sync, ('odom', 0, np.array([0.0, 0.0, 2.0])), log)
+    sync.status(0, None, 0)
+    assert list(sync.ready()) == []                    # the map of step 0 is not in yet
+    sync.map(0)
+    assert [s.stamp for s in sync.ready()] == [0]
+    sync.odom(DT, np.array([0.1, 0.0, 2.0]))
+    sync.status(DT, None, DT)                          # a newer map was published at step 1
+    sync.map(0)
+    assert list(sync.ready()) == []
+    sync.map(DT)
+    assert [s.stamp for s in sync.ready()] == [DT]
+    sync.odom(2 * DT, np.array([0.2, 0.0, 2.0]))
+    sync.status(2 * DT, None, None)
+    assert [s.stamp for s in sync.ready()] == [2 * DT]

@@ -427,6 +427,7 @@ class QuadrotorSimNode(Node):
             lockstep_timeouts=v.timeouts, lockstep_holds=v.holds,
             applied_thrust=[float(f) for f in v.sim.command],
             obstacles_stamp=v.obstacles_stamp, obstacles_count=v.obstacles_count,
+            map_stamp=self.map_stamp, map_count=self.map_count,
             vehicle=v.name, vehicle_distance=v.vehicle_distance,
             nearest_vehicle=v.nearest_vehicle, vehicle_collision=v.vehicle_collision,
             vehicle_collision_count=v.vehicle_collisions, fleet_min_distance=fleet,
@@ -439,6 +440,7 @@ class QuadrotorSimNode(Node):
         msg = xyz_to_cloud(pts, Header(stamp=self.stamp, frame_id=frame_id))
         for v in self.vehicles:
             v.map_pub.publish(msg)
+        self.map_stamp, self.map_count = msg.header.stamp, 1   # named in every sim_status
         self.get_logger().info(f'map_cloud: {len(pts)} points at {spacing} m spacing')
         self._publish_map_markers(pts)
 
