@@ -171,12 +171,13 @@ def test_lockstep_flight_publishes_every_marker_and_ok_diagnostics(ros_node, pro
     n = values(latest['/nmpc_controller'])
     # tracking, or already there: how far a lockstep flight has got in wall time is not fixed
     assert n['status'] in ('OK', 'GOAL_REACHED') and int(n['slack_steps']) == 0
-    # every live-only topic of the Foxglove layout is in the graph, with its type
-    from test_foxglove_layout import LIVE_ONLY, layout_names
+    # every marker topic of the Foxglove layout and /diagnostics are in the graph, with their type
+    from test_foxglove_layout import layout_names
     _, named, _ = layout_names()
-    assert LIVE_ONLY <= named
+    live = {t for t in named if '/markers/' in t} | {'/diagnostics'}
+    assert len(live) == 6, live          # 2 of the simulator, 1 of the planner, 2 of the NMPC
     graph = dict(ros_node.get_topic_names_and_types())
-    for t in sorted(LIVE_ONLY):
+    for t in sorted(live):
         kind = 'diagnostic_msgs/msg/DiagnosticArray' if t == '/diagnostics' else \
             'visualization_msgs/msg/MarkerArray'
         assert graph.get(t) == [kind], (t, graph.get(t))

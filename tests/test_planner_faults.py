@@ -310,23 +310,23 @@ def test_lockstep_step_0_waits_for_the_map_its_sim_status_names(ros_node, procs,
     with it: one acknowledgement, after the map, with the path around the obstacles. When it
     names none, the planner has nothing to wait for: step 0 is acknowledged at once as
     WAITING_FOR_MAP (what made the loaded run of the demo differ from the idle one)."""
-    from geometry_msgs.msg import PoseStamped
     from msgs_pkg.msg import PlannerStatus, SimStatus
     from nav_msgs.msg import Odometry
     from rosgraph_msgs.msg import Clock
     from ros_processes import spin_until
     from sensor_msgs.msg import PointCloud2
-    planner = procs('planner_pkg', 'hlt_planner', params={'use_sim_time': True})
+    # the goal as the parameter (as the demo gives it): taken at step 0, whenever the node
+    # becomes active
+    planner = procs('planner_pkg', 'hlt_planner', params={
+        'use_sim_time': True, 'use_goal_param': True, 'goal': [20.0, 15.0, 6.0]})
     paths, status = listen(ros_node)
     clock_pub = ros_node.create_publisher(Clock, '/clock', 10)
     odom_pub = ros_node.create_publisher(Odometry, 'odom', 10)
     status_pub = ros_node.create_publisher(SimStatus, 'sim_status', 10)
-    goal_pub = ros_node.create_publisher(PoseStamped, 'goal_pose', 10)
     map_pub = ros_node.create_publisher(PointCloud2, 'map_cloud', latched())
-    wait_matched(ros_node, [odom_pub, status_pub, goal_pub, map_pub])
+    wait_matched(ros_node, [odom_pub, status_pub, map_pub])
+    assert spin_until(ros_node, lambda: 'active: accepting goals' in planner.output(), 20.0)
     clock_pub.publish(Clock(clock=stamp(0)))
-    goal_pub.publish(pose([20.0, 15.0, 6.0]))          # stamp 0: applied at the next step
-    spin_until(ros_node, lambda: False, 0.3)
     odom_pub.publish(odom(START))
     status_pub.publish(SimStatus(header=header(), map_count=int(named)))
 

@@ -538,7 +538,8 @@ class HltPlannerNode(ManagedNode):
 
     async def _set_cruise_speed(self, speed: float) -> Optional[Outcome]:
         name = self.params.values.controller
-        for _ in range(20):             # a controller that just started: discovered within 2 s
+        for _ in range(50):             # a controller that just started (or a loaded machine):
+            # discovered within 5 s
             if self.cruise_client.service_is_ready():
                 break
             await self._pause(0.1)
