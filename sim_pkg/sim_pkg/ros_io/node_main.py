@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from typing import Callable
 
 import rclpy
@@ -27,6 +28,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 CONFIGURATION_ERRORS = (ValueError, OSError, ParameterException)
 RCLError = _rclpy.RCLError     # what rcl raises (rclpy exports no name for it)
 SPIN_TIMEOUT = 0.1     # s (wall): bound of one wait (module docstring); events end it at once
+SHUTDOWN_GRACE = 1.0   # s (wall): how long an error in spin may precede the context going down
 
 
 def make_executor(events: bool = True) -> Executor:
@@ -65,7 +67,7 @@ def run_node(factory: Callable[[], 'rclpy.node.Node'], args=None, events: bool =
         elif rclpy.ok():
             raise
     except Exception:
-        if rclpy.ok():      # a real error; during shutdown a callback may see an invalid context
+        if not shutting_down():     # a real error, not a callback caught by SIGINT / SIGTERM
             raise
     finally:
         if node is not None:
@@ -73,6 +75,19 @@ def run_node(factory: Callable[[], 'rclpy.node.Node'], args=None, events: bool =
         _shutdown()
     if code:
         sys.exit(code)
+
+
+def shutting_down(grace: float = SHUTDOWN_GRACE) -> bool:
+    """True when the context is, or within `grace` s goes, down: an error raised in spin while
+    the SIGINT / SIGTERM handler shuts the context down belongs to the shutdown, not to the
+    node (the EventsExecutor has raised 'Unable to convert call argument' a moment before
+    rclpy.ok() turned false, with a profiler attached). A real error is raised `grace` later."""
+    end = time.monotonic() + grace
+    while rclpy.ok():
+        if time.monotonic() >= end:
+            return False
+        time.sleep(0.01)
+    return True
 
 
 def _shutdown() -> None:
