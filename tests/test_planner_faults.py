@@ -303,13 +303,14 @@ def test_lockstep_result_does_not_depend_on_message_order(ros_node, procs):
         assert other_acks == acks, order
 
 
-@pytest.mark.parametrize('named', [True, False])
+@pytest.mark.parametrize('named', [True, False, 'malformed'])
 def test_lockstep_step_0_waits_for_the_map_its_sim_status_names(ros_node, procs, named):
     """A loaded machine can deliver the latched map_cloud after step 0's odometry and
     sim_status. When sim_status names the map (map_count 1, map_stamp 0) step 0 is processed
     with it: one acknowledgement, after the map, with the path around the obstacles. When it
     names none, the planner has nothing to wait for: step 0 is acknowledged at once as
-    WAITING_FOR_MAP (what made the loaded run of the demo differ from the idle one)."""
+    WAITING_FOR_MAP (what made the loaded run of the demo differ from the idle one). A named
+    map that cannot be read counts as handled: step 0 goes on, WAITING_FOR_MAP, not a stall."""
     from msgs_pkg.msg import PlannerStatus, SimStatus
     from nav_msgs.msg import Odometry
     from rosgraph_msgs.msg import Clock
@@ -328,7 +329,7 @@ def test_lockstep_step_0_waits_for_the_map_its_sim_status_names(ros_node, procs,
     assert spin_until(ros_node, lambda: 'active: accepting goals' in planner.output(), 20.0)
     clock_pub.publish(Clock(clock=stamp(0)))
     odom_pub.publish(odom(START))
-    status_pub.publish(SimStatus(header=header(), map_count=int(named)))
+    status_pub.publish(SimStatus(header=header(), map_count=int(bool(named))))
 
     def acks():
         return [s for s in status if s.step_ack]
@@ -337,6 +338,14 @@ def test_lockstep_step_0_waits_for_the_map_its_sim_status_names(ros_node, procs,
         assert [a.result for a in acks()] == [PlannerStatus.WAITING_FOR_MAP], planner.output()
         return
     assert acks() == [] and paths == [], 'step 0 was processed without the map it names'
+    assert 'steps wait for the map_cloud stamped 0 ns' in planner.output()
+    if named == 'malformed':
+        map_pub.publish(PointCloud2(header=header(), width=10, height=1, point_step=12,
+                                    row_step=120))              # no fields, no data
+        assert spin_until(ros_node, lambda: bool(acks()), 20.0), planner.output()
+        assert [a.result for a in acks()] == [PlannerStatus.WAITING_FOR_MAP]
+        assert any(s.result == PlannerStatus.INVALID_INPUT for s in status) and not paths
+        return
     map_pub.publish(paper_cloud())
     assert spin_until(ros_node, lambda: bool(acks()), 20.0), planner.output()
     spin_until(ros_node, lambda: False, 0.3)

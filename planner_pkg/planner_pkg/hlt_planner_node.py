@@ -356,6 +356,12 @@ class HltPlannerNode(ManagedNode):
                          stamp_ns(msg.obstacles_stamp) if msg.obstacles_count else None,
                          stamp_ns(msg.map_stamp) if msg.map_count else None)
         self._advance()
+        if msg.map_count and self.sync.map_handled < stamp_ns(msg.map_stamp):
+            # a remapped or lost map_cloud would hold every step: say so (the NMPC goes on
+            # without our acknowledgements after its sync_timeout)
+            self.get_logger().warn(
+                f'lockstep: steps wait for the map_cloud stamped {stamp_ns(msg.map_stamp)} ns '
+                'that sim_status names; none handled yet', throttle_duration_sec=5.0)
 
     def _advance(self) -> None:
         """Process every step whose inputs are all there, in simulated-time order."""
