@@ -179,6 +179,14 @@ def test_sim_process_clouds_status_and_bad_commands(ros_node, procs):
     named = [s.obstacles_stamp.sec * 1_000_000_000 + s.obstacles_stamp.nanosec for s in status]
     assert all(0 < n <= stamp_of(s) for n, s in zip(named, status) if n)
     assert len(cloud_stamps & set(named)) >= 2
+    # ... and the newest odom (without latency: its own stamp, one per step), and the cloud's
+    # sensor origin (the vehicle's centre when the cloud was taken: near the start, hovering)
+    odom_named = [s.odom_stamp.sec * 1_000_000_000 + s.odom_stamp.nanosec for s in status]
+    assert odom_named == [stamp_of(s) for s in status]
+    assert all(b.odom_count - a.odom_count == b.step - a.step for a, b in zip(status, status[1:]))
+    origin = status[-1].sensor_origin
+    assert np.linalg.norm(np.array([origin.x, origin.y, origin.z]) - centre) < 0.5
+    assert status[-1].imu_count == 0
 
 
 def test_lockstep_holds_the_last_command_after_a_timeout(ros_node, procs):

@@ -30,6 +30,15 @@ uint32 obstacles_count           # obstacles clouds published so far; 0: none ye
 builtin_interfaces/Time map_stamp        # stamp of the map_cloud published (latched) so far
 uint32 map_count                 # map_cloud messages published so far; 0: none, and lockstep consumers
                                  # wait for no map (the planner and NMPC use map_stamp's map at step k)
+geometry_msgs/Point sensor_origin  # where the newest obstacles cloud was sensed from (the sensor's
+                                 # origin in map [m]), so a map can cast each return's ray from it
+builtin_interfaces/Time odom_stamp     # stamp of the newest odom published so far (the time of the
+                                 # state it measures: with odometry latency it is older than header)
+uint32 odom_count                # odom messages published so far; 0: none yet (lockstep consumers
+                                 # wait for the odom named here, not for one stamped t_k)
+builtin_interfaces/Time imu_stamp      # stamp of the newest imu published so far
+uint32 imu_count                 # imu messages published so far; 0: none (the simulator publishes no
+                                 # imu, and lockstep consumers wait for none)
 # Fleets (parameter vehicles): one SimStatus per vehicle, on <name>/sim_status.
 string vehicle                   # the vehicle this status describes; '' = the single default vehicle
 float64 vehicle_distance         # centre distance to the nearest other vehicle [m]; +inf alone

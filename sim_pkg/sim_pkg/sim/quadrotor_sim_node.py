@@ -14,6 +14,7 @@ import time
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -84,6 +85,9 @@ class Vehicle:
         self.late = False                # the command of the current step is late
         self.obstacles_stamp = Time()
         self.obstacles_count = 0
+        self.sensor_origin = np.zeros(3)        # where the newest cloud was sensed from [m, map]
+        self.odom_stamp = Time()
+        self.odom_count = 0
         self.command_publishers: list[str] = []
         self.foreign_publishers: list[str] = []
         self.vehicle_distance = float('inf')     # centre distance to the nearest other [m]
@@ -391,6 +395,9 @@ class QuadrotorSimNode(Node):
             if due:
                 self._publish_cloud(v, positions, stamp)
             v.odom_pub.publish(odometry_msg(v.sim.state, stamp, p.frame_id, p.child_frame_id))
+            if not v.odom_count or stamp_ns(stamp) != stamp_ns(v.odom_stamp):
+                v.odom_count += 1               # not again for a re-announced step
+            v.odom_stamp = stamp
             v.status_pub.publish(self._status(v, stamp, late))
             self._heard_outputs(v, stamp)
 
@@ -412,6 +419,7 @@ class QuadrotorSimNode(Node):
         if not v.obstacles_count or stamp_ns(stamp) != stamp_ns(v.obstacles_stamp):
             v.obstacles_count += 1          # not again for a re-announced step
         v.obstacles_stamp = stamp
+        v.sensor_origin = v.sim.position_enu
         self._cloud_published(v, pts, stamp)
 
     def _status(self, v: Vehicle, stamp: Time, late: list[str]) -> SimStatus:
@@ -428,6 +436,9 @@ class QuadrotorSimNode(Node):
             applied_thrust=[float(f) for f in v.sim.command],
             obstacles_stamp=v.obstacles_stamp, obstacles_count=v.obstacles_count,
             map_stamp=self.map_stamp, map_count=self.map_count,
+            sensor_origin=Point(x=float(v.sensor_origin[0]), y=float(v.sensor_origin[1]),
+                                z=float(v.sensor_origin[2])),
+            odom_stamp=v.odom_stamp, odom_count=v.odom_count,
             vehicle=v.name, vehicle_distance=v.vehicle_distance,
             nearest_vehicle=v.nearest_vehicle, vehicle_collision=v.vehicle_collision,
             vehicle_collision_count=v.vehicle_collisions, fleet_min_distance=fleet,
