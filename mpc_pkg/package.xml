@@ -19,11 +19,11 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>msgs_pkg</exec_depend>
-  <exec_depend>sim_pkg</exec_depend>
-  <exec_depend>planner_pkg</exec_depend>
+  <exec_depend>core_pkg</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>sim_pkg</test_depend>
   <test_depend>python3-yaml</test_depend>
 
   <export>

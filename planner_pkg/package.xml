@@ -22,10 +22,11 @@
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>action_msgs</exec_depend>
   <exec_depend>msgs_pkg</exec_depend>
-  <exec_depend>sim_pkg</exec_depend>
+  <exec_depend>core_pkg</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>sim_pkg</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

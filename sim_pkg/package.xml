@@ -3,7 +3,7 @@
 <package format="3">
   <name>sim_pkg</name>
   <version>0.1.0</version>
-  <description>Quadrotor simulator (the paper's Eq. (5), Table 1) with obstacle worlds and a simulated obstacle sensor; also the shared quadrotor model and REP-103 frame conversions used by the planner and NMPC.</description>
+  <description>Quadrotor simulator (the paper's Eq. (5), Table 1, from core_pkg) with obstacle worlds and a simulated obstacle sensor; rosbag2-compatible MCAP recording and playback; the paper's figures from a bag.</description>
   <maintainer email="maintainers@quadrotor-nmpc.dev">Quadrotor NMPC maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -19,6 +19,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>msgs_pkg</exec_depend>
+  <exec_depend>core_pkg</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

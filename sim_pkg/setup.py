@@ -8,13 +8,10 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    # Table 1, read by sim_pkg.model.quadrotor_model (and installed as a parameter file below)
-    package_data={package_name: ['model/quadrotor_model.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml', 'README.md']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
-        ('share/' + package_name + '/config', ['sim_pkg/model/quadrotor_model.yaml']),
         ('share/' + package_name + '/worlds', glob('worlds/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
@@ -22,7 +19,7 @@ setup(
     zip_safe=False,
     maintainer='Quadrotor NMPC maintainers',
     maintainer_email='maintainers@quadrotor-nmpc.dev',
-    description='Quadrotor simulator node, worlds, shared model and frame conversions.',
+    description='Quadrotor simulator node, worlds, bag tools and flight plots.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -407,7 +407,7 @@ def fly_lockstep(ros_node, procs, bag_procs, out: Path, steps: int) -> tuple[str
     from ros_processes import spin_until
 
     from sim_pkg.bag.ros import recorder_ready
-    from sim_pkg.model.quadrotor_model import QuadrotorParams
+    from core_pkg.model.quadrotor_model import QuadrotorParams
     hover = QuadrotorParams().hover_thrust
     cmd_pub = ros_node.create_publisher(RotorThrust, 'rotor_thrusts', 10)
     statuses = []

@@ -19,7 +19,7 @@ NAMES = ('drone1', 'drone2', 'drone3')
 
 # --- the core (sim_pkg.sim.fleet), no ROS ----------------------------------------------------
 def test_fleet_parameters_are_checked_and_give_the_starts():
-    from sim_pkg.ros_io import schema as sch
+    from core_pkg import schema as sch
     from sim_pkg.sim.fleet import fleet_starts
     from sim_pkg.sim.sim_params import SimParameters
     with pytest.raises(ValueError, match='unique'):
@@ -158,7 +158,7 @@ def _stamp(msg) -> int:
 def test_three_drones_swap_places_through_a_crossing(crossing):
     from mpc_pkg.nmpc_params import NmpcParameters
     from sim_pkg.analysis.plot_run import read_run
-    from sim_pkg.model.quadrotor_model import QuadrotorParams
+    from core_pkg.model.quadrotor_model import QuadrotorParams
     from test_scenarios import check_flight
     run, bag = crossing
     d_safe, arm = NmpcParameters().d_safe, QuadrotorParams().arm_length
@@ -218,7 +218,7 @@ def test_launch_file_takes_a_fleet_file(monkeypatch):
     from mpc_pkg.nmpc_params import NmpcParameters
     from planner_pkg.lifecycle_params import LifecycleManagerParameters
     from planner_pkg.planner_params import PlannerParameters
-    from sim_pkg.ros_io import schema
+    from core_pkg import schema
     from sim_pkg.sim.fleet import read_fleet_file
     from sim_pkg.sim.sim_params import SimParameters
     from test_launch_file import _resolve, load_description

@@ -152,7 +152,7 @@ def test_launch_file_overrides_are_declared_parameters(monkeypatch):
     from mpc_pkg.nmpc_params import NmpcParameters
     from planner_pkg.lifecycle_params import LifecycleManagerParameters
     from planner_pkg.planner_params import PlannerParameters
-    from sim_pkg.ros_io import schema
+    from core_pkg import schema
     from sim_pkg.sim.sim_params import SimParameters
     _, nodes, _ = interpret(load_description(monkeypatch), {})
     schemas = {'quadrotor_sim': SimParameters, 'hlt_planner': PlannerParameters,

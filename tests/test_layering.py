@@ -1,10 +1,14 @@
-"""The packages' layering, read from their imports (every import statement, lazy ones too):
+"""The packages' layering, read from their imports (every import statement, lazy ones too),
+the packages' own tests included:
 
-- planner_pkg and mpc_pkg use only sim_pkg.model (Eq. (5), Table 1, frames, state layout) and
-  sim_pkg.ros_io (message conversions, parameters, node entry), never the simulator, the bag
-  tooling or the plots: deploying the controller does not drag those in;
-- sim_pkg.model imports nothing of ROS;
-- the algorithm cores are rclpy-free: only the node modules (and sim_pkg.ros_io's glue, the bag
+- core_pkg is the bottom layer: the model (Eq. (5), Table 1, frames), voxel geometry, parameter
+  schemas, health policies and marker geometry import nothing of ROS and no other package of
+  ours; only core_pkg.ros_io (the shared ROS glue) talks to ROS;
+- planner_pkg and mpc_pkg build on core_pkg alone: neither imports the other nor sim_pkg, so
+  deploying the controller brings neither the planner (and its C build) nor the simulator, the
+  bag tooling or the plots;
+- matplotlib is imported only where plots are drawn (sim_pkg.analysis, benchmarks, tools);
+- the algorithm cores are rclpy-free: only the node modules (and core_pkg.ros_io, the bag
   nodes) import rclpy or message packages;
 - each package.xml lists what its modules import (pip-only packages are in
   tools/requirements-jazzy.txt instead, since rosdep has no key for them).
@@ -17,7 +21,12 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-PACKAGES = ('sim_pkg', 'planner_pkg', 'mpc_pkg')
+PACKAGES = ('core_pkg', 'sim_pkg', 'planner_pkg', 'mpc_pkg')
+# which of our packages each may import: its modules, and its tests
+ALLOWED = {'core_pkg': set(), 'sim_pkg': {'core_pkg'}, 'planner_pkg': {'core_pkg'},
+           'mpc_pkg': {'core_pkg'}}
+TEST_ALLOWED = {'core_pkg': set(), 'sim_pkg': {'core_pkg'}, 'planner_pkg': {'core_pkg', 'sim_pkg'},
+                'mpc_pkg': {'core_pkg', 'sim_pkg'}}
 ROS_MODULES = {'rclpy', 'builtin_interfaces', 'rcl_interfaces', 'rosgraph_msgs', 'msgs_pkg',
                'lifecycle_msgs', 'action_msgs'}
 # rosdep keys of the third-party Python modules we import
@@ -51,21 +60,48 @@ def is_ros(name: str) -> bool:
     return top in ROS_MODULES or top.endswith('_msgs') or top.endswith('_srvs')
 
 
-@pytest.mark.parametrize('package', ['planner_pkg', 'mpc_pkg'])
-def test_planner_and_controller_use_only_the_model_and_ros_io_of_sim_pkg(package):
+def package_tests(package: str) -> list[Path]:
+    return sorted((REPO / package / 'test').rglob('*.py'))
+
+
+def ours(name: str) -> str:
+    """The package of ours a module name belongs to ('' for any other)."""
+    top = name.split('.')[0]
+    return top if top in PACKAGES or top == 'msgs_pkg' else ''
+
+
+@pytest.mark.parametrize('package', PACKAGES)
+def test_each_package_imports_only_the_layers_below_it(package):
     for path in modules(package):
         for name in imports(path):
-            if name == 'sim_pkg' or name.startswith('sim_pkg.'):
-                assert name.split('.')[1] in ('model', 'ros_io'), f'{path}: imports {name}'
+            other = ours(name)
+            assert other in ('', 'msgs_pkg', package) or other in ALLOWED[package], \
+                f'{path}: imports {name}'
+    for path in package_tests(package):
+        for name in imports(path):
+            other = ours(name)
+            assert other in ('', 'msgs_pkg', package) or other in TEST_ALLOWED[package], \
+                f'{path}: imports {name}'
 
 
-def test_the_model_imports_nothing_of_ros():
-    for path in (REPO / 'sim_pkg' / 'sim_pkg' / 'model').rglob('*.py'):
+def test_the_core_imports_nothing_of_ros_outside_ros_io():
+    for path in modules('core_pkg'):
+        if 'ros_io' in path.relative_to(REPO / 'core_pkg' / 'core_pkg').parts:
+            continue
         for name in imports(path):
             assert not is_ros(name) and not name.startswith('ament_index_python'), \
                 f'{path}: imports {name}'
-            assert not name.startswith('sim_pkg.') or name.startswith('sim_pkg.model'), \
-                f'{path}: imports {name}'
+            assert not name.startswith('core_pkg.ros_io'), f'{path}: imports {name}'
+
+
+def test_matplotlib_only_where_plots_are_drawn():
+    for package in PACKAGES:
+        for path in modules(package) + package_tests(package):
+            rel = path.relative_to(REPO).as_posix()
+            if rel.startswith(('sim_pkg/sim_pkg/analysis/', 'sim_pkg/test/')):
+                continue
+            assert not any(n.split('.')[0] == 'matplotlib' for n in imports(path)), \
+                f'{rel}: imports matplotlib'
 
 
 @pytest.mark.parametrize('package', PACKAGES)

@@ -253,7 +253,7 @@ def test_odometry_of_an_answered_stamp_gets_the_same_command_again(ros_node, pro
     """The simulator re-announces a step (same stamp): the answer must not change."""
     from msgs_pkg.msg import RotorThrust
     from ros_processes import publishes, spin_until
-    from sim_pkg.ros_io.odometry import odometry_msg
+    from core_pkg.ros_io.odometry import odometry_msg
     from builtin_interfaces.msg import Time
 
     got = []
@@ -287,8 +287,8 @@ def test_lockstep_waits_for_the_map_its_sim_status_names(ros_node, procs, named)
     from ros_processes import publishes, spin_until
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import PointCloud2
-    from sim_pkg.ros_io.odometry import odometry_msg
-    from sim_pkg.ros_io.point_cloud import xyz_to_cloud
+    from core_pkg.ros_io.odometry import odometry_msg
+    from core_pkg.ros_io.point_cloud import xyz_to_cloud
     from std_msgs.msg import Header
 
     got = []

@@ -66,8 +66,8 @@ def header(ns=0):
 
 
 def odom(position, ns=0):
-    from sim_pkg.ros_io.odometry import odometry_msg
-    from sim_pkg.model import frames
+    from core_pkg.ros_io.odometry import odometry_msg
+    from core_pkg.model import frames
     x = frames.ros_to_model_state(position, [0.0, 0.0, 0.0, 1.0], np.zeros(3), np.zeros(3))
     return odometry_msg(x, stamp(ns))
 
@@ -81,7 +81,7 @@ def pose(xyz, ns=0):
 
 
 def paper_cloud():
-    from sim_pkg.ros_io.point_cloud import xyz_to_cloud
+    from core_pkg.ros_io.point_cloud import xyz_to_cloud
     from sim_pkg.sim.worlds import load_world
     return xyz_to_cloud(load_world('paper_obstacles').surface_points(0.25), header())
 
@@ -197,7 +197,7 @@ def test_restarted_planner_adopts_the_active_goal(ros_node, procs):
 
 def test_far_outlier_in_map_cloud_keeps_the_planner_small(ros_node, procs):
     from ros_processes import spin_until
-    from sim_pkg.ros_io.point_cloud import xyz_to_cloud
+    from core_pkg.ros_io.point_cloud import xyz_to_cloud
     from sim_pkg.sim.worlds import load_world
     planner, paths, status, odom_pub, goal_pub, map_pub = planner_fed_by_us(ros_node, procs)
     points = np.vstack([load_world('paper_obstacles').surface_points(0.25), [[1e6, 0.0, 3.0]]])
@@ -235,7 +235,7 @@ def run_lockstep(ros_node, procs, order):
     from ros_processes import spin_until
     from sensor_msgs.msg import PointCloud2
     from geometry_msgs.msg import PoseStamped
-    from sim_pkg.ros_io.point_cloud import xyz_to_cloud
+    from core_pkg.ros_io.point_cloud import xyz_to_cloud
     planner = procs('planner_pkg', 'hlt_planner', params={'use_sim_time': True})
     paths, status = listen(ros_node)
     reliable = 100

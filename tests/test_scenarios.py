@@ -38,7 +38,7 @@ def check_flight(run, goal, clearance_min, check_bounds=True):
     """The recorded flight against the goal, the true clearance and the bounds of Table 1 as the
     model and the controller's schema define them."""
     from mpc_pkg.nmpc_params import NmpcParameters
-    from sim_pkg.model.quadrotor_model import QuadrotorParams
+    from core_pkg.model.quadrotor_model import QuadrotorParams
     model, limits = QuadrotorParams(), NmpcParameters()
     odom, sim, mpc = run['odom'], run['sim_status'], run['mpc_status']
     p = np.array([[m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z]
@@ -156,7 +156,7 @@ def test_replay_into_a_fresh_controller_reproduces_the_thrusts(paper_flight, ros
                                  lambda m: got.setdefault(stamp(m), np.array(m.thrust)), 100)
     map_pub.publish(data['/map_cloud'][-1][1])
     nmpc = procs('mpc_pkg', 'nmpc_controller',        # as the demo runs it: compiled
-                 params_file=[config('sim_pkg', 'quadrotor_model'),
+                 params_file=[config('core_pkg', 'quadrotor_model'),
                               config('mpc_pkg', 'nmpc_controller')],
                  params={'use_sim_time': True})
     assert spin_until(ros_node, lambda: all(p.get_subscription_count() > 0

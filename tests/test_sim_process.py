@@ -121,7 +121,7 @@ def test_sim_process_clouds_status_and_bad_commands(ros_node, procs):
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from ros_processes import spin_until
     from sensor_msgs.msg import PointCloud2
-    from sim_pkg.ros_io.point_cloud import cloud_to_xyz
+    from core_pkg.ros_io.point_cloud import cloud_to_xyz
     from sim_pkg.sim.worlds import load_world
     from std_msgs.msg import Header
 
@@ -214,7 +214,7 @@ def test_sim_flies_a_moving_ai_voxel_map(ros_node, procs, warframe_dir):
     from nav_msgs.msg import Odometry
     from ros_processes import spin_until
     from sensor_msgs.msg import PointCloud2
-    from sim_pkg.ros_io.point_cloud import cloud_to_xyz
+    from core_pkg.ros_io.point_cloud import cloud_to_xyz
 
     sim = procs('sim_pkg', 'quadrotor_sim', params={
         'world': str(warframe_dir / 'Simple.3dmap'), 'world_resolution': 0.5,

@@ -35,12 +35,12 @@ from mpc_pkg.nmpc_params import NmpcParameters
 from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
 from ros_processes import RosProcess, bring_up, executable, set_parameters, spin_until
 from sim_pkg.bag.ros import recorder_ready
-from sim_pkg.model.quadrotor_model import QuadrotorParams
+from core_pkg.model.quadrotor_model import QuadrotorParams
 from sim_pkg.sim.fleet import fleet_start_values, read_fleet_file
 from sim_pkg.sim.worlds import load_world
 
 REPO = Path(__file__).resolve().parent.parent
-MODEL = QuadrotorParams()                     # Table 1 (sim_pkg/model/quadrotor_model.yaml)
+MODEL = QuadrotorParams()                     # Table 1 (core_pkg/model/quadrotor_model.yaml)
 NMPC = NmpcParameters()
 HOVER = MODEL.hover_thrust
 DT = 0.05                                     # simulator step = control period [s]
@@ -261,7 +261,7 @@ def main() -> int:
 
     # Table 1 for the simulator and the NMPC, after each node's own file (a file that brings the
     # wildcard /** before a node's own section would override the -p values below)
-    table1 = _config('sim_pkg', 'quadrotor_model')
+    table1 = _config('core_pkg', 'quadrotor_model')
     try:
         # The recorder first, then the simulator, paused: nothing steps (in lockstep it
         # re-announces step 0) until every node is up and the recorder has subscribed to every
@@ -409,7 +409,7 @@ def fly_fleet(args) -> int:
                 or not condition():
             raise RuntimeError(f'{what}:\n' + proc.output())
 
-    table1 = _config('sim_pkg', 'quadrotor_model')
+    table1 = _config('core_pkg', 'quadrotor_model')
     try:
         if not args.no_bag:
             recorder = start('bag_record', 'sim_pkg', 'bag_record', args=[out],

@@ -1,7 +1,7 @@
 """Write the parameter tables of the package READMEs from the nodes' schemas.
 
 Each README holds, between `<!-- parameters: NODE -->` and `<!-- /parameters -->`, exactly
-`sim_pkg.ros_io.schema.markdown_table(Schema)` (the packages' tests check it). After changing a
+`core_pkg.schema.markdown_table(Schema)` (the packages' tests check it). After changing a
 schema, run (in a sourced workspace): `python tools/param_tables.py`.
 """
 from __future__ import annotations
@@ -13,7 +13,7 @@ from mpc_pkg.nmpc_params import NmpcParameters
 from planner_pkg.lifecycle_params import LifecycleManagerParameters
 from planner_pkg.planner_params import PlannerParameters
 from sim_pkg.bag.params import PlayParameters, RecordParameters
-from sim_pkg.ros_io.schema import markdown_table, table_pattern
+from core_pkg.schema import markdown_table, table_pattern
 from sim_pkg.sim.sim_params import SimParameters
 
 REPO = Path(__file__).resolve().parent.parent

@@ -46,8 +46,8 @@ from acados.acados_template import AcadosModel, AcadosOcp, AcadosOcpSolver  # no
 from mpc_pkg.nmpc import aligned_yaw, nearest_points  # noqa: E402
 from mpc_pkg.nmpc_config import NmpcConfig, default_cache_dir  # noqa: E402
 from mpc_pkg.ocp import BIG, NU, NX, dynamics_expression, stage_form  # noqa: E402
-from sim_pkg.model.quadrotor_model import QuadrotorParams  # noqa: E402
-from sim_pkg.model.state import POSITION, PSI  # noqa: E402
+from core_pkg.model.quadrotor_model import QuadrotorParams  # noqa: E402
+from core_pkg.model.state import POSITION, PSI  # noqa: E402
 
 MODEL_NAME = 'nmpc_quadrotor'
 

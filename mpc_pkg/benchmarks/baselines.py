@@ -19,8 +19,8 @@ import numpy as np
 from mpc_pkg.nmpc import NmpcResult, aligned_yaw, nearest_points
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 from mpc_pkg.ocp import DIST_EPS, N_SOFT_BOX, NX, SLACK_MAX, Ocp
-from sim_pkg.model.quadrotor_model import QuadrotorParams, casadi_backend, rk4_step
-from sim_pkg.model.state import POSITION, PSI, RATES, VELOCITY
+from core_pkg.model.quadrotor_model import QuadrotorParams, casadi_backend, rk4_step
+from core_pkg.model.state import POSITION, PSI, RATES, VELOCITY
 
 IPOPT_QUIET = {'ipopt.print_level': 0, 'ipopt.sb': 'yes', 'print_time': False}
 

@@ -37,8 +37,8 @@ from baselines import DoMpcBaseline, IpoptBaseline  # noqa: E402
 import nmpc_scenarios as sc  # noqa: E402
 from mpc_pkg.nmpc import NmpcController, NmpcResult  # noqa: E402
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus  # noqa: E402
-from sim_pkg.model.quadrotor_model import QuadrotorParams  # noqa: E402
-from sim_pkg.model.state import RATES, VELOCITY  # noqa: E402
+from core_pkg.model.quadrotor_model import QuadrotorParams  # noqa: E402
+from core_pkg.model.state import RATES, VELOCITY  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 ACADOS_VENV = Path(os.environ.get('ACADOS_VENV', HERE.parents[1] / '.venv-acados'))

@@ -20,9 +20,9 @@ import numpy as np
 from mpc_pkg.control_loop import ControlLoop
 from mpc_pkg.reference import TimedPath, helix, model_reference
 from mpc_pkg.tracking import ReferenceManager
-from sim_pkg.model import frames
-from sim_pkg.model.quadrotor_model import QuadrotorParams
-from sim_pkg.model.state import POSITION, STATE_SIZE, VELOCITY
+from core_pkg.model import frames
+from core_pkg.model.quadrotor_model import QuadrotorParams
+from core_pkg.model.state import POSITION, STATE_SIZE, VELOCITY
 from sim_pkg.sim.simulator import QuadrotorSimulator
 from sim_pkg.sim.worlds import Sphere, World
 
@@ -129,7 +129,7 @@ def paper_flight(d_safe: float = 1.0, resolution: float = 0.25) -> PaperFlight:
     corners checked on the same inflated map) and speed profile (its defaults: 2 m/s)."""
     from mpc_pkg.nmpc_params import NmpcParameters
     from planner_pkg.replanner import plan_on_cloud
-    from planner_pkg.segment_check import segment_free
+    from core_pkg.geometry.segment_check import segment_free
     from sim_pkg.sim.worlds import load_world
     world = load_world('paper_obstacles')
     # the planner node's map and plan (Replanner with the node's defaults)

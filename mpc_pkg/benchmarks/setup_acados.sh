@@ -26,7 +26,7 @@ fi
 rm -rf "$venv"
 "$python" -m venv "$venv"
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
-  "comma-deps-acados==$ACADOS_VERSION" "pyyaml==6.0.3"   # pyyaml: sim_pkg.model (Table 1)
+  "comma-deps-acados==$ACADOS_VERSION" "pyyaml==6.0.3"   # pyyaml: core_pkg.model (Table 1)
 # smoke test: the interface imports and finds its libraries (acados_baseline.py sets the paths)
 "$venv/bin/python" "$root/mpc_pkg/benchmarks/acados_baseline.py" --check
 echo "$ACADOS_VERSION" > "$stamp"

@@ -1,7 +1,7 @@
 # Parameters of mpc_pkg/nmpc_controller: exactly the defaults of mpc_pkg/nmpc_params.py
 # (NmpcParameters; a test checks it). Meaning, ranges and live flags: mpc_pkg/README.md.
 # Frames at the ROS interface: map = ENU, base_link = FLU. The model's parameters (Table 1:
-# mass, inertia, arm length, gamma, du_max) are in sim_pkg/config/quadrotor_model.yaml, shared
+# mass, inertia, arm length, gamma, du_max) are in core_pkg/config/quadrotor_model.yaml, shared
 # with the simulator: pass it after this file to fly another vehicle.
 /**/nmpc_controller:
   ros__parameters:

@@ -19,7 +19,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from planner_pkg.segment_check import nearest_segment
+from core_pkg.geometry.segment_check import nearest_segment
 
 SegmentFree = Callable[[np.ndarray, np.ndarray], bool]
 

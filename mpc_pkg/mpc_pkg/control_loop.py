@@ -28,9 +28,9 @@ from mpc_pkg.nmpc import NmpcController, NmpcResult
 from mpc_pkg.nmpc_config import NmpcStatus
 from mpc_pkg.reference import model_reference
 from mpc_pkg.tracking import ObstacleMemory, PreparedPath, ReferenceManager
-from sim_pkg.model import frames
-from sim_pkg.model.quadrotor_model import QuadrotorParams, rotation_world_to_body
-from sim_pkg.model.state import EULER, POSITION, PSI, RATES, VELOCITY
+from core_pkg.model import frames
+from core_pkg.model.quadrotor_model import QuadrotorParams, rotation_world_to_body
+from core_pkg.model.state import EULER, POSITION, PSI, RATES, VELOCITY
 
 SETTLE_STEPS = 10      # consistent odometry steps after a jump before the reference resumes
 

@@ -20,7 +20,7 @@ from mpc_pkg import codegen, ocp as ocp_module
 from mpc_pkg.buffered_call import BufferedCall
 from mpc_pkg.nmpc_config import NmpcConfig
 from mpc_pkg.ocp import NU, NX, Ocp, OcpLayout
-from sim_pkg.model import quadrotor_model
+from core_pkg.model import quadrotor_model
 
 SOURCE = Path(__file__).with_name('hpipm_qp.c')
 LAYOUT_HEADER = 'nmpc_qp_layout.h'     # generated from ocp.py next to SOURCE in the build dir

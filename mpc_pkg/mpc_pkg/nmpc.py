@@ -2,10 +2,10 @@
 HPIPM, one or two iterations per step, warm-started from the shifted previous plan, soft bounds
 with an exact penalty.
 
-Frames and units: everything is in the model frames of ``sim_pkg.model.quadrotor_model`` --
+Frames and units: everything is in the model frames of ``core_pkg.model.quadrotor_model`` --
 positions in NED [m], velocities in body FRD [m/s], ZYX Euler angles (phi, theta, psi) [rad],
 body rates FRD [rad/s], rotor thrusts F1..F4 [N] numbered as in Eq. (3). The ROS node converts
-from ENU/FLU with ``sim_pkg.model.frames``. No ROS import here.
+from ENU/FLU with ``core_pkg.model.frames``. No ROS import here.
 
 Algorithm 1 in one solve: the soft bounds (tracking error, v, omega, obstacle distance) carry
 always-present slack variables, one per row, with an exact (linear + quadratic) penalty, so the
@@ -38,8 +38,8 @@ from mpc_pkg import hpipm_qp, sqp_step as sqp_step_module
 from mpc_pkg.buffered_call import BufferedCall
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 from mpc_pkg.ocp import NX, Ocp, OcpLayout
-from sim_pkg.model.quadrotor_model import QuadrotorParams
-from sim_pkg.model.state import POSITION, PSI
+from core_pkg.model.quadrotor_model import QuadrotorParams
+from core_pkg.model.state import POSITION, PSI
 
 _log = logging.getLogger(__name__)
 _TWO_PI = 2.0 * math.pi

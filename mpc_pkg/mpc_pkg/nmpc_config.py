@@ -1,6 +1,6 @@
 """Settings and status codes of the NMPC core (Eq. (9)-(10), Table 1 of the paper).
 
-Everything is in the model frames of ``sim_pkg.model.quadrotor_model``: world NED, body FRD, SI
+Everything is in the model frames of ``core_pkg.model.quadrotor_model``: world NED, body FRD, SI
 units.
 """
 from __future__ import annotations

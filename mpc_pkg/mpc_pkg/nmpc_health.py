@@ -15,7 +15,7 @@ steps, and the level of its last status. Thresholds:
 from __future__ import annotations
 
 from mpc_pkg.nmpc_config import NmpcStatus
-from sim_pkg.ros_io.health import ERROR, OK, WARN, Input, PercentileWindow, Threshold
+from core_pkg.health import ERROR, OK, WARN, Input, PercentileWindow, Threshold
 
 WINDOW = 200          # solves in the percentile window
 WARMUP_SOLVES = 10    # first solves of the process, not in the window

@@ -3,7 +3,7 @@ NMPC and publishes the four rotor thrusts.
 
 Thin by design: the step's policy is ``control_loop.ControlLoop`` (reference manager and
 obstacle memory of ``tracking``, the NMPC, the safety layer); this node converts messages
-(REP-103 map/ENU, base_link/FLU; ``sim_pkg.ros_io``), holds the parameters
+(REP-103 map/ENU, base_link/FLU; ``core_pkg.ros_io``), holds the parameters
 (``nmpc_params.NmpcParameters``) and decides when a step runs:
 
 - real time (no use_sim_time): a timer every dt on the node clock, one solve per period on
@@ -51,15 +51,16 @@ from mpc_pkg.nmpc_params import NmpcParameters
 from mpc_pkg.path_cdr import PathFormatError, path_points
 from mpc_pkg.tracking import PreparedPath
 from mpc_pkg.trajectory import SampledReference, at_rest, sample_reference
-from sim_pkg.model import frames
-from sim_pkg.ros_io import diagnostics_msg, marker_geometry, markers
-from sim_pkg.ros_io.health import PERIOD, Health
-from sim_pkg.ros_io.managed import ManagedNode
-from sim_pkg.ros_io.node_main import run_node
-from sim_pkg.ros_io.odometry import OdometryState, read_odometry, stamp_ns
-from sim_pkg.ros_io.parameters import NodeParameters
-from sim_pkg.ros_io.path_msg import path_from_points
-from sim_pkg.ros_io.point_cloud import read_cloud
+from core_pkg.model import frames
+from core_pkg import marker_geometry
+from core_pkg.ros_io import diagnostics_msg, markers
+from core_pkg.health import PERIOD, Health
+from core_pkg.ros_io.managed import ManagedNode
+from core_pkg.ros_io.node_main import run_node
+from core_pkg.ros_io.odometry import OdometryState, read_odometry, stamp_ns
+from core_pkg.ros_io.parameters import NodeParameters
+from core_pkg.ros_io.path_msg import path_from_points
+from core_pkg.ros_io.point_cloud import read_cloud
 
 
 REFERENCE_POSES = 1000     # reference_path is thinned to about this many poses (publish cost)

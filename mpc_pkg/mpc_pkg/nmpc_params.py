@@ -1,4 +1,4 @@
-"""Parameters of the `nmpc_controller` node: one schema (sim_pkg.ros_io.schema), rclpy-free.
+"""Parameters of the `nmpc_controller` node: one schema (core_pkg.schema), rclpy-free.
 
 The OCP's defaults are those of NmpcConfig (Table 1 plus the measured solver set-up); the model
 parameters (Table 1) come from ModelParameters. Live ones take effect at the next control step:
@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 from mpc_pkg.nmpc_config import MAX_OBSTACLES, NmpcConfig
 from mpc_pkg.reference import SpeedLimits
-from sim_pkg.ros_io.schema import ModelParameters, param
+from core_pkg.schema import ModelParameters, param
 
 _CFG = NmpcConfig()
 MODES = ('path', 'spiral')

@@ -1,8 +1,8 @@
 """The NMPC optimal control problem of Eq. (9)-(10) as CasADi functions, multiple shooting.
 
 Model frames (NED world, FRD body); the prediction model is
-``sim_pkg.model.quadrotor_model.rk4_step`` on the symbolic backend, so Eq. (5) is written once,
-in sim_pkg.
+``core_pkg.model.quadrotor_model.rk4_step`` on the symbolic backend, so Eq. (5) is written once,
+in core_pkg.
 
 Decision vector w, in the stage order hpipm needs (x_k, u_k, x_k+1, ...):
     x_0, du_0, x_1, du_1, s_1, ..., x_N-1, du_N-1, s_N-1, x_N, s_N
@@ -26,8 +26,8 @@ import casadi as ca
 import numpy as np
 
 from mpc_pkg.nmpc_config import MAX_OBSTACLES, NmpcConfig
-from sim_pkg.model.quadrotor_model import QuadrotorParams, casadi_backend, rk4_step
-from sim_pkg.model.state import (INPUT_SIZE, PHI, POSITION, RATES, STATE_SIZE, THETA,
+from core_pkg.model.quadrotor_model import QuadrotorParams, casadi_backend, rk4_step
+from core_pkg.model.state import (INPUT_SIZE, PHI, POSITION, RATES, STATE_SIZE, THETA,
                                  VELOCITY)
 
 NX, NU = STATE_SIZE, INPUT_SIZE

@@ -1,8 +1,8 @@
 """Time-parametrised references for the NMPC: the smoothed path, or the paper's spiral.
 
 Positions and velocities are produced in map (ENU) and turned into the model's 12-state
-reference (NED/FRD, see sim_pkg.model.quadrotor_model) by ``model_reference``, through
-sim_pkg.model.frames.
+reference (NED/FRD, see core_pkg.model.quadrotor_model) by ``model_reference``, through
+core_pkg.model.frames.
 """
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mpc_pkg.bezier import SmoothPath
-from sim_pkg.model import frames
+from core_pkg.model import frames
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """What the NMPC tracks and avoids, without ROS: the reference manager and the obstacle memory.
 
 Everything in map (ENU) [m]; the controller's model frame (NED/FRD) is reached through
-``reference.model_reference`` and ``sim_pkg.model.frames`` in control_loop.py.
+``reference.model_reference`` and ``core_pkg.model.frames`` in control_loop.py.
 
 - ``ObstacleMemory``: the latest sensed cloud (thinned) whose k points nearest to the predicted
   trajectory enter the OCP, and every point ever sensed or mapped, on which the smoothed corners
@@ -23,8 +23,8 @@ import numpy as np
 from mpc_pkg.bezier import SmoothPath, join_from, smooth_waypoints
 from mpc_pkg.nmpc_config import NmpcStatus
 from mpc_pkg.reference import PathFollower, SpeedLimits, TimedPath, helix
-from planner_pkg.occupancy_map import ObstacleMap
-from planner_pkg.segment_check import segment_free
+from core_pkg.geometry.occupancy_map import ObstacleMap
+from core_pkg.geometry.segment_check import segment_free
 
 SegmentTest = Optional[Callable[[np.ndarray, np.ndarray], bool]]
 

@@ -9,9 +9,9 @@ from mpc_pkg.control_loop import ControlLoop
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcStatus
 from mpc_pkg.nmpc_params import NmpcParameters
-from sim_pkg.model import frames
-from sim_pkg.model.quadrotor_model import QuadrotorParams
-from sim_pkg.model.state import POSITION, VELOCITY
+from core_pkg.model import frames
+from core_pkg.model.quadrotor_model import QuadrotorParams
+from core_pkg.model.state import POSITION, VELOCITY
 from sim_pkg.sim.simulator import QuadrotorSimulator
 
 PARAMS = QuadrotorParams()

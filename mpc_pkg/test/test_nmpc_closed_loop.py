@@ -6,7 +6,7 @@ import pytest
 import nmpc_scenarios as sc
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
-from sim_pkg.model.state import PHI, RATES, THETA, VELOCITY
+from core_pkg.model.state import PHI, RATES, THETA, VELOCITY
 
 CONFIG = NmpcConfig()      # the bounds (Table 1, Eq. (10)) every step is checked against
 

@@ -10,7 +10,7 @@ import pytest
 from mpc_pkg import codegen
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
-from sim_pkg.model.state import POSITION, THETA
+from core_pkg.model.state import POSITION, THETA
 
 pytestmark = pytest.mark.skipif(shutil.which('gcc') is None, reason='compiled mode needs gcc')
 

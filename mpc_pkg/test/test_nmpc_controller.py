@@ -6,8 +6,8 @@ import pytest
 
 from mpc_pkg.nmpc import NmpcController, keep_slots, nearest_points
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
-from sim_pkg.model.quadrotor_model import QuadrotorParams
-from sim_pkg.model.state import POSITION, PSI, THETA
+from core_pkg.model.quadrotor_model import QuadrotorParams
+from core_pkg.model.state import POSITION, PSI, THETA
 
 PARAMS = QuadrotorParams()
 U_EQ = PARAMS.mass * PARAMS.gravity / 4.0

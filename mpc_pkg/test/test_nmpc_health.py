@@ -3,7 +3,7 @@ slack / fallback / failsafe counts."""
 from mpc_pkg.nmpc_config import NmpcStatus
 from mpc_pkg.nmpc_health import (STATUS_LEVELS, WARMUP_SOLVES, NmpcHealth,
                                   solve_time_thresholds)
-from sim_pkg.ros_io.health import ERROR, WARN
+from core_pkg.health import ERROR, WARN
 
 
 def test_every_status_has_a_level():

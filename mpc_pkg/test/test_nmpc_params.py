@@ -11,8 +11,8 @@ from mpc_pkg import codegen, hpipm_qp, ocp
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
 from mpc_pkg.nmpc_params import NmpcParameters
-from sim_pkg.model.state import POSITION, VELOCITY
-from sim_pkg.ros_io import schema
+from core_pkg.model.state import POSITION, VELOCITY
+from core_pkg import schema
 
 PKG = Path(__file__).resolve().parents[1]
 REPO = PKG.parent

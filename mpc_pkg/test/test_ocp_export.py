@@ -8,8 +8,8 @@ import numpy as np
 from mpc_pkg.nmpc_config import NmpcConfig
 from mpc_pkg.ocp import (BIG, BOXED_STATES, N_SOFT_BOX, NU, NX, Ocp, dynamics_expression,
                          stage_form)
-from sim_pkg.model.quadrotor_model import QuadrotorParams
-from sim_pkg.model.state import PHI, THETA
+from core_pkg.model.quadrotor_model import QuadrotorParams
+from core_pkg.model.state import PHI, THETA
 
 CONFIG = NmpcConfig(horizon=6, n_obstacles=3, q_diag=(1.0, 2.0, 3.0) + (0.5,) * 9,
                     r_diag=(1.0, 2.0, 3.0, 4.0), v_max=4.0, d_safe=0.8,

@@ -7,8 +7,8 @@ import pytest
 import nmpc_scenarios as sc
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcConfig
-from sim_pkg.model import frames
-from sim_pkg.model.state import POSITION, RATES, VELOCITY
+from core_pkg.model import frames
+from core_pkg.model.state import POSITION, RATES, VELOCITY
 
 LIMITS = NmpcConfig()
 

@@ -6,7 +6,7 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import Header
 
 from mpc_pkg.path_cdr import PathFormatError, path_points
-from sim_pkg.ros_io.path_msg import path_from_points
+from core_pkg.ros_io.path_msg import path_from_points
 
 
 @pytest.mark.parametrize('n, frame', [(0, 'map'), (1, 'm'), (7, 'odom'), (2000, 'map')])

@@ -6,7 +6,7 @@ import pytest
 
 from mpc_pkg.bezier import smooth_waypoints
 from mpc_pkg.reference import PathFollower, SpeedLimits, TimedPath, helix, model_reference
-from sim_pkg.model.state import EULER, POSITION, RATES, VELOCITY
+from core_pkg.model.state import EULER, POSITION, RATES, VELOCITY
 
 
 def test_speed_profile_respects_limits_and_stops():

@@ -42,8 +42,8 @@ except ImportError:  # ... else the source checkout (pure-Python line of sight)
     sys.path.insert(0, str(HERE.parent))
 
 import planner_pkg  # noqa: E402
-from planner_pkg.errors import PlanningError, PlanningTimeoutError  # noqa: E402
-from planner_pkg.grid import OccupancyGrid  # noqa: E402
+from core_pkg.geometry.errors import PlanningError, PlanningTimeoutError  # noqa: E402
+from core_pkg.geometry.grid import OccupancyGrid  # noqa: E402
 from planner_pkg.hierarchy import get_hierarchy  # noqa: E402
 from planner_pkg.hlt_star import HLTParams, get_fine_grid  # noqa: E402
 from planner_pkg.line_of_sight import BACKEND, visible  # noqa: E402

@@ -27,13 +27,13 @@ except ImportError:  # ... else the source checkout (pure-Python line of sight)
     sys.path.insert(0, str(HERE.parent))
 
 from planner_pkg.connectivity import factor_for, separated  # noqa: E402
-from planner_pkg.errors import PlanningError, PlanningTimeoutError  # noqa: E402
-from planner_pkg.grid import OccupancyGrid  # noqa: E402
+from core_pkg.geometry.errors import PlanningError, PlanningTimeoutError  # noqa: E402
+from core_pkg.geometry.grid import OccupancyGrid  # noqa: E402
 from planner_pkg.line_of_sight import BACKEND  # noqa: E402
 from planner_pkg.planner import ALGORITHMS, plan  # noqa: E402
 from planner_pkg.planner_params import PlannerParameters  # noqa: E402
 from planner_pkg.replanner import Replanner  # noqa: E402
-from planner_pkg.segment_check import path_free  # noqa: E402
+from core_pkg.geometry.segment_check import path_free  # noqa: E402
 from sim_pkg.sim.worlds import load_world  # noqa: E402
 
 

@@ -36,7 +36,7 @@ import matplotlib  # noqa: E402
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
-from planner_pkg.grid import OccupancyGrid  # noqa: E402
+from core_pkg.geometry.grid import OccupancyGrid  # noqa: E402
 from planner_pkg.hierarchy import get_hierarchy  # noqa: E402
 from planner_pkg.hlt_star import get_fine_grid  # noqa: E402
 from planner_pkg.planner import plan  # noqa: E402

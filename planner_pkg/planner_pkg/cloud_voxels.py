@@ -21,7 +21,7 @@ from typing import Optional
 
 import numpy as np
 
-from planner_pkg.arrays import merge_unique, sorted_unique
+from core_pkg.geometry.arrays import merge_unique, sorted_unique
 
 KEY_OFFSET = 1 << 20           # voxel keys: 21 bits per axis in one int64
 _MASK = (1 << 21) - 1

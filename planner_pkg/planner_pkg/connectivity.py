@@ -19,8 +19,8 @@ from typing import Optional
 
 import numpy as np
 
-from planner_pkg.arrays import sorted_unique
-from planner_pkg.grid import OccupancyGrid
+from core_pkg.geometry.arrays import sorted_unique
+from core_pkg.geometry.grid import OccupancyGrid
 
 #: coarse cells a fill may visit before it gives up
 DEFAULT_BUDGET = 20_000

@@ -22,7 +22,7 @@ from typing import Optional
 import numpy as np
 
 from planner_pkg.replanner import Code
-from planner_pkg.segment_check import nearest_segment
+from core_pkg.geometry.segment_check import nearest_segment
 
 # msgs_pkg/MpcStatus codes the task reacts to (a test checks them against the .msg)
 CONTROLLER_GOAL_REACHED = 5

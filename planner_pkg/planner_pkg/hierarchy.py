@@ -32,7 +32,7 @@ from array import array
 
 import numpy as np
 
-from planner_pkg.grid import OccupancyGrid
+from core_pkg.geometry.grid import OccupancyGrid
 from planner_pkg.line_of_sight import supercover
 from planner_pkg.search_grid import MOVES
 

@@ -49,14 +49,15 @@ from planner_pkg.planner import ALGORITHMS
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Code, Outcome, Replanner
 from planner_pkg.step_sync import Step, StepSync
-from sim_pkg.ros_io import diagnostics_msg, marker_geometry, markers
-from sim_pkg.ros_io.health import PERIOD, Health
-from sim_pkg.ros_io.managed import ManagedNode
-from sim_pkg.ros_io.node_main import run_node
-from sim_pkg.ros_io.odometry import read_odometry, stamp_ns
-from sim_pkg.ros_io.parameters import NodeParameters
-from sim_pkg.ros_io.path_msg import path_from_points
-from sim_pkg.ros_io.point_cloud import read_cloud
+from core_pkg import marker_geometry
+from core_pkg.ros_io import diagnostics_msg, markers
+from core_pkg.health import PERIOD, Health
+from core_pkg.ros_io.managed import ManagedNode
+from core_pkg.ros_io.node_main import run_node
+from core_pkg.ros_io.odometry import read_odometry, stamp_ns
+from core_pkg.ros_io.parameters import NodeParameters
+from core_pkg.ros_io.path_msg import path_from_points
+from core_pkg.ros_io.point_cloud import read_cloud
 
 
 INFLATED_MARKER_VOXEL = 0.5     # m: the inflated map in ~/markers/paths, thinned to this voxel

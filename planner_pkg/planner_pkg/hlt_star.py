@@ -60,7 +60,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner_pkg.grid import OccupancyGrid
+from core_pkg.geometry.grid import OccupancyGrid
 from planner_pkg.hierarchy import get_hierarchy
 from planner_pkg.lattice_search import escape_to_lattice, lattice_lazy_theta_star
 from planner_pkg.lazy_theta_star import lazy_theta_star

@@ -16,8 +16,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from planner_pkg.lifecycle_params import LifecycleManagerParameters, bring_up_order
-from sim_pkg.ros_io.node_main import run_node
-from sim_pkg.ros_io.parameters import NodeParameters
+from core_pkg.ros_io.node_main import run_node
+from core_pkg.ros_io.parameters import NodeParameters
 
 TRANSITIONS = {'configure': Transition.TRANSITION_CONFIGURE,
                'activate': Transition.TRANSITION_ACTIVATE}

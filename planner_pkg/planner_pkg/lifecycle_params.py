@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sim_pkg.ros_io.schema import param
+from core_pkg.schema import param
 
 
 @dataclass(frozen=True)

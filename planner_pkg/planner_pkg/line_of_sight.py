@@ -31,7 +31,7 @@ from typing import Callable
 
 import numpy as np
 
-from planner_pkg.arrays import sorted_unique
+from core_pkg.geometry.arrays import sorted_unique
 from planner_pkg.search_grid import SearchGrid
 
 try:  # optional compiled kernel (see module docstring)

@@ -34,14 +34,15 @@ import numpy as np
 
 from planner_pkg.a_star import a_star
 from planner_pkg.connectivity import DEFAULT_BUDGET, separated
-from planner_pkg.errors import (EmptyMapError, GoalOccupiedError, InvalidInputError, NoPathError,
-                                OutOfBoundsError, PlanningTimeoutError, StartOccupiedError)
-from planner_pkg.grid import OccupancyGrid
+from core_pkg.geometry.errors import (
+    EmptyMapError, GoalOccupiedError, InvalidInputError, NoPathError,
+    OutOfBoundsError, PlanningTimeoutError, StartOccupiedError)
+from core_pkg.geometry.grid import OccupancyGrid
 from planner_pkg.hierarchy import get_hierarchy
 from planner_pkg.hlt_star import HLTParams, get_fine_grid, hlt_star
 from planner_pkg.lazy_theta_star import lazy_theta_star
 from planner_pkg.line_of_sight import visible
-from planner_pkg.segment_check import segment_free
+from core_pkg.geometry.segment_check import segment_free
 
 ALGORITHMS = ('hlt_star', 'lazy_theta_star', 'a_star')
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import Optional
 
 from planner_pkg.replanner import Code
-from sim_pkg.ros_io.health import ERROR, OK, WARN, Input
+from core_pkg.health import ERROR, OK, WARN, Input
 
 RESULT_LEVELS = {Code.SUCCESS: OK, Code.SUCCESS_SNAPPED: OK, Code.NO_GOAL: OK,
                  Code.MAP_UPDATED: OK, Code.GOAL_INVALID: WARN, Code.INVALID_INPUT: WARN,

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from planner_pkg.planner import ALGORITHMS
-from sim_pkg.ros_io.schema import param
+from core_pkg.schema import param
 
 
 @dataclass(frozen=True)

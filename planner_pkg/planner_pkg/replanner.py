@@ -31,15 +31,15 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from planner_pkg import errors
+from core_pkg.geometry import errors
 from planner_pkg.cloud_voxels import KeySet, VoxelBatch, decode, points_batch
 from planner_pkg.connectivity import factor_for
-from planner_pkg.grid import OccupancyGrid
-from planner_pkg.occupancy_map import ObstacleMap, auto_bounds
+from core_pkg.geometry.grid import OccupancyGrid
+from core_pkg.geometry.occupancy_map import ObstacleMap, auto_bounds
 from planner_pkg.planner import PlanResult, plan
 from planner_pkg.planner_params import PlannerParameters
-from planner_pkg.segment_check import nearest_segment
-from sim_pkg.ros_io import schema
+from core_pkg.geometry.segment_check import nearest_segment
+from core_pkg import schema
 
 
 class Code(enum.IntEnum):

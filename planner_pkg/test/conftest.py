@@ -29,7 +29,7 @@ _maps = {}
 @pytest.fixture(scope='session')
 def load_map(warframe):
     """Cached loader: load_map('DA1') -> OccupancyGrid (maps are big: load each once)."""
-    from planner_pkg.grid import OccupancyGrid
+    from core_pkg.geometry.grid import OccupancyGrid
     from sim_pkg.sim.worlds import read_3dmap
 
     def get(name):

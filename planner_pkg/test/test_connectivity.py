@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from planner_pkg.connectivity import factor_for, separated
-from planner_pkg.grid import OccupancyGrid
+from core_pkg.geometry.grid import OccupancyGrid
 
 
 def reachable(blocked, start):

@@ -2,9 +2,10 @@
 import numpy as np
 import pytest
 
-from planner_pkg.errors import (EmptyMapError, GoalOccupiedError, InvalidInputError, NoPathError,
-                                OutOfBoundsError, PlanningError, StartOccupiedError)
-from planner_pkg.grid import OccupancyGrid
+from core_pkg.geometry.errors import (
+    EmptyMapError, GoalOccupiedError, InvalidInputError, NoPathError,
+    OutOfBoundsError, PlanningError, StartOccupiedError)
+from core_pkg.geometry.grid import OccupancyGrid
 from planner_pkg.planner import plan
 
 

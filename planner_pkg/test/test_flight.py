@@ -12,7 +12,7 @@ from planner_pkg.flight import FlightTask, Phase, Result
 from planner_pkg.lifecycle_params import LifecycleManagerParameters, bring_up_order
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Code, Replanner
-from sim_pkg.ros_io import schema
+from core_pkg import schema
 
 PKG = Path(__file__).resolve().parents[1]
 MSGS = PKG.parent / 'msgs_pkg'

@@ -4,9 +4,9 @@ import itertools
 import numpy as np
 import pytest
 
-from planner_pkg.edt import squared_edt
-from planner_pkg.errors import EmptyMapError, InvalidInputError
-from planner_pkg.grid import OccupancyGrid
+from core_pkg.geometry.edt import squared_edt
+from core_pkg.geometry.errors import EmptyMapError, InvalidInputError
+from core_pkg.geometry.grid import OccupancyGrid
 
 
 def test_world_cell_roundtrip():
@@ -153,7 +153,7 @@ def test_distance_to_obstacle():
 def test_ball_dilation_equals_the_thresholded_distance_transform(shape, density, radius):
     """The bit-packed z-column dilation that inflates grids against the exact distance transform
     (and, where small, plain loops): z lengths across 64-bit words, radii exactly on cells."""
-    from planner_pkg.grid import dilate_ball
+    from core_pkg.geometry.grid import dilate_ball
     m = np.random.default_rng(int(radius * 10) + shape[2]).random(shape) < density
     got = dilate_ball(m, radius)
     assert np.array_equal(got, squared_edt(m) <= radius * radius + 1e-9)

@@ -1,7 +1,7 @@
 """The planner's health policy: result levels and dropped map points."""
 from planner_pkg.planner_health import RESULT_LEVELS, PlannerHealth
 from planner_pkg.replanner import Code
-from sim_pkg.ros_io.health import ERROR, OK, WARN
+from core_pkg.health import ERROR, OK, WARN
 
 
 def test_every_code_has_a_level():

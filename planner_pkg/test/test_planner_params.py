@@ -7,7 +7,7 @@ import pytest
 
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Code
-from sim_pkg.ros_io import schema
+from core_pkg import schema
 
 PKG = Path(__file__).resolve().parents[1]
 MSG = PKG.parent / 'msgs_pkg' / 'msg' / 'PlannerStatus.msg'

@@ -6,7 +6,7 @@ import pytest
 from los_reference import random_grid, ref_path_valid
 
 from planner_pkg.a_star import octile
-from planner_pkg.grid import OccupancyGrid
+from core_pkg.geometry.grid import OccupancyGrid
 from planner_pkg.hlt_star import HLTParams, hlt_star
 from planner_pkg.planner import plan
 

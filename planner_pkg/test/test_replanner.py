@@ -8,7 +8,7 @@ import pytest
 
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Code, Replanner, plan_on_cloud
-from planner_pkg.segment_check import path_free
+from core_pkg.geometry.segment_check import path_free
 
 START, GOAL = np.array([0.0, 0.0, 2.0]), np.array([20.0, 15.0, 6.0])
 

@@ -3,9 +3,9 @@ touches exactly the voxels whose closed boxes meet the segment."""
 import numpy as np
 import pytest
 
-from planner_pkg.grid import OccupancyGrid
+from core_pkg.geometry.grid import OccupancyGrid
 from planner_pkg.line_of_sight import supercover
-from planner_pkg.segment_check import nearest_segment, path_free, segment_free, touched_cells
+from core_pkg.geometry.segment_check import nearest_segment, path_free, segment_free, touched_cells
 
 rng = np.random.default_rng(5)
 

@@ -2,7 +2,7 @@
 # Every value here is the default of sim_pkg.sim.sim_params.SimParameters (a test checks it); the
 # table with units, ranges and meanings is in sim_pkg/README.md. "live": may be changed at run time
 # (ros2 param set). Frames: map = ENU, base_link = FLU. The model's parameters (Table 1: mass,
-# inertia, arm length, gamma, du_max) are in sim_pkg/config/quadrotor_model.yaml, shared with the
+# inertia, arm length, gamma, du_max) are in core_pkg/config/quadrotor_model.yaml, shared with the
 # NMPC: pass it after this file to fly another vehicle.
 /**/quadrotor_sim:
   ros__parameters:

@@ -37,7 +37,7 @@ def fleet_nodes(context):
     vehicles = read_fleet_file(path)
     clock_mode = context.launch_configurations['clock_mode']
     sim_time = clock_mode == 'lockstep'
-    table1 = _config('sim_pkg', 'quadrotor_model')
+    table1 = _config('core_pkg', 'quadrotor_model')
     nodes = [Node(package='sim_pkg', executable='quadrotor_sim', output='screen',
                   parameters=[_config('sim_pkg', 'quadrotor_sim'), table1,
                               {'world': context.launch_configurations['world'],
@@ -69,7 +69,7 @@ def generate_launch_description():
     sim_time = PythonExpression(["'", clock_mode, "' == 'lockstep'"])
     # Table 1, shared by simulator and NMPC; after each node's own file (a file that brings the
     # wildcard /** before a node's own section would override the overrides given later)
-    table1 = _config('sim_pkg', 'quadrotor_model')
+    table1 = _config('core_pkg', 'quadrotor_model')
     return LaunchDescription([
         DeclareLaunchArgument('world', default_value='paper_obstacles'),
         DeclareLaunchArgument('goal', default_value='[20.0, 15.0, 6.0]',

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from sim_pkg.bag.params import PlayParameters, RecordParameters
-from sim_pkg.ros_io.schema import build, readme_differences
+from core_pkg.schema import build, readme_differences
 
 README = Path(__file__).resolve().parents[1] / 'README.md'
 

@@ -13,8 +13,8 @@ def write_bag(path, with_thrusts: bool, steps: int = 40, chunk_size: int = 16384
     from msgs_pkg.msg import RotorThrust, SimStatus
     from rclpy.serialization import serialize_message
 
-    from sim_pkg.model.quadrotor_model import QuadrotorParams
-    from sim_pkg.ros_io.odometry import odometry_msg
+    from core_pkg.model.quadrotor_model import QuadrotorParams
+    from core_pkg.ros_io.odometry import odometry_msg
     hover = QuadrotorParams().hover_thrust
     w = BagWriter(path, chunk_size=chunk_size)
     w.open()
@@ -60,7 +60,7 @@ def test_missing_topics_skip_their_figures_with_a_note(tmp_path, capsys, with_th
 
 def test_run_is_read_through_the_odometry_conversion_and_deduplicated(tmp_path):
     from sim_pkg.analysis import plot_run
-    from sim_pkg.model.quadrotor_model import QuadrotorParams
+    from core_pkg.model.quadrotor_model import QuadrotorParams
     write_bag(tmp_path / 'run', with_thrusts=True)
     run = plot_run.read_run(tmp_path / 'run')
     assert len(run['odom']) == 40 and len(run['sim_status']) == 40      # step 0 once

@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from sim_pkg.model import frames
-from sim_pkg.model.quadrotor_model import QuadrotorParams
-from sim_pkg.model.state import EULER, POSITION, RATES, STATE_SIZE, VELOCITY
+from core_pkg.model import frames
+from core_pkg.model.quadrotor_model import QuadrotorParams
+from core_pkg.model.state import EULER, POSITION, RATES, STATE_SIZE, VELOCITY
 from sim_pkg.sim.failsafe import Failsafe
 from sim_pkg.sim.simulator import QuadrotorSimulator
 from sim_pkg.sim.worlds import load_world
@@ -62,7 +62,7 @@ def test_failsafe_thrusts_stay_within_table_1():
     """Like the NMPC, the failsafe keeps every rotor within m g / 4 +- du_max (Table 1), even
     braking hard from a fast, tilted state."""
     import numpy as np
-    from sim_pkg.model.quadrotor_model import QuadrotorParams
+    from core_pkg.model.quadrotor_model import QuadrotorParams
     from sim_pkg.sim.failsafe import Failsafe
     params = QuadrotorParams()
     x = np.zeros(12)

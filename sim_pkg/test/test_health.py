@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from sim_pkg.ros_io import marker_geometry
-from sim_pkg.ros_io.health import (ERROR, OK, WARN, Health, Input, PercentileWindow, RateMeter,
+from core_pkg import marker_geometry
+from core_pkg.health import (ERROR, OK, WARN, Health, Input, PercentileWindow, RateMeter,
                                    Threshold)
 from sim_pkg.sim.sim_health import CLEARANCE, SimCounters, SimHealth
 
@@ -106,8 +106,8 @@ def test_levels_match_diagnostic_msgs():
 
 
 def test_diagnostic_array_conversion():
-    from sim_pkg.ros_io.diagnostics_msg import diagnostic_array
-    from sim_pkg.ros_io.health import Report
+    from core_pkg.ros_io.diagnostics_msg import diagnostic_array
+    from core_pkg.health import Report
     msg = diagnostic_array([Report('/quadrotor_sim', 'sim', ERROR, 'in collision',
                                    [('clearance_m', '0.1')])])
     (s,) = msg.status
@@ -142,7 +142,7 @@ def test_marker_builders():
     from std_msgs.msg import Header
     from visualization_msgs.msg import Marker
 
-    from sim_pkg.ros_io import markers
+    from core_pkg.ros_io import markers
     header = Header(frame_id='map')
     pts = np.array([[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]])
     m = markers.line_strip(header, 'planned_path', pts, 0.08, marker_geometry.PLANNED)
@@ -155,7 +155,7 @@ def test_marker_builders():
 
 
 def test_count_rates_from_running_counts():
-    from sim_pkg.ros_io.health import CountRates
+    from core_pkg.health import CountRates
     rates = CountRates()
     assert rates.update(0, {'/odom': 5}) == {'/odom': 0.0}
     assert rates.update(2_000 * MS, {'/odom': 45, '/new': 4}) == {'/odom': 20.0, '/new': 2.0}

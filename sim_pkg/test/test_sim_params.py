@@ -4,8 +4,8 @@ from pathlib import Path
 
 import pytest
 
-from sim_pkg.ros_io import schema as sch
-from sim_pkg.ros_io.schema import ModelParameters
+from core_pkg import schema as sch
+from core_pkg.schema import ModelParameters
 from sim_pkg.sim.sim_params import SimParameters
 
 PKG = Path(__file__).resolve().parents[1]

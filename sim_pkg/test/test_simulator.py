@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from sim_pkg.model.quadrotor_model import QuadrotorParams
-from sim_pkg.model.state import PHI, PSI
+from core_pkg.model.quadrotor_model import QuadrotorParams
+from core_pkg.model.state import PHI, PSI
 from sim_pkg.sim.simulator import QuadrotorSimulator, wrap_angle
 from sim_pkg.sim.worlds import builtin_world_names, load_world
 

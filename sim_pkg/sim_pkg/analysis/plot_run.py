@@ -17,13 +17,13 @@ import numpy as np
 
 from sim_pkg.bag.reader import BagError, BagReader
 from sim_pkg.bag.ros import import_message_type
-from sim_pkg.model import frames
-from sim_pkg.model.quadrotor_model import QuadrotorParams
-from sim_pkg.model.state import RATES, VELOCITY
-from sim_pkg.ros_io.odometry import OdometryError, odometry_state, stamp_ns
-from sim_pkg.ros_io.point_cloud import cloud_to_xyz
+from core_pkg.model import frames
+from core_pkg.model.quadrotor_model import QuadrotorParams
+from core_pkg.model.state import RATES, VELOCITY
+from core_pkg.ros_io.odometry import OdometryError, odometry_state, stamp_ns
+from core_pkg.ros_io.point_cloud import cloud_to_xyz
 
-MODEL = QuadrotorParams()          # Table 1 (sim_pkg/model/quadrotor_model.yaml)
+MODEL = QuadrotorParams()          # Table 1 (core_pkg/model/quadrotor_model.yaml)
 # The NMPC's bounds drawn on the figures: the paper's Table 1 values (the NMPC's defaults; the
 # bag does not hold parameters): |v| <= 5 m/s, |omega| <= 2 rad/s, |p - p_ref| <= 2.5 m per axis,
 # d_safe = 1 m; distances are capped at 12 m (nothing sensed within r_det), Fig. 9.

@@ -1,4 +1,4 @@
-"""Parameter schemas of the bag_record and bag_play nodes (rclpy-free; see sim_pkg.ros_io.schema).
+"""Parameter schemas of the bag_record and bag_play nodes (rclpy-free; see core_pkg.schema).
 
 None is live: a recording or a playback keeps the settings it started with (the SetParameters
 service refuses changes as read-only). Positional arguments and options of the command line win
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sim_pkg.ros_io.schema import param
+from core_pkg.schema import param
 
 COMPRESSION_CHOICES = ('none', 'zstd', 'lz4')
 

@@ -42,9 +42,9 @@ from sim_pkg.bag.params import PlayParameters
 from sim_pkg.bag.qos import adapt_offer_to_recorded_offers
 from sim_pkg.bag.reader import BagError, BagReader
 from sim_pkg.bag.ros import StopFlag, import_message_type, install_stop_handlers, qos_to_rclpy
-from sim_pkg.ros_io.node_main import CONFIGURATION_ERRORS
-from sim_pkg.ros_io.parameters import NodeParameters
-from sim_pkg.ros_io.schema import build
+from core_pkg.ros_io.node_main import CONFIGURATION_ERRORS
+from core_pkg.ros_io.parameters import NodeParameters
+from core_pkg.schema import build
 
 DEFAULT_CLOCK_HZ = 40.0
 

@@ -60,10 +60,10 @@ from sim_pkg.bag.ros import (import_message_type, install_stop_handlers, is_hidd
                              qos_from_rclpy, qos_to_rclpy)
 from sim_pkg.bag.steps import STAMPED_FIRST_FIELDS, TopicSteps, report
 from sim_pkg.bag.writer import BagWriter, BagWriterError
-from sim_pkg.ros_io import diagnostics_msg
-from sim_pkg.ros_io.health import OK, PERIOD, WARN, CountRates, Report
-from sim_pkg.ros_io.node_main import CONFIGURATION_ERRORS
-from sim_pkg.ros_io.parameters import NodeParameters
+from core_pkg.ros_io import diagnostics_msg
+from core_pkg.health import OK, PERIOD, WARN, CountRates, Report
+from core_pkg.ros_io.node_main import CONFIGURATION_ERRORS
+from core_pkg.ros_io.parameters import NodeParameters
 
 WARN_QOS_PERIOD = 1.0     # s (wall) between checks of new publishers on subscribed topics
 STATUS_PERIOD = 0.5       # s (wall): ~/recording is republished at most this often

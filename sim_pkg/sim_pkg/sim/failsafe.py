@@ -12,9 +12,9 @@ import math
 
 import numpy as np
 
-from sim_pkg.model import frames
-from sim_pkg.model.quadrotor_model import QuadrotorParams
-from sim_pkg.model.state import EULER, PHI, POSITION, RATES, THETA, VELOCITY
+from core_pkg.model import frames
+from core_pkg.model.quadrotor_model import QuadrotorParams
+from core_pkg.model.state import EULER, PHI, POSITION, RATES, THETA, VELOCITY
 
 # Gains (time constants of the cascade, slow to fast): the loops stay well inside the 20 Hz
 # zero-order hold of the simulator's step.

@@ -25,13 +25,14 @@ from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
 from msgs_pkg.msg import RotorThrust, SimStatus
-from sim_pkg.model import frames
-from sim_pkg.ros_io import diagnostics_msg, marker_geometry, markers
-from sim_pkg.ros_io.health import PERIOD, Health, Input
-from sim_pkg.ros_io.node_main import run_node
-from sim_pkg.ros_io.odometry import odometry_msg, stamp_ns
-from sim_pkg.ros_io.parameters import NodeParameters
-from sim_pkg.ros_io.point_cloud import xyz_to_cloud
+from core_pkg.model import frames
+from core_pkg import marker_geometry
+from core_pkg.ros_io import diagnostics_msg, markers
+from core_pkg.health import PERIOD, Health, Input
+from core_pkg.ros_io.node_main import run_node
+from core_pkg.ros_io.odometry import odometry_msg, stamp_ns
+from core_pkg.ros_io.parameters import NodeParameters
+from core_pkg.ros_io.point_cloud import xyz_to_cloud
 from sim_pkg.sim.command_gate import ACCEPTED, FOREIGN, WRONG_FRAME, CommandGate
 from sim_pkg.sim.failsafe import Failsafe
 from sim_pkg.sim.fleet import (StepRound, fleet_starts, nearest_vehicles, neighbour_points,

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sim_pkg.ros_io.health import ERROR, OK, WARN, Threshold
+from core_pkg.health import ERROR, OK, WARN, Threshold
 
 CLEARANCE = Threshold('clearance', warn=0.5, unit='m', below=True)
 

@@ -1,5 +1,5 @@
 """Parameters of the node ``quadrotor_sim``, written once (rclpy-free schema, see
-``sim_pkg.ros_io.schema``): the README table, the ROS descriptors, the start-up and run-time
+``core_pkg.schema``): the README table, the ROS descriptors, the start-up and run-time
 checks and config/quadrotor_sim.yaml all follow from this class.
 
 Frames: positions in ``map`` (REP-103 ENU) [m], yaw about map z [rad], 0 = facing east.
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sim_pkg.ros_io.schema import ModelParameters, param
+from core_pkg.schema import ModelParameters, param
 from sim_pkg.sim.fleet import fleet_errors
 
 CLOCK_MODES = ('real_time', 'lockstep')

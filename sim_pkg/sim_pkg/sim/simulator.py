@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_pkg.model import frames
-from sim_pkg.model.quadrotor_model import QuadrotorParams, rk4_step
-from sim_pkg.model.state import EULER, INPUT_SIZE, PHI, POSITION, PSI, STATE_SIZE, VELOCITY
+from core_pkg.model import frames
+from core_pkg.model.quadrotor_model import QuadrotorParams, rk4_step
+from core_pkg.model.state import EULER, INPUT_SIZE, PHI, POSITION, PSI, STATE_SIZE, VELOCITY
 
 
 @dataclass

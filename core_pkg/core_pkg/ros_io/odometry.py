@@ -3,7 +3,7 @@ publishes and what the planner, the NMPC and the analysis read.
 
 ROS side (REP-103): pose of ``child_frame_id`` (base_link, FLU) in ``header.frame_id`` (map,
 ENU); twist in the child frame, as nav_msgs specifies. Model side: the 12-state of
-``sim_pkg.model.quadrotor_model`` (NED/FRD), converted through ``sim_pkg.model.frames``.
+``core_pkg.model.quadrotor_model`` (NED/FRD), converted through ``core_pkg.model.frames``.
 """
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import numpy as np
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Header
 
-from sim_pkg.model import frames
+from core_pkg.model import frames
 
 
 class OdometryError(ValueError):

@@ -1,4 +1,4 @@
-"""A node's ROS parameters from its rclpy-free schema (``sim_pkg.ros_io.schema``), in one place.
+"""A node's ROS parameters from its rclpy-free schema (``core_pkg.schema``), in one place.
 
 ``NodeParameters(node, Schema, on_change)`` declares every schema field as a parameter with a
 descriptor (description with unit and allowed values, FloatingPointRange / IntegerRange where a
@@ -20,7 +20,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.parameter import Parameter
 
-from sim_pkg.ros_io import schema as sch
+from core_pkg import schema as sch
 
 _ARRAY_TYPES = {float: Parameter.Type.DOUBLE_ARRAY, int: Parameter.Type.INTEGER_ARRAY,
                 str: Parameter.Type.STRING_ARRAY}

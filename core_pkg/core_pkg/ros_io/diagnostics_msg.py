@@ -8,7 +8,7 @@ from typing import Iterable
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from sim_pkg.ros_io.health import Report
+from core_pkg.health import Report
 
 TOPIC = '/diagnostics'
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,

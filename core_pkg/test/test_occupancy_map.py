@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from planner_pkg.errors import EmptyMapError
-from planner_pkg.occupancy_map import ObstacleMap
+from core_pkg.geometry.errors import EmptyMapError
+from core_pkg.geometry.occupancy_map import ObstacleMap
 
 
 def test_points_mark_cells_and_inflation_is_a_ball():
@@ -47,7 +47,7 @@ def test_bad_parameters():
 
 
 def test_auto_bounds_grow_the_known_box_but_not_below_the_ground():
-    from planner_pkg.occupancy_map import auto_bounds
+    from core_pkg.geometry.occupancy_map import auto_bounds
     lo, hi = auto_bounds([[0.0, 0.0, 1.0], [10.0, 4.0, 2.0]], 5.0, 0.0)
     np.testing.assert_allclose(lo, [-5.0, -5.0, 0.0])
     np.testing.assert_allclose(hi, [15.0, 9.0, 10.0])          # at least 2 margins high

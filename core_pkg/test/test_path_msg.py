@@ -1,6 +1,6 @@
 from std_msgs.msg import Header
 
-from sim_pkg.ros_io.path_msg import path_from_points
+from core_pkg.ros_io.path_msg import path_from_points
 
 
 def test_path_keeps_points_in_order_with_the_header():

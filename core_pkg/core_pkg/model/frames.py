@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from sim_pkg.model.state import EULER, POSITION, RATES, VELOCITY
+from core_pkg.model.state import EULER, POSITION, RATES, VELOCITY
 
 # Change-of-basis matrices; each is symmetric and its own inverse.
 ENU_FROM_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])

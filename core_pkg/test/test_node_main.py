@@ -8,7 +8,7 @@ rclpy = pytest.importorskip('rclpy')
 
 
 def test_an_error_as_the_context_goes_down_belongs_to_the_shutdown(monkeypatch):
-    from sim_pkg.ros_io import node_main
+    from core_pkg.ros_io import node_main
     t0 = time.monotonic()
     monkeypatch.setattr(node_main.rclpy, 'ok', lambda: time.monotonic() - t0 < 0.2)
     assert node_main.shutting_down(grace=2.0)
@@ -16,7 +16,7 @@ def test_an_error_as_the_context_goes_down_belongs_to_the_shutdown(monkeypatch):
 
 
 def test_an_error_while_the_context_stays_up_is_a_real_one(monkeypatch):
-    from sim_pkg.ros_io import node_main
+    from core_pkg.ros_io import node_main
     monkeypatch.setattr(node_main.rclpy, 'ok', lambda: True)
     t0 = time.monotonic()
     assert not node_main.shutting_down(grace=0.2)

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from sim_pkg.model import frames
-from sim_pkg.model.quadrotor_model import (QuadrotorParams, casadi_backend, rk4_step,
+from core_pkg.model import frames
+from core_pkg.model.quadrotor_model import (QuadrotorParams, casadi_backend, rk4_step,
                                      state_derivative)
 
 P = QuadrotorParams()

@@ -2,7 +2,7 @@
 
 A node's schema is a frozen dataclass whose fields are made with ``param()``: the default, the
 unit, the allowed range or choices, a description and whether the value may change while the
-node runs (``live``). From it ``sim_pkg.ros_io.parameters`` declares the ROS parameters (with
+node runs (``live``). From it ``core_pkg.ros_io.parameters`` declares the ROS parameters (with
 ranges, ``read_only`` and the description), refuses bad values at start-up and at run time, and
 applies live changes; the package README's table is generated from it (``markdown_table``) and
 the config YAML files are checked against it (the tests). An instance of the dataclass is the
@@ -17,7 +17,7 @@ import math
 from dataclasses import MISSING, dataclass, field, fields, replace
 from typing import Any, Iterable
 
-from sim_pkg.model.quadrotor_model import QuadrotorParams
+from core_pkg.model.quadrotor_model import QuadrotorParams
 
 
 @dataclass(frozen=True)
@@ -234,7 +234,7 @@ def yaml_differences(schema, yaml_text: str, node: str, elsewhere: tuple = ()) -
 @dataclass(frozen=True)
 class ModelParameters:
     """The paper's Table 1, as parameters of every node that models the vehicle (simulator,
-    NMPC); defaults from sim_pkg/model/quadrotor_model.yaml."""
+    NMPC); defaults from core_pkg/model/quadrotor_model.yaml."""
 
     mass: float = param(QuadrotorParams.mass, 'vehicle mass m', 'kg', low=0.0, low_open=True)
     gravity: float = param(QuadrotorParams.gravity, 'gravitational acceleration g', 'm/s^2',

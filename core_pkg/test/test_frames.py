@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from sim_pkg.model import frames
+from core_pkg.model import frames
 
 
 def test_enu_up_is_ned_minus_z_and_axes_swap():

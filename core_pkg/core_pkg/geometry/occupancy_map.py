@@ -20,10 +20,10 @@ from typing import Optional
 
 import numpy as np
 
-from planner_pkg.arrays import sorted_unique
-from planner_pkg.errors import InvalidInputError
-from planner_pkg.grid import GridBox, OccupancyGrid, _shape_from_bounds
-from planner_pkg.segment_check import path_free, segment_free
+from core_pkg.geometry.arrays import sorted_unique
+from core_pkg.geometry.errors import InvalidInputError
+from core_pkg.geometry.grid import GridBox, OccupancyGrid, _shape_from_bounds
+from core_pkg.geometry.segment_check import path_free, segment_free
 
 
 def auto_bounds(points: np.ndarray, margin: float,

@@ -7,8 +7,8 @@ Model frames (the paper's): world NED, body FRD.
 State x (12): p = position in NED [m]; v = velocity in the body frame FRD [m/s];
 eta = (phi, theta, psi) ZYX Euler angles of FRD with respect to NED [rad]; omega = body rates in
 FRD [rad/s]. Input: rotor thrusts F1..F4 [N] (u = u_eq + du of Eq. (5)), numbered as in Eq. (3).
-Conversion to the REP-103 frames of the ROS interface lives in ``sim_pkg.model.frames``; the
-named state layout in ``sim_pkg.model.state``.
+Conversion to the REP-103 frames of the ROS interface lives in ``core_pkg.model.frames``; the
+named state layout in ``core_pkg.model.state``.
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
-from sim_pkg.model.state import INPUT_SIZE, STATE_SIZE
+from core_pkg.model.state import INPUT_SIZE, STATE_SIZE
 
 TABLE1_FILE = Path(__file__).with_name('quadrotor_model.yaml')
 

@@ -1,11 +1,11 @@
-"""sim_pkg.ros_io.schema: a parameter written once, checked by its spec."""
+"""core_pkg.schema: a parameter written once, checked by its spec."""
 from dataclasses import FrozenInstanceError, dataclass
 
 import pytest
 
-from sim_pkg.model.quadrotor_model import QuadrotorParams, table1
-from sim_pkg.ros_io import schema as sch
-from sim_pkg.ros_io.schema import ModelParameters, param
+from core_pkg.model.quadrotor_model import QuadrotorParams, table1
+from core_pkg import schema as sch
+from core_pkg.schema import ModelParameters, param
 
 
 @dataclass(frozen=True)

@@ -20,8 +20,8 @@ from __future__ import annotations
 from typing import Callable, Iterable, Optional
 import numpy as np
 
-from planner_pkg.edt import BIG, squared_edt
-from planner_pkg.errors import EmptyMapError, InvalidInputError
+from core_pkg.geometry.edt import BIG, squared_edt
+from core_pkg.geometry.errors import EmptyMapError, InvalidInputError
 
 
 def _shape_from_bounds(bounds_min, bounds_max, resolution):

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from planner_pkg.arrays import merge_unique, sorted_unique
+from core_pkg.geometry.arrays import merge_unique, sorted_unique
 
 
 @pytest.mark.parametrize('n', [0, 1, 2, 7, 5000])

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner_pkg.grid import OccupancyGrid
+from core_pkg.geometry.grid import OccupancyGrid
 
 
 def touched_cells(grid: OccupancyGrid, p0: np.ndarray, p1: np.ndarray,

@@ -1,7 +1,7 @@
 # The paper's Table 1: the quadrotor's physical parameters and thrust limit, written once.
 # QuadrotorParams takes its defaults from this file, and every node that models the vehicle
 # (quadrotor_sim, nmpc_controller) can load it with --params-file (installed as
-# share/sim_pkg/config/quadrotor_model.yaml). Units: SI.
+# share/core_pkg/config/quadrotor_model.yaml). Units: SI.
 /**:
   ros__parameters:
     mass: 0.8           # m [kg]
