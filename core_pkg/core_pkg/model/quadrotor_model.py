@@ -124,8 +124,14 @@ def euler_rate_matrix(phi, theta, lib: _Backend = NUMERIC) -> list[list]:
             [0.0, sf * sec, cf * sec]]
 
 
-def state_derivative(x, thrust, params: QuadrotorParams, lib: _Backend = NUMERIC):
-    """x_dot = f(x) + B u of Eq. (5), with u = rotor thrusts F1..F4 [N] (= u_eq + du)."""
+def state_derivative(x, thrust, params: QuadrotorParams, lib: _Backend = NUMERIC,
+                     force=None, torque=None):
+    """x_dot = f(x) + B u of Eq. (5), with u = rotor thrusts F1..F4 [N] (= u_eq + du).
+
+    Optional external terms (None = exactly Eq. (5)): `force` [N] (3) in world NED, added to
+    v_dot as R(phi, theta, psi) @ force / m (body FRD); `torque` [N m] (3) in body FRD, added to
+    tau before J^-1.
+    """
     px, py, pz, vx, vy, vz, phi, theta, psi, wx, wy, wz = _elements(x, STATE_SIZE)
     f1, f2, f3, f4 = _elements(thrust, INPUT_SIZE)
     m, g = params.mass, params.gravity
@@ -140,12 +146,19 @@ def state_derivative(x, thrust, params: QuadrotorParams, lib: _Backend = NUMERIC
     vdot = [-(wy * vz - wz * vy) + g * r[0][2],
             -(wz * vx - wx * vz) + g * r[1][2],
             -(wx * vy - wy * vx) + g * r[2][2] + thrust_acc]
+    if force is not None:
+        fe = _elements(force, 3)
+        vdot = [vdot[i] + (r[i][0] * fe[0] + r[i][1] * fe[1] + r[i][2] * fe[2]) / m
+                for i in range(3)]
     w = euler_rate_matrix(phi, theta, lib)
     etadot = [w[i][0] * wx + w[i][1] * wy + w[i][2] * wz for i in range(3)]
     # omega_dot = J^-1 (-omega x J omega + tau), tau from Eq. (3)
     tau1 = L * (-f2 + f4)
     tau2 = L * (f1 - f3)
     tau3 = c * (-f1 + f2 - f3 + f4)
+    if torque is not None:
+        te = _elements(torque, 3)
+        tau1, tau2, tau3 = tau1 + te[0], tau2 + te[1], tau3 + te[2]
     wdot = [(-(wy * jz * wz - wz * jy * wy) + tau1) / jx,
             (-(wz * jx * wx - wx * jz * wz) + tau2) / jy,
             (-(wx * jy * wy - wy * jx * wx) + tau3) / jz]
@@ -153,13 +166,14 @@ def state_derivative(x, thrust, params: QuadrotorParams, lib: _Backend = NUMERIC
 
 
 def rk4_step(x, thrust, dt: float, params: QuadrotorParams, substeps: int = 1,
-             lib: _Backend = NUMERIC):
-    """Advance x by dt [s] with the thrusts held (zero-order hold), `substeps` classic RK4 steps."""
+             lib: _Backend = NUMERIC, force=None, torque=None):
+    """Advance x by dt [s] with the thrusts and the external force (world NED) and torque (body
+    FRD) held (zero-order hold), `substeps` classic RK4 steps."""
     h = dt / substeps
     for _ in range(substeps):
-        k1 = state_derivative(x, thrust, params, lib)
-        k2 = state_derivative(x + (h / 2.0) * k1, thrust, params, lib)
-        k3 = state_derivative(x + (h / 2.0) * k2, thrust, params, lib)
-        k4 = state_derivative(x + h * k3, thrust, params, lib)
+        k1 = state_derivative(x, thrust, params, lib, force, torque)
+        k2 = state_derivative(x + (h / 2.0) * k1, thrust, params, lib, force, torque)
+        k3 = state_derivative(x + (h / 2.0) * k2, thrust, params, lib, force, torque)
+        k4 = state_derivative(x + h * k3, thrust, params, lib, force, torque)
         x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return x
