@@ -3,7 +3,9 @@
 # table with units, ranges and meanings is in sim_pkg/README.md. "live": may be changed at run time
 # (ros2 param set). Frames: map = ENU, base_link = FLU. The model's parameters (Table 1: mass,
 # inertia, arm length, gamma, du_max) are in core_pkg/config/quadrotor_model.yaml, shared with the
-# NMPC: pass it after this file to fly another vehicle.
+# NMPC: pass it after this file to fly another vehicle. The disturbances (plant, wind, odometry and
+# IMU noise) are not listed here, so that a profile (parameter `disturbance`, profiles in
+# sim_pkg/config/disturbance_profiles.yaml) can set them; a value given here would win over it.
 /**/quadrotor_sim:
   ros__parameters:
     world: 'paper_obstacles'          # built-in name or path to a .yaml world / .3dmap voxel map

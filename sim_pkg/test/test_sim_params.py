@@ -6,6 +6,7 @@ import pytest
 
 from core_pkg import schema as sch
 from core_pkg.schema import ModelParameters
+from sim_pkg.sim.disturbance_params import DisturbanceParameters
 from sim_pkg.sim.sim_params import SimParameters
 
 PKG = Path(__file__).resolve().parents[1]
@@ -14,7 +15,7 @@ PKG = Path(__file__).resolve().parents[1]
 def test_config_yaml_is_exactly_the_schema_defaults():
     text = (PKG / 'config' / 'quadrotor_sim.yaml').read_text()
     assert sch.yaml_differences(SimParameters, text, 'quadrotor_sim',
-                                elsewhere=(ModelParameters,)) == []
+                                elsewhere=(ModelParameters, DisturbanceParameters)) == []
 
 
 def test_readme_parameter_table_is_generated_from_the_schema():

@@ -15,7 +15,6 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point
-from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -30,14 +29,16 @@ from core_pkg import marker_geometry
 from core_pkg.ros_io import diagnostics_msg, markers
 from core_pkg.health import PERIOD, Health, Input
 from core_pkg.ros_io.node_main import run_node
-from core_pkg.ros_io.odometry import odometry_msg, stamp_ns
+from core_pkg.ros_io.odometry import stamp_ns
 from core_pkg.ros_io.parameters import NodeParameters
 from core_pkg.ros_io.point_cloud import xyz_to_cloud
 from sim_pkg.sim.command_gate import ACCEPTED, FOREIGN, WRONG_FRAME, CommandGate
+from sim_pkg.sim.disturbance_params import plant_params, wind_params
 from sim_pkg.sim.failsafe import Failsafe
 from sim_pkg.sim.fleet import (StepRound, fleet_starts, nearest_vehicles, neighbour_points,
                                topic_prefix)
 from sim_pkg.sim.sim_health import SimCounters, SimHealth
+from sim_pkg.sim.sim_outputs import VehicleOutputs
 from sim_pkg.sim.sim_params import SimParameters
 from sim_pkg.sim.simulator import QuadrotorSimulator
 from sim_pkg.sim.worlds import load_world
@@ -87,8 +88,6 @@ class Vehicle:
         self.obstacles_stamp = Time()
         self.obstacles_count = 0
         self.sensor_origin = np.zeros(3)        # where the newest cloud was sensed from [m, map]
-        self.odom_stamp = Time()
-        self.odom_count = 0
         self.command_publishers: list[str] = []
         self.foreign_publishers: list[str] = []
         self.vehicle_distance = float('inf')     # centre distance to the nearest other [m]
@@ -100,7 +99,7 @@ class Vehicle:
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         cloud = QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE)
-        self.odom_pub = node.create_publisher(Odometry, prefix + 'odom', reliable)
+        self.outputs = VehicleOutputs(node, prefix, p, index)     # odom, imu, ground truth
         self.status_pub = node.create_publisher(SimStatus, prefix + 'sim_status', reliable)
         self.cloud_pub = node.create_publisher(PointCloud2, prefix + 'obstacles', cloud)
         # fleet: the cloud without the other vehicles, for the planner (its map keeps every
@@ -134,7 +133,8 @@ class QuadrotorSimNode(Node):
         self.vehicles = [Vehicle(self, k, name, QuadrotorSimulator(
             p.quadrotor(), self.world, self._initial_state(p, position, yaw), dt=p.dt,
             substeps=p.substeps, vehicle_radius=p.vehicle_radius,
-            ground_is_obstacle=p.ground_is_obstacle))
+            ground_is_obstacle=p.ground_is_obstacle, plant=plant_params(p, p.quadrotor()),
+            wind=wind_params(p), seed=p.disturbance_seed, vehicle=k))
             for k, (name, position, yaw) in enumerate(self._starts(p))]
         self.round = StepRound([v.name for v in self.vehicles])
         self.step_began = time.monotonic()   # wall time the current step was first published
@@ -170,7 +170,8 @@ class QuadrotorSimNode(Node):
         self.get_logger().info(
             f"world '{self.world.name}' ({len(self.world.obstacles)} obstacles), clock_mode "
             f'{p.clock_mode}, dt {p.dt} s x {p.substeps} RK4 substeps, F_max '
-            f'{self.vehicles[0].sim.thrust_max:.4f} N, start (ENU) {starts}'
+            f'{self.vehicles[0].sim.thrust_max:.4f} N, disturbance {p.disturbance}, start '
+            f'(ENU) {starts}'
             + (', paused' if p.paused else ''))
 
     def _starts(self, p: SimParameters) -> list[tuple[str, np.ndarray, float]]:
@@ -383,9 +384,8 @@ class QuadrotorSimNode(Node):
 
     def _publish_state(self) -> None:
         """One step's publications in the order of the end-of-step contract: /clock, then per
-        vehicle obstacles (when due), odom, sim_status last."""
+        vehicle obstacles (when due), odom (when due), imu, the ground truth, sim_status last."""
         self.waiting_since = time.monotonic()
-        p = self.params.values
         stamp = self.stamp
         if self.clock_pub is not None:
             self.clock_pub.publish(ClockMsg(clock=stamp))
@@ -395,12 +395,9 @@ class QuadrotorSimNode(Node):
         for v in self.vehicles:
             if due:
                 self._publish_cloud(v, positions, stamp)
-            v.odom_pub.publish(odometry_msg(v.sim.state, stamp, p.frame_id, p.child_frame_id))
-            if not v.odom_count or stamp_ns(stamp) != stamp_ns(v.odom_stamp):
-                v.odom_count += 1               # not again for a re-announced step
-            v.odom_stamp = stamp
+            odom = v.outputs.publish(v.sim, stamp)
             v.status_pub.publish(self._status(v, stamp, late))
-            self._heard_outputs(v, stamp)
+            self._heard_outputs(v, stamp, odom)
 
     def _publish_cloud(self, v: Vehicle, positions: list, stamp: Time) -> None:
         """The vehicle's obstacles cloud: the world's surface points within r_det and, in a
@@ -439,7 +436,8 @@ class QuadrotorSimNode(Node):
             map_stamp=self.map_stamp, map_count=self.map_count,
             sensor_origin=Point(x=float(v.sensor_origin[0]), y=float(v.sensor_origin[1]),
                                 z=float(v.sensor_origin[2])),
-            odom_stamp=v.odom_stamp, odom_count=v.odom_count,
+            odom_stamp=v.outputs.odom_stamp or Time(), odom_count=v.outputs.odom_count,
+            imu_stamp=v.outputs.imu_stamp or Time(), imu_count=v.outputs.imu_count,
             vehicle=v.name, vehicle_distance=v.vehicle_distance,
             nearest_vehicle=v.nearest_vehicle, vehicle_collision=v.vehicle_collision,
             vehicle_collision_count=v.vehicle_collisions, fleet_min_distance=fleet,
@@ -485,9 +483,10 @@ class QuadrotorSimNode(Node):
         v.marker_cloud = pts
         v.health.heard('obstacles', stamp_ns(stamp), self._now_ns())
 
-    def _heard_outputs(self, v: Vehicle, stamp: Time) -> None:
+    def _heard_outputs(self, v: Vehicle, stamp: Time, odom: bool) -> None:
         now, t = self._now_ns(), stamp_ns(stamp)
-        v.health.heard('odom', t, now)
+        if odom:
+            v.health.heard('odom', t, now)
         v.health.heard('sim_status', t, now)
 
     def _publish_diagnostics(self) -> None:

@@ -9,14 +9,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from core_pkg.schema import ModelParameters, param
+from sim_pkg.sim.disturbance_params import DisturbanceParameters
 from sim_pkg.sim.fleet import fleet_errors
 
 CLOCK_MODES = ('real_time', 'lockstep')
 
 
 @dataclass(frozen=True)
-class SimParameters(ModelParameters):
-    """Table 1 (inherited) plus the world, the clock, the sensor and the command handling."""
+class SimParameters(DisturbanceParameters, ModelParameters):
+    """Table 1 and the disturbances (inherited; the plant's, the wind's and the sensors',
+    ``disturbance_params``) plus the world, the clock, the sensor and the command handling."""
 
     world: str = param('paper_obstacles', 'built-in world (empty, paper_obstacles, forest, '
                        'city) or a path to a .yaml world file or a .3dmap voxel map')
@@ -82,4 +84,5 @@ class SimParameters(ModelParameters):
 
     @staticmethod
     def consistency(values: dict) -> list[str]:
-        return fleet_errors(tuple(values['vehicles']), tuple(values['vehicle_starts']))
+        return (fleet_errors(tuple(values['vehicles']), tuple(values['vehicle_starts']))
+                + DisturbanceParameters.disturbance_errors(values))

@@ -1,5 +1,7 @@
-"""Quadrotor simulator core (no ROS): Eq. (5) integrated with RK4, commands validated and clamped,
-clearance and collisions measured against the true world geometry (and the ground plane z = 0).
+"""Quadrotor simulator core (no ROS): the plant (``plant``: Eq. (5) with the plant's parameters,
+motors and drag) integrated with RK4 in the wind (``wind``), commands validated and clamped,
+clearance and collisions measured against the true world geometry (and the ground plane z = 0),
+and the ground truth a disturbance estimator is judged by.
 
 The state is kept in the model frames (NED/FRD, see ``quadrotor_model``); positions handed to
 the world (ENU, ``map``) go through ``frames``.
@@ -12,8 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from core_pkg.model import frames
-from core_pkg.model.quadrotor_model import QuadrotorParams, rk4_step
+from core_pkg.model.quadrotor_model import QuadrotorParams
 from core_pkg.model.state import EULER, INPUT_SIZE, PHI, POSITION, PSI, STATE_SIZE, VELOCITY
+from sim_pkg.sim.plant import Plant, PlantParams, specific_force, true_wrench
+from sim_pkg.sim.wind import WindField, WindParams
 
 
 @dataclass
@@ -33,11 +37,16 @@ def wrap_angle(a: float) -> float:
 
 
 class QuadrotorSimulator:
-    """Holds the vehicle state and advances it by dt with a zero-order-hold thrust command."""
+    """Holds the vehicle state and advances it by dt with a zero-order-hold thrust command.
+
+    `params` is the controller's model (Table 1): the reference of ``true_disturbance``. The
+    plant defaults to it (``PlantParams.ideal``) and the wind to none: then the flight is Eq. (5)
+    bit for bit. `seed` and `vehicle` seed the turbulence."""
 
     def __init__(self, params: QuadrotorParams, world, x0: np.ndarray, dt: float = 0.05,
                  substeps: int = 10, vehicle_radius: float = 0.25,
-                 ground_is_obstacle: bool = True) -> None:
+                 ground_is_obstacle: bool = True, plant: PlantParams | None = None,
+                 wind: WindParams | None = None, seed: int = 0, vehicle: int = 0) -> None:
         if not (dt > 0.0 and substeps >= 1 and vehicle_radius >= 0.0):
             raise ValueError('need dt > 0, substeps >= 1, vehicle_radius >= 0')
         x0 = np.asarray(x0, dtype=float).reshape(-1)
@@ -47,12 +56,17 @@ class QuadrotorSimulator:
         self.world = world
         self.dt = dt
         self.substeps = substeps
-        self.thrust_max = params.thrust_max      # F_max [N] per rotor
+        self.plant_params = plant if plant is not None else PlantParams.ideal(params)
+        self.thrust_max = self.plant_params.thrust_max      # F_max [N] per rotor
         self.vehicle_radius = vehicle_radius
         self.ground_is_obstacle = ground_is_obstacle
         self.state = x0.copy()
         self.command = np.full(INPUT_SIZE, params.hover_thrust)     # held until a valid command
+        self.plant = Plant(self.plant_params, dt, substeps, self.command)
+        self.wind = WindField(wind if wind is not None else WindParams(), dt, seed, vehicle)
+        self.wind_enu = self.wind.at_step(0)     # the wind during the coming step [m/s, map]
         self.counters = SimCounters()
+        self.x_dot = self.plant.derivative(self.state, self.wind_enu)
         self.clearance = self._clearance()
         self.in_collision = self.clearance < vehicle_radius
 
@@ -79,7 +93,7 @@ class QuadrotorSimulator:
 
     def step(self) -> None:
         """Advance the state by dt with the held command and update clearance and collisions."""
-        x = rk4_step(self.state, self.command, self.dt, self.params, self.substeps)
+        x = self.plant.step(self.state, self.command, self.wind_enu)
         if np.all(np.isfinite(x)):
             x[PHI] = wrap_angle(x[PHI])
             x[PSI] = wrap_angle(x[PSI])
@@ -87,6 +101,8 @@ class QuadrotorSimulator:
         else:  # e.g. theta reached +-pi/2, where the Euler-rate matrix W is singular
             self.counters.integration_faults += 1
         self.counters.steps += 1
+        self.wind_enu = self.wind.at_step(self.counters.steps)
+        self.x_dot = self.plant.derivative(self.state, self.wind_enu)
         self.clearance = self._clearance()
         self.in_collision = self.clearance < self.vehicle_radius
         if self.in_collision:
@@ -108,6 +124,20 @@ class QuadrotorSimulator:
         phi, theta, psi = self.state[EULER]
         return frames.ned_to_enu(frames.euler_zyx_to_matrix(phi, theta, psi)
                                  @ self.state[VELOCITY])
+
+    def true_disturbance(self) -> tuple[np.ndarray, np.ndarray]:
+        """The external force [N] and torque [N m], both in map ENU, that added to Eq. (5) with
+        the controller's model and the held command give the plant's accelerations now (drag,
+        wind, payload, thrust gains, motor lag and thrust limits all show in it). Eq. (5)
+        takes the torque in the body frame: rotate it back (``frames``)."""
+        force_ned, torque_frd = true_wrench(self.state, self.x_dot, self.command, self.params)
+        r_ned_frd = frames.euler_zyx_to_matrix(*self.state[EULER])
+        return frames.ned_to_enu(force_ned), frames.ned_to_enu(r_ned_frd @ torque_frd)
+
+    @property
+    def specific_force(self) -> np.ndarray:
+        """What an accelerometer reads now, body FRD [m/s^2] (hover: -g along FRD z)."""
+        return specific_force(self.state, self.x_dot, self.plant_params.gravity)
 
     def _clearance(self) -> float:
         """Distance [m] to the nearest obstacle surface, or to the ground z = 0 when that is
