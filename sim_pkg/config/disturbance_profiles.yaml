@@ -38,7 +38,7 @@ field:
   drag_parasitic: [0.005, 0.005, 0.01]
   drag_rotor: [0.155, 0.155, 0.0]
   wind_steady: [-1.2, 1.6, 0.0]
-  wind_turbulence_sigma: [2.978, 2.978, 1.543]
+  wind_turbulence_sigma: [2.979, 2.979, 1.543]
   odom_position_noise: 0.02
   odom_velocity_noise: 0.05
   odom_attitude_noise: 0.005

@@ -1,0 +1,70 @@
+"""Disturbance profiles: every profile is valid for the schema, calm is the defaults, field's
+turbulence is MIL-F-8785C moderate; the precedence explicit parameter > profile > default, on a
+real rclpy node; the profiles assemble into the cores."""
+import pytest
+
+from sim_pkg.model.quadrotor_model import QuadrotorParams
+from sim_pkg.ros_io import schema as sch
+from sim_pkg.sim import disturbance_params as dp
+from sim_pkg.sim.sim_params import SimParameters
+from sim_pkg.sim.wind import mil_f_8785c_low_altitude
+
+P = QuadrotorParams()
+
+
+def test_the_profiles_are_the_documented_ones_and_valid():
+    assert dp.profile_names() == ['calm', 'breezy', 'gusty', 'payload', 'field']
+    assert dp.profile('calm') == {}
+    for name in dp.profile_names():
+        values = sch.build(SimParameters, {**dp.profile(name), 'disturbance': name})
+        dp.plant_params(values, P), dp.wind_params(values)      # the cores accept them
+        dp.odometry_noise(values), dp.imu_noise(values)
+    assert dp.profile('payload')['payload_mass'] == pytest.approx(0.2 * P.mass)
+    assert dp.profile('field')['payload_mass'] == pytest.approx(0.1 * P.mass)
+    assert dp.profile('field')['motor_time_constant'] == 0.03
+
+
+def test_turbulence_numbers_are_mil_f_8785c_at_6_m():
+    sigma_moderate, length = mil_f_8785c_low_altitude(6.0, 30 * 0.514444)
+    sigma_light, _ = mil_f_8785c_low_altitude(6.0, 15 * 0.514444)
+    assert dp.profile('field')['wind_turbulence_sigma'] == pytest.approx(sigma_moderate,
+                                                                         abs=5e-4)
+    assert dp.profile('gusty')['wind_turbulence_sigma'] == pytest.approx(sigma_light, abs=5e-4)
+    assert SimParameters().wind_turbulence_length == pytest.approx(length, abs=0.05)
+
+
+def test_default_plant_is_the_controllers_model():
+    plant = dp.plant_params(SimParameters(), P)
+    assert plant.model() == P and plant.thrust_max == pytest.approx(P.thrust_max, abs=1e-6)
+
+
+def test_inconsistent_gusts_and_rates_are_refused():
+    problems = sch.errors(SimParameters, {'wind_gust_start': [1.0], 'wind_gust_duration': [1.0],
+                                          'wind_gust_amplitude': [1.0, 0.0]})
+    assert problems and 'wind_gust_amplitude' in problems[0]
+    assert 'odom_rate' in sch.errors(SimParameters, {'odom_rate': 25.0})[0]
+    with pytest.raises(ValueError, match='disturbance must be one of'):
+        dp.profile('hurricane')
+
+
+def test_explicit_parameters_win_over_the_profile_on_a_node():
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.parameter import Parameter
+    from sim_pkg.ros_io.parameters import NodeParameters
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node('quadrotor_sim', context=context, parameter_overrides=[
+            Parameter('disturbance', value='field'), Parameter('payload_mass', value=0.0),
+            Parameter('odom_latency', value=2)])
+        values = NodeParameters(node, SimParameters).values
+        field = dp.profile('field')
+        assert values.disturbance == 'field'
+        assert values.payload_mass == 0.0 and values.odom_latency == 2        # explicit
+        assert values.motor_time_constant == field['motor_time_constant']    # the profile
+        assert values.wind_turbulence_sigma == tuple(field['wind_turbulence_sigma'])
+        assert values.wind_turbulence_length == SimParameters().wind_turbulence_length
+        assert list(node.get_parameter('drag_rotor').value) == field['drag_rotor']
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
