@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from ament_index_python.packages import get_package_share_directory
+from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry, Path as PathMsg
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -36,6 +37,7 @@ from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
 from ros_processes import RosProcess, bring_up, executable, set_parameters, spin_until
 from sim_pkg.bag.ros import recorder_ready
 from core_pkg.model.quadrotor_model import QuadrotorParams
+from sim_pkg.sim.disturbance_params import profile_names
 from sim_pkg.sim.fleet import fleet_start_values, read_fleet_file
 from sim_pkg.sim.worlds import load_world
 
@@ -75,6 +77,8 @@ class Flight:
         # wall-clock stamps)
         self.t0: float | None = 0.0 if sim_time else None
         self.odom: dict[int, Odometry] = {}
+        self.truth: dict[int, Odometry] = {}         # the simulator's true state (true_odom)
+        self.wind: dict[int, Vector3Stamped] = {}
         self.sim: dict[int, SimStatus] = {}
         self.mpc: dict[int, MpcStatus] = {}
         self.planner: list[PlannerStatus] = []
@@ -82,6 +86,8 @@ class Flight:
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(Odometry, prefix + 'odom', self._keyed(self.odom), HISTORY)
+        node.create_subscription(Odometry, prefix + 'true_odom', self._keyed(self.truth), HISTORY)
+        node.create_subscription(Vector3Stamped, prefix + 'wind', self._keyed(self.wind), HISTORY)
         node.create_subscription(SimStatus, prefix + 'sim_status', self._keyed(self.sim), HISTORY)
         node.create_subscription(MpcStatus, prefix + 'mpc_status', self._keyed(self.mpc), HISTORY)
         node.create_subscription(PlannerStatus, prefix + 'planner_status', self.planner.append,
@@ -197,6 +203,9 @@ def main() -> int:
     ap.add_argument('--goal', type=float, nargs=3, metavar=('X', 'Y', 'Z'),
                     help="goal in map (ENU) [m]; default: the world's goal")
     ap.add_argument('--clock', choices=('lockstep', 'real_time'), default='lockstep')
+    ap.add_argument('--disturbance', default='calm', choices=profile_names(),
+                    help='disturbance profile of the simulator (sim_pkg/config/'
+                    'disturbance_profiles.yaml)')
     ap.add_argument('--duration', type=float, default=60.0, help='simulated seconds at most')
     ap.add_argument('--namespace', default='', help='e.g. /drone1 (every node is remapped)')
     ap.add_argument('--out', type=Path, help='bag folder (default bags/runs/<world>_<time>)')
@@ -272,7 +281,8 @@ def main() -> int:
         sim = start('sim_pkg', 'quadrotor_sim',
                     params_file=[_config('sim_pkg', 'quadrotor_sim'), table1],
                     params={'world': args.world, 'clock_mode': args.clock, 'paused': True,
-                            'command_source': 'nmpc_controller'})
+                            'command_source': 'nmpc_controller',
+                            'disturbance': args.disturbance})
         wait('the simulator did not start', lambda: flight.odom, sim, 30.0)
         # planner and NMPC are managed nodes: started unconfigured, then brought up in order
         # (configure all, activate all), as Nav2's lifecycle manager does
@@ -532,11 +542,13 @@ def summarise_fleet(flights: dict, goals: dict, bag, wall: float, codes: dict) -
 
 
 def summarise(flight: Flight, goal, bag: Path, wall: float, codes: dict) -> bool:
-    """Print the flight summary; True when it went well (goal reached, no collision, clean exits,
-    no bound violated)."""
-    steps = sorted(set(flight.odom) & set(flight.sim))
-    pos = np.array([[flight.odom[k].pose.pose.position.x, flight.odom[k].pose.pose.position.y,
-                     flight.odom[k].pose.pose.position.z] for k in steps])
+    """Print the flight summary, judged from the true state (true_odom; odom when a simulator
+    does not publish it); True when it went well (goal reached, no collision, clean exits, no
+    bound violated)."""
+    states = flight.truth or flight.odom
+    steps = sorted(set(states) & set(flight.sim))
+    pos = np.array([[states[k].pose.pose.position.x, states[k].pose.pose.position.y,
+                     states[k].pose.pose.position.z] for k in steps])
     flown = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1))) if len(pos) > 1 else 0.0
     paths = [np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z]
                        for q in m.poses]) for m in flight.paths]
@@ -548,7 +560,7 @@ def summarise(flight: Flight, goal, bag: Path, wall: float, codes: dict) -> bool
     err = np.array([[m.tracking_error.x, m.tracking_error.y, m.tracking_error.z] for m in mpc])
     solve = np.array([m.solve_time_ms for m in mpc])
     du = np.array([np.abs(np.array(flight.sim[k].applied_thrust) - HOVER).max() for k in steps])
-    twists = [flight.odom[k].twist.twist for k in steps]       # body frame (FLU), as bounded
+    twists = [states[k].twist.twist for k in steps]       # body frame (FLU), as bounded
     v = np.array([max(abs(t.linear.x), abs(t.linear.y), abs(t.linear.z)) for t in twists])
     w = np.array([max(abs(t.angular.x), abs(t.angular.y), abs(t.angular.z)) for t in twists])
     violations = {'du': int(np.sum(du > LIMITS['du'] + 1e-9)), 'v': int(np.sum(v > LIMITS['v'])),
@@ -567,6 +579,11 @@ def summarise(flight: Flight, goal, bag: Path, wall: float, codes: dict) -> bool
     print(f'  path length           planned {planned_text}, flown {flown:.2f} m')
     clearance_text = f'{clearance:.3f} m' if np.isfinite(clearance) else '- (no obstacles)'
     print(f'  min true clearance    {clearance_text}; collisions {collisions}')
+    if flight.wind:
+        wind = np.array([[m.vector.x, m.vector.y, m.vector.z] for m in flight.wind.values()])
+        speed = np.linalg.norm(wind, axis=1)
+        print(f'  wind (map ENU)        mean {np.round(wind.mean(axis=0), 2).tolist()} m/s, speed '
+              f'mean {speed.mean():.2f}, max {speed.max():.2f} m/s')
     e_max = np.abs(err).max(axis=0)
     print(f'  max tracking error    x {e_max[0]:.3f}  y {e_max[1]:.3f}  z {e_max[2]:.3f} m '
           f"(bound {LIMITS['err']})")

@@ -3,7 +3,8 @@
 Reads odom, sim_status, mpc_status, rotor_thrusts, reference_path / planned_path and map_cloud
 from a bag recorded by bag_record (or `ros2 bag record -s mcap`) and writes PNGs beside it:
 trajectory_3d (Figs. 1, 5), position_tracking (Figs. 2, 6), control_inputs (Figs. 3, 7),
-velocities (Figs. 4, 8), obstacle_distance (Fig. 9) and solve_time. Positions are map (ENU),
+velocities (Figs. 4, 8), obstacle_distance (Fig. 9), solve_time and, from the simulator's
+ground truth, disturbance (wind, true_disturbance vs disturbance_estimate). Positions are map (ENU),
 velocities body (FLU), as recorded. A figure whose topics are not in the bag is skipped with a
 printed note naming them; messages are deduplicated by stamp (lockstep re-announcements).
 """
@@ -15,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sim_pkg.analysis import plot_disturbance
 from sim_pkg.bag.reader import BagError, BagReader
 from sim_pkg.bag.ros import import_message_type
 from core_pkg.model import frames
@@ -31,7 +33,7 @@ V_MAX, W_MAX, ERR_MAX, D_SAFE, CAP = 5.0, 2.0, 2.5, 1.0, 12.0
 SAMPLE_TIME_MS = 50.0              # Table 1: control period
 
 WANTED = ('odom', 'sim_status', 'mpc_status', 'rotor_thrusts', 'reference_path', 'map_cloud',
-          'planned_path')
+          'planned_path', *plot_disturbance.TOPICS)
 
 
 def _t(msg) -> float:
@@ -57,7 +59,7 @@ def read_run(bag: Path, ns: str = '') -> dict:
         classes = {n: import_message_type(types[n]) for n in names}
         for m in reader.messages(names, on_damaged=lambda c: print(f'plot_run: note: {c}')):
             out[m.topic[len(prefix):]].append(deserialize_message(m.data, classes[m.topic]))
-    for key in ('odom', 'sim_status', 'mpc_status', 'rotor_thrusts'):
+    for key in ('odom', 'sim_status', 'mpc_status', 'rotor_thrusts', *plot_disturbance.TOPICS):
         out[key] = _dedupe(out[key])
     out['prefix'] = prefix
     if not out['odom']:
@@ -240,6 +242,7 @@ def plot(run: dict, out_dir: Path) -> tuple[list[Path], list[str]]:
         ax.set_title('NMPC solve time per step')
         ax.legend(fontsize=8)
         save(fig, 'solve_time')
+    plot_disturbance.draw(plt, run, t0, save, skip, topic)
     return files, notes
 
 
