@@ -186,7 +186,11 @@ def test_sim_process_clouds_status_and_bad_commands(ros_node, procs):
     assert all(b.odom_count - a.odom_count == b.step - a.step for a, b in zip(status, status[1:]))
     origin = status[-1].sensor_origin
     assert np.linalg.norm(np.array([origin.x, origin.y, origin.z]) - centre) < 0.5
-    assert status[-1].imu_count == 0
+    # the imu: one per step, stamped with the step (published before sim_status)
+    assert [s.imu_stamp.sec * 1_000_000_000 + s.imu_stamp.nanosec for s in status] == [
+        stamp_of(s) for s in status]
+    assert all(b.imu_count - a.imu_count == b.step - a.step for a, b in zip(status, status[1:]))
+    assert status[-1].imu_count > 0
 
 
 def test_lockstep_holds_the_last_command_after_a_timeout(ros_node, procs):
