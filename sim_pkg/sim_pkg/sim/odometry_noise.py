@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core_pkg.model.state import EULER, PHI, POSITION, PSI, RATES, STATE_SIZE, VELOCITY
+from sim_pkg.sim.simulator import wrap_angle
 
 SEED_STREAM = 2
 
@@ -64,11 +65,6 @@ class OdometryNoise:
                           self.attitude_bias_walk, self.omega_bias_walk))
 
 
-def wrap(a: float) -> float:
-    """Angle [rad] wrapped to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 class OdometrySensor:
     """``measure(k, x, stamp)`` once per step k = 0, 1, ... (again for the same k: the same
     answer): (measured state, stamp of the measured step) or None when nothing is published."""
@@ -104,7 +100,7 @@ class OdometrySensor:
         out = None
         if self.published(k):
             z = state + self.bias + self.white * draws[STATE_SIZE:]
-            z[PHI], z[PSI] = wrap(z[PHI]), wrap(z[PSI])
+            z[PHI], z[PSI] = wrap_angle(z[PHI]), wrap_angle(z[PSI])
             out = (z, measured_stamp)
         self.last = (k, out)
         return out
