@@ -430,7 +430,8 @@ def fly_fleet(args) -> int:
                     params={'world': args.world, 'clock_mode': 'lockstep', 'paused': True,
                             'command_source': 'nmpc_controller', 'vehicles': names,
                             'vehicle_starts': starts, 'obstacles_rate': args.cloud_rate,
-                            'vehicle_lookahead': args.lookahead})
+                            'vehicle_lookahead': args.lookahead,
+                            'disturbance': args.disturbance})
         wait('the simulator did not start', lambda: all(f.odom for f in flights.values()), sim,
              30.0)
         # the planner maps the static world only (its map keeps every voxel it senses: moving
