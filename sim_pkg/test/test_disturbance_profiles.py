@@ -3,8 +3,8 @@ turbulence is MIL-F-8785C moderate; the precedence explicit parameter > profile 
 real rclpy node; the profiles assemble into the cores."""
 import pytest
 
-from sim_pkg.model.quadrotor_model import QuadrotorParams
-from sim_pkg.ros_io import schema as sch
+from core_pkg.model.quadrotor_model import QuadrotorParams
+from core_pkg import schema as sch
 from sim_pkg.sim import disturbance_params as dp
 from sim_pkg.sim.sim_params import SimParameters
 from sim_pkg.sim.wind import mil_f_8785c_low_altitude
@@ -50,7 +50,7 @@ def test_inconsistent_gusts_and_rates_are_refused():
 def test_explicit_parameters_win_over_the_profile_on_a_node():
     rclpy = pytest.importorskip('rclpy')
     from rclpy.parameter import Parameter
-    from sim_pkg.ros_io.parameters import NodeParameters
+    from core_pkg.ros_io.parameters import NodeParameters
     context = rclpy.Context()
     rclpy.init(context=context)
     try:

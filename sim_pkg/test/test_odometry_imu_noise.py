@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from sim_pkg.model import frames
+from core_pkg.model import frames
 from sim_pkg.sim.imu import ImuNoise, ImuSensor
 from sim_pkg.sim.odometry_noise import OdometryNoise, OdometrySensor
 

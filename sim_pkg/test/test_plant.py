@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from sim_pkg.model import frames
-from sim_pkg.model.quadrotor_model import QuadrotorParams, rk4_step, state_derivative
-from sim_pkg.model.state import EULER, PHI, PSI
+from core_pkg.model import frames
+from core_pkg.model.quadrotor_model import QuadrotorParams, rk4_step, state_derivative
+from core_pkg.model.state import EULER, PHI, PSI
 from sim_pkg.sim.plant import PlantParams
 from sim_pkg.sim.simulator import QuadrotorSimulator, wrap_angle
 from sim_pkg.sim.wind import WindParams

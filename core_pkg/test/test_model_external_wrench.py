@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from sim_pkg.model.quadrotor_model import (QuadrotorParams, casadi_backend, rk4_step,
+from core_pkg.model.quadrotor_model import (QuadrotorParams, casadi_backend, rk4_step,
                                            state_derivative)
 
 P = QuadrotorParams()
