@@ -35,7 +35,10 @@ def test_turbulence_numbers_are_mil_f_8785c_at_6_m():
 
 def test_default_plant_is_the_controllers_model():
     plant = dp.plant_params(SimParameters(), P)
-    assert plant.model() == P and plant.thrust_max == pytest.approx(P.thrust_max, abs=1e-6)
+    assert plant.model() == P and plant.thrust_max == P.thrust_max
+    other = QuadrotorParams(du_max=1.0)                 # another vehicle: its own F_max
+    assert dp.plant_params(SimParameters(), other).thrust_max == other.thrust_max
+    assert dp.plant_params(SimParameters(rotor_thrust_max=3.0), P).thrust_max == 3.0
 
 
 def test_inconsistent_gusts_and_rates_are_refused():

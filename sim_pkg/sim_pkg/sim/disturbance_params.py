@@ -45,7 +45,6 @@ def _read_profiles() -> dict:
 
 
 _PROFILES = _read_profiles()
-_TABLE1 = QuadrotorParams()
 # MIL-F-8785C low altitude at 6 m (wind.mil_f_8785c_low_altitude), rounded: L_u, L_v, L_w [m]
 _LENGTHS_6M = (43.1, 43.1, 6.0)
 
@@ -65,9 +64,9 @@ class DisturbanceParameters:
                                      'F1..F4', size=4, low=0.0)
     motor_time_constant: float = param(0.0, "first-order lag of each rotor's thrust towards "
                                        'the command; 0 = instant', 's', low=0.0)
-    rotor_thrust_max: float = param(round(_TABLE1.thrust_max, 6), 'F_max per rotor: commands '
-                                    'and rotor thrusts are clamped to [0, F_max] (Table 1: '
-                                    'm g / 4 + du_max)', 'N', low=0.0, low_open=True)
+    rotor_thrust_max: float = param(0.0, 'F_max per rotor: commands and rotor thrusts are '
+                                    "clamped to [0, F_max]; 0 = the model's m g / 4 + du_max",
+                                    'N', low=0.0)
     drag_parasitic: tuple = param((0.0, 0.0, 0.0), 'parasitic drag c_p per body axis (x, y, '
                                   'z): -c_p |a| a of the airspeed a', 'N s^2/m^2', size=3,
                                   low=0.0)
@@ -178,7 +177,7 @@ def plant_params(p, model: QuadrotorParams) -> PlantParams:
     return PlantParams.ideal(model, mass=model.mass + p.payload_mass,
                              thrust_gain=tuple(p.rotor_thrust_gain),
                              motor_time_constant=p.motor_time_constant,
-                             thrust_max=p.rotor_thrust_max,
+                             thrust_max=p.rotor_thrust_max or model.thrust_max,
                              drag_parasitic=tuple(p.drag_parasitic),
                              drag_rotor=tuple(p.drag_rotor))
 
