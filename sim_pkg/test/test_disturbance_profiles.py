@@ -71,3 +71,36 @@ def test_explicit_parameters_win_over_the_profile_on_a_node():
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize('name', dp.profile_names())
+def test_every_profile_is_a_function_of_the_seed(name):
+    """The simulator core with the profile's plant and wind, and its odometry and IMU, twice with
+    the same seed: bit-identical states, winds, wrenches and measurements over 200 steps."""
+    import numpy as np
+
+    from sim_pkg.sim.imu import ImuSensor
+    from sim_pkg.sim.odometry_noise import OdometrySensor
+    from sim_pkg.sim.simulator import QuadrotorSimulator
+    from sim_pkg.sim.worlds import load_world
+    p = sch.build(SimParameters, {**dp.profile(name), 'disturbance': name,
+                                  'disturbance_seed': 9})
+
+    def run():
+        x0 = np.zeros(12)
+        x0[2] = -5.0
+        sim = QuadrotorSimulator(P, load_world('empty'), x0, plant=dp.plant_params(p, P),
+                                 wind=dp.wind_params(p), seed=p.disturbance_seed)
+        odom = OdometrySensor(dp.odometry_noise(p), p.dt, p.disturbance_seed)
+        imu = ImuSensor(dp.imu_noise(p), p.dt, p.disturbance_seed)
+        out = []
+        for k in range(200):
+            sim.set_command(np.full(4, 1.05 * P.hover_thrust) + 0.02 * np.sin(0.2 * k))
+            sim.step()
+            z, _stamp = odom.measure(sim.counters.steps, sim.state, k)
+            reading = imu.measure(sim.counters.steps, sim.state, sim.specific_force)
+            out.append(np.concatenate([sim.state, sim.wind_enu, *sim.true_disturbance(), z,
+                                       reading.orientation, reading.angular_velocity,
+                                       reading.linear_acceleration]))
+        return np.array(out)
+    assert np.array_equal(run(), run())

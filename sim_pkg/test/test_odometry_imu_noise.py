@@ -105,3 +105,25 @@ def test_bad_noise_parameters_are_refused():
         OdometryNoise(latency=-1)
     with pytest.raises(ValueError, match='gyro_noise'):
         ImuNoise(gyro_noise=math.nan)
+
+
+def test_imu_message_carries_the_reading_and_the_noise_variances():
+    pytest.importorskip('sensor_msgs')
+    from std_msgs.msg import Header
+
+    from sim_pkg.sim.imu import ImuReading
+    from sim_pkg.sim.sim_outputs import imu_msg
+    reading = ImuReading(np.array([0.0, 0.0, 0.6, 0.8]), np.array([0.1, -0.2, 0.3]),
+                         np.array([0.5, 0.0, 9.81]))
+    msg = imu_msg(reading, ImuNoise(accel_noise=0.05, gyro_noise=0.01, attitude_noise=0.02),
+                  Header(frame_id='base_link'))
+    assert msg.header.frame_id == 'base_link'
+    assert [msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w] == [
+        0.0, 0.0, 0.6, 0.8]
+    assert [msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z] == [
+        0.1, -0.2, 0.3]
+    assert msg.linear_acceleration.z == 9.81
+    assert list(msg.linear_acceleration_covariance) == pytest.approx(
+        [0.0025, 0, 0, 0, 0.0025, 0, 0, 0, 0.0025])
+    assert msg.angular_velocity_covariance[4] == pytest.approx(1e-4)
+    assert msg.orientation_covariance[8] == pytest.approx(4e-4)
