@@ -71,6 +71,8 @@ class NmpcConfig:
                                            # the complementarity one alone) [-]
     hpipm_warm_start: bool = True         # compiled mode: start each QP from the last QP's
                                            # multipliers (a failure is retried cold)
+    hpipm_cond_block: int = 1              # compiled mode: stages per block of HPIPM's partial
+                                           # condensing (1 = none; ceil(N / block) stages)
     compiled: bool = True                  # generated C + our HPIPM driver, cached on disk
                                            # (gcc); False: CasADi's VM and hpipm interface
     cache_dir: str = ''                    # '' = default_cache_dir()
@@ -96,7 +98,8 @@ class NmpcConfig:
         for name in ('hpipm_mu0', 'hpipm_tolerance'):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f'{name} must be > 0')
-        for name in ('horizon', 'rk4_steps', 'n_obstacles', 'sqp_iterations', 'hpipm_iter_max'):
+        for name in ('horizon', 'rk4_steps', 'n_obstacles', 'sqp_iterations', 'hpipm_iter_max',
+                     'hpipm_cond_block'):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f'{name} must be >= 1')
         if self.n_obstacles > MAX_OBSTACLES:

@@ -121,3 +121,19 @@ def test_cache_key_covers_settings_and_sources(tmp_path):
     assert key != codegen.cache_key({'horizon': 24}, [str(src)])
     src.write_text('a = 2\n')
     assert key != codegen.cache_key({'horizon': 25}, [str(src)])
+
+
+@pytest.mark.parametrize('block', [2, 5])
+def test_partially_condensed_qp_has_the_same_solution(tmp_path, block):
+    """HPIPM's partial condensing (blocks of `block` stages) solves the same QP: the same SQP
+    steps as the stage-wise QP to 1e-8, warm-started solves included."""
+    stagewise = NmpcController(NmpcConfig(cache_dir=str(tmp_path), **TIGHT))
+    condensed = NmpcController(NmpcConfig(cache_dir=str(tmp_path), hpipm_cond_block=block,
+                                          **TIGHT))
+    x0, ref, obstacles = problem(25)
+    for _ in range(4):
+        a, b = stagewise.solve(x0, ref, obstacles), condensed.solve(x0, ref, obstacles)
+        assert a.status == b.status == NmpcStatus.OK
+        np.testing.assert_allclose(condensed._plan, stagewise._plan, atol=1e-8)
+        x0 = a.predicted_states[1]
+        ref = np.vstack([ref[1:], ref[-1]])
