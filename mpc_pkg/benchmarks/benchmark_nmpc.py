@@ -108,6 +108,12 @@ SETUPS = {
     'nmpc_cold_qp': lambda cache: NmpcController(NmpcConfig(cache_dir=cache,
                                                             hpipm_warm_start=False)),
     'nmpc_uncompiled': lambda cache: NmpcController(NmpcConfig(compiled=False)),
+    # the QP warm start as HPIPM does it (lambda, t >= 0.1 each: the default before 2026-12-24)
+    'nmpc_hpipm_warm': lambda cache: NmpcController(NmpcConfig(cache_dir=cache,
+                                                               hpipm_warm_mu=0.0)),
+    # HPIPM's partial condensing, blocks of 2 and 5 stages (tried, slower: benchmarks/README)
+    'nmpc_pcond2': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, hpipm_cond_block=2)),
+    'nmpc_pcond5': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, hpipm_cond_block=5)),
     # the same SQP iterated to convergence (|d du_0| < 1e-4 N, QP tolerance 1e-6, at most 10
     # iterations)
     'sqp_converged': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, sqp_iterations=10,
@@ -164,11 +170,13 @@ def run_setup(name, controller, scenario, steps):
     }
 
 
-def breakdown(cache: str, scenario, steps) -> dict:
-    """Where the time of the default set-up goes on `scenario` (wall time, median per step):
-    the stage Jacobians (generated C), the HPIPM driver (QP set-up and interior-point
-    iterations), and Python around them (warm start, obstacle selection, packing, result)."""
-    ctl = NmpcController(NmpcConfig(cache_dir=cache))
+def breakdown(cache: str, scenario, steps, name: str = 'nmpc') -> dict:
+    """Where the time of a set-up of our NMPC (the default: nmpc) goes on `scenario` (wall
+    time, median per step): the stage Jacobians (generated C), the HPIPM driver (QP set-up and
+    interior-point iterations), and Python around them (warm start, obstacle selection,
+    packing, result); and the interior-point iterations per step (deterministic: the load does
+    not change them)."""
+    ctl = SETUPS[name](cache)
     step, inner = ctl._step, ctl._step.__call__
     per_solve = {'jac': [], 'qp': [], 'its': [], 'sqp': []}
     current = {'jac': 0.0, 'qp': 0.0, 'its': 0}
@@ -201,10 +209,11 @@ def breakdown(cache: str, scenario, steps) -> dict:
     sc.run_closed_loop(solve, scenario, steps=steps)
     total, jac, qp = (np.array(v) for v in (total_ms, per_solve['jac'], per_solve['qp']))
     its = np.array(per_solve['its'])
-    return {'scenario': scenario.name, 'solve_ms': np.median(total),
+    return {'setup': name, 'scenario': scenario.name, 'solve_ms': np.median(total),
             'jacobians_ms': np.median(jac), 'qp_ms': np.median(qp),
             'python_ms': np.median(total - jac - qp),
             'ipm_iterations_mean': float(its.mean()), 'ipm_iterations_max': int(its.max()),
+            'ipm_iterations_p99': float(np.percentile(its, 99)),
             'ms_per_ipm_iteration': float(qp.sum() / max(its.sum(), 1)),
             'sqp_iterations_mean': float(np.mean(per_solve['sqp']))}
 
@@ -324,18 +333,21 @@ def main(argv=None) -> int:
         if isinstance(controller, AcadosProcess):
             controller.close()
     rows = [summarise(r) for r in runs.values()]
-    parts = [] if args.quick else [breakdown(args.cache_dir, s, steps) for s in scenarios]
+    parts = [] if args.quick else [breakdown(args.cache_dir, s, steps, name)
+                                   for name in ('nmpc', 'nmpc_hpipm_warm') if name in names
+                                   for s in scenarios]
     print()
     print_table(rows)
     for a in agreement_rows:
         print(f"agreement with acados, {a['scenario']} step {a['step']}: converged plans differ "
               f"by max |du| {a['du_diff']:.1e} N, max |x| {a['x_diff']:.1e}")
     for b in parts:
-        print(f"\nbreakdown nmpc, {b['scenario']} (wall, median per step): solve "
+        print(f"\nbreakdown {b['setup']}, {b['scenario']} (wall, median per step): solve "
               f"{b['solve_ms']:.2f} ms = stage Jacobians {b['jacobians_ms']:.2f} + HPIPM "
               f"{b['qp_ms']:.2f} + Python {b['python_ms']:.2f}; {b['sqp_iterations_mean']:.2f} "
-              f"SQP iterations, {b['ipm_iterations_mean']:.1f} IPM iterations per step (max "
-              f"{b['ipm_iterations_max']}), {b['ms_per_ipm_iteration']:.3f} ms each")
+              f"SQP iterations, {b['ipm_iterations_mean']:.2f} IPM iterations per step (p99 "
+              f"{b['ipm_iterations_p99']:.0f}, max {b['ipm_iterations_max']}), "
+              f"{b['ms_per_ipm_iteration']:.3f} ms each")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / 'benchmark_nmpc.csv', 'w', newline='') as f:

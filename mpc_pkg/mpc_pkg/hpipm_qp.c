@@ -37,7 +37,10 @@
 
 struct nmpc_qp {
     int n, nobs, ns;
-    int warm_start;     /* use the previous QP's multipliers (HPIPM warm_start = 2) */
+    int warm_start;     /* use the previous QP's multipliers */
+    double warm_mu;     /* > 0: each pair starts at lam t >= warm_mu (HPIPM hot start); 0: HPIPM's
+                           own warm start (warm_start = 2: lam, t >= 0.1 each) */
+    double warm_t_min;  /* with warm_mu > 0: t >= this at the start [same units as the row] */
     int have_solution;  /* the last solve succeeded: its multipliers are a warm start */
     double q[NX], r[NU];
     double du_max, e_max, v_max, omega_max, euler_max, d_safe;
@@ -182,13 +185,16 @@ static int create_condensing(struct nmpc_qp *h)
 /* bounds: du_max, e_max, v_max, omega_max, euler_max, d_safe. ipm: mu0, tolerance.
  * mode: enum hpipm_mode. warm_start: start each IPM from the previous QP's multipliers (the
  * previous SQP iteration's or control step's: the active set changes little) and a zero step.
+ * warm: {warm_mu, warm_t_min} of the warm start (see warm_start_duals).
  * block: stages per block of the partial condensing (1 = none; n2 = ceil(n / block) stages).
  * Returns NULL on bad sizes or out of memory. */
 struct nmpc_qp *nmpc_qp_create(int n, int nobs, const double *q, const double *r,
                                const double *bounds, double w_lin, double w_quad, int mode,
-                               int iter_max, double mu0, double tol, int warm_start, int block)
+                               int iter_max, double mu0, double tol, int warm_start,
+                               const double *warm, int block)
 {
-    if (n < 1 || nobs < 0 || nobs > MAX_OBS || block < 1)
+    if (n < 1 || nobs < 0 || nobs > MAX_OBS || block < 1 || !(warm[0] >= 0.0)
+        || !(warm[1] > 0.0))
         return NULL;
     struct nmpc_qp *h = calloc(1, sizeof(*h));
     if (!h)
@@ -197,6 +203,8 @@ struct nmpc_qp *nmpc_qp_create(int n, int nobs, const double *q, const double *r
     h->nobs = nobs;
     h->ns = NSBX + nobs;
     h->warm_start = warm_start != 0;
+    h->warm_mu = warm[0];
+    h->warm_t_min = warm[1];
     memcpy(h->q, q, sizeof(h->q));
     memcpy(h->r, r, sizeof(h->r));
     h->du_max = bounds[0];
@@ -230,6 +238,10 @@ struct nmpc_qp *nmpc_qp_create(int n, int nobs, const double *q, const double *r
     d_ocp_qp_ipm_arg_set_tol_eq(&tol, &h->arg);
     d_ocp_qp_ipm_arg_set_tol_ineq(&tol, &h->arg);
     d_ocp_qp_ipm_arg_set_tol_comp(&tol, &h->arg);
+    double hot_min = 0.0;       /* HPIPM's hot start (warm_start = 3) clips lam, t at these:
+                                   none, warm_start_duals has set them */
+    d_ocp_qp_ipm_arg_set_lam0_min(&hot_min, &h->arg);
+    d_ocp_qp_ipm_arg_set_t0_min(&hot_min, &h->arg);
     if (!(h->mem[4] = aligned(d_ocp_qp_ipm_ws_memsize(ipm_dim, &h->arg))))
         goto fail;
     d_ocp_qp_ipm_ws_create(ipm_dim, &h->arg, &h->ws, h->mem[4]);
@@ -262,6 +274,25 @@ static void zero_primal(struct nmpc_qp *h)
             d_ocp_qp_sol_set_u(k, zero, &h->sol);
         if (k > 0)
             d_ocp_qp_sol_set_x(k, zero, &h->sol);
+    }
+}
+
+/* The dual warm start: every inequality's slack t >= warm_t_min and its multiplier
+ * lam >= warm_mu / t, so each pair starts with lam t >= warm_mu and the IPM at mu >= warm_mu
+ * (above the tolerance: it takes at least one step). HPIPM's own warm start clips lam and t at
+ * 0.1 each instead; the obstacle rows' upper bounds sit at BIG (t ~ 1e4), so it starts those
+ * N k pairs (150 by default) at lam t ~ 1e3 and the IPM at mu ~ 1e2, which re-centres every
+ * row and loses the warm start (8-11 iterations on the hard QPs of the obstacle course). */
+static void warm_start_duals(struct nmpc_qp *h)
+{
+    for (int k = 0; k <= h->n; k++) {
+        double *lam = h->sol.lam[k].pa, *t = h->sol.t[k].pa;
+        for (int i = 0; i < h->sol.lam[k].m; i++) {
+            if (!(t[i] >= h->warm_t_min))
+                t[i] = h->warm_t_min;
+            if (!(lam[i] * t[i] >= h->warm_mu))
+                lam[i] = h->warm_mu / t[i];
+        }
     }
 }
 
@@ -359,10 +390,14 @@ int nmpc_qp_solve(struct nmpc_qp *h, const double *x, const double *du, const do
         d_part_cond_qp_cond(&h->qp, &h->pqp, &h->parg, &h->pws);
     int status = 0, iter = 0, total = 0;
     for (int attempt = h->warm_start && h->have_solution ? 0 : 1; attempt < 2; attempt++) {
-        int warm = attempt == 0 ? 2 : 0;    /* a failed warm start is retried cold */
+        /* HPIPM warm_start: 3 hot start (lam, t as given), 2 its own clipping, 0 cold; a
+         * failed warm start is retried cold */
+        int warm = attempt == 1 ? 0 : h->warm_mu > 0.0 ? 3 : 2;
         d_ocp_qp_ipm_arg_set_warm_start(&warm, &h->arg);
         if (warm) {
             zero_primal(h);
+            if (warm == 3)
+                warm_start_duals(h);
             if (condensed)
                 d_part_cond_qp_cond_sol(&h->qp, &h->pqp, &h->sol, &h->psol, &h->parg,
                                         &h->pws);

@@ -88,7 +88,7 @@ class HpipmSqpStep:
         self._lib.nmpc_qp_create.argtypes = [
             ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
             ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_double,
-            ctypes.c_double, ctypes.c_int, ctypes.c_int]
+            ctypes.c_double, ctypes.c_int, ctypes.c_void_p, ctypes.c_int]
         self._lib.nmpc_qp_solve.restype = ctypes.c_int
         self._lib.nmpc_qp_solve.argtypes = [ctypes.c_void_p] * 12
         self._lib.nmpc_qp_free.argtypes = [ctypes.c_void_p]
@@ -102,11 +102,12 @@ class HpipmSqpStep:
         q, r = np.array(config.q_diag), np.array(config.r_diag)
         bounds = np.array([config.du_max, config.tracking_error_max, config.v_max,
                            config.omega_max, config.euler_max, config.d_safe])
+        warm = np.array([config.hpipm_warm_mu, config.hpipm_warm_t_min])
         self._handle = self._lib.nmpc_qp_create(
             n, k, _pointer(q), _pointer(r), _pointer(bounds), config.slack_weight_linear,
             config.slack_weight_quadratic, _MODES[config.hpipm_mode], config.hpipm_iter_max,
             config.hpipm_mu0, config.hpipm_tolerance, int(config.hpipm_warm_start),
-            config.hpipm_cond_block)
+            _pointer(warm), config.hpipm_cond_block)
         if not self._handle:
             raise RuntimeError('nmpc_qp_create failed (sizes or memory)')
         self._x = np.zeros((n + 1, NX))

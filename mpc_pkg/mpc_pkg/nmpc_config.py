@@ -39,9 +39,9 @@ def default_cache_dir() -> Path:
 class NmpcConfig:
     """OCP and solver settings. Defaults: the paper's Table 1 plus the solver set-up measured in
     mpc_pkg/benchmarks: compiled (our HPIPM driver, stage Jacobians built with -O3
-    -march=native), HPIPM speed_abs with tolerance 1e-2 and warm-started multipliers, k = 6
-    obstacle points, and a second Gauss-Newton SQP iteration only on steps whose first step
-    moved the applied input by max |d du_0| >= 0.05 N."""
+    -march=native), HPIPM speed_abs with tolerance 1e-2 and warm-started multipliers (every
+    pair at lambda t >= 0.1), k = 6 obstacle points, and a second Gauss-Newton SQP iteration
+    only on steps whose first step moved the applied input by max |d du_0| >= 0.05 N."""
 
     horizon: int = 25                      # N_p = N_c, shooting intervals [-]
     dt: float = 0.05                       # interval length [s]
@@ -71,6 +71,10 @@ class NmpcConfig:
                                            # the complementarity one alone) [-]
     hpipm_warm_start: bool = True         # compiled mode: start each QP from the last QP's
                                            # multipliers (a failure is retried cold)
+    hpipm_warm_mu: float = 0.1             # compiled mode: the warm start puts every
+                                           # inequality at lambda t >= this (0: HPIPM's own
+                                           # warm start, lambda and t >= 0.1 each) [-]
+    hpipm_warm_t_min: float = 1.0e-3       # and its slack t >= this [unit of the row]
     hpipm_cond_block: int = 1              # compiled mode: stages per block of HPIPM's partial
                                            # condensing (1 = none; ceil(N / block) stages)
     compiled: bool = True                  # generated C + our HPIPM driver, cached on disk
@@ -95,7 +99,12 @@ class NmpcConfig:
                 raise ValueError(f'{name} must be finite and > 0, got {value}')
         if not 0.0 < self.euler_max < math.pi / 2:
             raise ValueError('euler_max must be in (0, pi/2): W(eta) is singular at theta = pi/2')
-        for name in ('hpipm_mu0', 'hpipm_tolerance'):
+        if not (self.hpipm_warm_mu == 0.0 or (math.isfinite(self.hpipm_warm_mu)
+                                              and self.hpipm_warm_mu > self.hpipm_tolerance)):
+            # speed_abs exits once mu <= tolerance: a warm start below it would take no step
+            raise ValueError('hpipm_warm_mu must be 0 (HPIPM\'s own warm start) or finite and '
+                             '> hpipm_tolerance')
+        for name in ('hpipm_mu0', 'hpipm_tolerance', 'hpipm_warm_t_min'):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f'{name} must be > 0')
         for name in ('horizon', 'rk4_steps', 'n_obstacles', 'sqp_iterations', 'hpipm_iter_max',

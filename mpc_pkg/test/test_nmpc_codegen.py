@@ -137,3 +137,28 @@ def test_partially_condensed_qp_has_the_same_solution(tmp_path, block):
         np.testing.assert_allclose(condensed._plan, stagewise._plan, atol=1e-8)
         x0 = a.predicted_states[1]
         ref = np.vstack([ref[1:], ref[-1]])
+
+
+def resolve_iterations(tmp_path, warm_mu):
+    """IPM iterations of re-solving, warm-started, the QP the controller has just solved, and
+    the two steps of the applied input (the solve and the re-solve)."""
+    ctl = NmpcController(NmpcConfig(cache_dir=str(tmp_path), sqp_iterations=1,
+                                    hpipm_warm_mu=warm_mu))
+    x0, ref, obstacles = problem(25)
+    ctl.solve(x0, ref, obstacles)
+    step = ctl._step
+    x, du, first = step._x - step._dx, step._du - step._ddu, step._ddu[0].copy()
+    step._x[:], step._du[:] = x, du                 # the same QP, around the same iterate
+    assert step._lib.nmpc_qp_solve(*step._args) == 0
+    return int(step._info[0]), first, step._ddu[0].copy()
+
+
+def test_a_warm_start_at_the_solution_needs_one_or_two_iterations(tmp_path):
+    """The warm start keeps the last solution's multipliers (each pair at lambda t >= warm_mu):
+    re-solving the same QP converges at once to the same step. HPIPM's own warm start clips
+    lambda at 0.1, which puts the obstacle rows' far upper bounds (t ~ BIG) at lambda t ~ 1e3
+    and needs the iterations of a fresh start."""
+    iterations, first, again = resolve_iterations(tmp_path, 0.1)
+    assert iterations <= 2
+    np.testing.assert_allclose(again, first, atol=0.05)    # the QP tolerance (1e-2) apart
+    assert resolve_iterations(tmp_path, 0.0)[0] > iterations
