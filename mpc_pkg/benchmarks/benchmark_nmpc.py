@@ -111,9 +111,6 @@ SETUPS = {
     # the QP warm start as HPIPM does it (lambda, t >= 0.1 each: the default before 2026-12-24)
     'nmpc_hpipm_warm': lambda cache: NmpcController(NmpcConfig(cache_dir=cache,
                                                                hpipm_warm_mu=0.0)),
-    # HPIPM's partial condensing, blocks of 2 and 5 stages (tried, slower: benchmarks/README)
-    'nmpc_pcond2': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, hpipm_cond_block=2)),
-    'nmpc_pcond5': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, hpipm_cond_block=5)),
     # the same SQP iterated to convergence (|d du_0| < 1e-4 N, QP tolerance 1e-6, at most 10
     # iterations)
     'sqp_converged': lambda cache: NmpcController(NmpcConfig(cache_dir=cache, sqp_iterations=10,

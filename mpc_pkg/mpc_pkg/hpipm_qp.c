@@ -12,13 +12,6 @@
  *        |p - p_ref| <= e_max + s, |v| <= v_max + s, |omega| <= omega_max + s      (soft, per row)
  *        dist_j + n_j' dp >= d_safe - s_j for the obstacle points o_j              (soft)
  * with dist_j = sqrt(||p - o_j||^2 + eps) and n_j its gradient at the iterate.
- *
- * Optionally the QP is partially condensed before the interior-point method (HPIPM's
- * d_part_cond_qp_*, as acados' PARTIAL_CONDENSING_HPIPM): blocks of `block` stages become one
- * stage with the blocks' inputs stacked (the states inside a block are eliminated, their boxes
- * become general rows), the IPM runs on that QP and the solution is expanded back to every
- * stage. The solution is the same QP's; the multipliers of the warm start stay per stage (the
- * shift below works on them) and are condensed before each solve.
  * Compiled at run time against CasADi's bundled hpipm/blasfeo (mpc_pkg/hpipm_qp.py). */
 #include <math.h>
 #include <stdlib.h>
@@ -28,7 +21,6 @@
 #include "hpipm_d_ocp_qp_dim.h"
 #include "hpipm_d_ocp_qp_ipm.h"
 #include "hpipm_d_ocp_qp_sol.h"
-#include "hpipm_d_part_cond.h"
 
 /* NX, NU, NBX, NSBX, MAX_OBS, DIST_EPS, BIG, COST_SCALE, IDXBX, IDXBX_SOFT, IDX_*: generated
  * from mpc_pkg/ocp.py at build time (ocp.layout_header), so the layout cannot drift. BIG is
@@ -47,19 +39,10 @@ struct nmpc_qp {
     struct d_ocp_qp_dim dim;
     struct d_ocp_qp qp;
     struct d_ocp_qp_sol sol;
-    /* the IPM's QP: the partially condensed one (n2 < n stages), else qp itself */
-    int n2;
-    int *block_size;                    /* n2 + 1 entries: stages per condensed stage */
-    struct d_ocp_qp_dim pdim;
-    struct d_ocp_qp pqp;
-    struct d_ocp_qp_sol psol;
-    struct d_part_cond_qp_arg parg;
-    struct d_part_cond_qp_ws pws;
     struct d_ocp_qp_ipm_arg arg;
     struct d_ocp_qp_ipm_ws ws;
-    void *mem[10];
+    void *mem[5];
 };
-#define N_MEM ((int)(sizeof(((struct nmpc_qp *)0)->mem) / sizeof(void *)))
 
 static void *aligned(hpipm_size_t size)
 {
@@ -74,9 +57,8 @@ void nmpc_qp_free(struct nmpc_qp *h)
 {
     if (!h)
         return;
-    for (int i = 0; i < N_MEM; i++)
+    for (int i = 0; i < 5; i++)
         free(h->mem[i]);
-    free(h->block_size);
     free(h);
 }
 
@@ -154,47 +136,17 @@ static void set_constant_data(struct nmpc_qp *h, double w_lin, double w_quad)
     }
 }
 
-/* The partially condensed QP of n2 stages (HPIPM spreads the n stages over them: the first
- * blocks one stage longer) and its condensing workspace. */
-static int create_condensing(struct nmpc_qp *h)
-{
-    if (!(h->block_size = calloc(h->n2 + 1, sizeof(int))))
-        return 0;
-    d_part_cond_qp_compute_block_size(h->n, h->n2, h->block_size);
-    if (!(h->mem[5] = aligned(d_ocp_qp_dim_memsize(h->n2))))
-        return 0;
-    d_ocp_qp_dim_create(h->n2, &h->pdim, h->mem[5]);
-    d_part_cond_qp_compute_dim(&h->dim, h->block_size, &h->pdim);
-    if (!(h->mem[6] = aligned(d_ocp_qp_memsize(&h->pdim))))
-        return 0;
-    d_ocp_qp_create(&h->pdim, &h->pqp, h->mem[6]);
-    if (!(h->mem[7] = aligned(d_ocp_qp_sol_memsize(&h->pdim))))
-        return 0;
-    d_ocp_qp_sol_create(&h->pdim, &h->psol, h->mem[7]);
-    if (!(h->mem[8] = aligned(d_part_cond_qp_arg_memsize(h->n2))))
-        return 0;
-    d_part_cond_qp_arg_create(h->n2, &h->parg, h->mem[8]);
-    d_part_cond_qp_arg_set_default(&h->parg);
-    if (!(h->mem[9] = aligned(d_part_cond_qp_ws_memsize(&h->dim, h->block_size, &h->pdim,
-                                                         &h->parg))))
-        return 0;
-    d_part_cond_qp_ws_create(&h->dim, h->block_size, &h->pdim, &h->parg, &h->pws, h->mem[9]);
-    return 1;
-}
-
 /* bounds: du_max, e_max, v_max, omega_max, euler_max, d_safe. ipm: mu0, tolerance.
  * mode: enum hpipm_mode. warm_start: start each IPM from the previous QP's multipliers (the
  * previous SQP iteration's or control step's: the active set changes little) and a zero step.
  * warm: {warm_mu, warm_t_min} of the warm start (see warm_start_duals).
- * block: stages per block of the partial condensing (1 = none; n2 = ceil(n / block) stages).
  * Returns NULL on bad sizes or out of memory. */
 struct nmpc_qp *nmpc_qp_create(int n, int nobs, const double *q, const double *r,
                                const double *bounds, double w_lin, double w_quad, int mode,
                                int iter_max, double mu0, double tol, int warm_start,
-                               const double *warm, int block)
+                               const double *warm)
 {
-    if (n < 1 || nobs < 0 || nobs > MAX_OBS || block < 1 || !(warm[0] >= 0.0)
-        || !(warm[1] > 0.0))
+    if (n < 1 || nobs < 0 || nobs > MAX_OBS || !(warm[0] >= 0.0) || !(warm[1] > 0.0))
         return NULL;
     struct nmpc_qp *h = calloc(1, sizeof(*h));
     if (!h)
@@ -224,13 +176,9 @@ struct nmpc_qp *nmpc_qp_create(int n, int nobs, const double *q, const double *r
     if (!(h->mem[2] = aligned(d_ocp_qp_sol_memsize(&h->dim))))
         goto fail;
     d_ocp_qp_sol_create(&h->dim, &h->sol, h->mem[2]);
-    h->n2 = (n + block - 1) / block;
-    if (h->n2 < n && !create_condensing(h))
+    if (!(h->mem[3] = aligned(d_ocp_qp_ipm_arg_memsize(&h->dim))))
         goto fail;
-    struct d_ocp_qp_dim *ipm_dim = h->n2 < n ? &h->pdim : &h->dim;
-    if (!(h->mem[3] = aligned(d_ocp_qp_ipm_arg_memsize(ipm_dim))))
-        goto fail;
-    d_ocp_qp_ipm_arg_create(ipm_dim, &h->arg, h->mem[3]);
+    d_ocp_qp_ipm_arg_create(&h->dim, &h->arg, h->mem[3]);
     d_ocp_qp_ipm_arg_set_default((enum hpipm_mode)mode, &h->arg);
     d_ocp_qp_ipm_arg_set_iter_max(&iter_max, &h->arg);
     d_ocp_qp_ipm_arg_set_mu0(&mu0, &h->arg);
@@ -242,9 +190,9 @@ struct nmpc_qp *nmpc_qp_create(int n, int nobs, const double *q, const double *r
                                    none, warm_start_duals has set them */
     d_ocp_qp_ipm_arg_set_lam0_min(&hot_min, &h->arg);
     d_ocp_qp_ipm_arg_set_t0_min(&hot_min, &h->arg);
-    if (!(h->mem[4] = aligned(d_ocp_qp_ipm_ws_memsize(ipm_dim, &h->arg))))
+    if (!(h->mem[4] = aligned(d_ocp_qp_ipm_ws_memsize(&h->dim, &h->arg))))
         goto fail;
-    d_ocp_qp_ipm_ws_create(ipm_dim, &h->arg, &h->ws, h->mem[4]);
+    d_ocp_qp_ipm_ws_create(&h->dim, &h->arg, &h->ws, h->mem[4]);
     set_constant_data(h, w_lin, w_quad);
     return h;
 fail:
@@ -383,11 +331,6 @@ int nmpc_qp_solve(struct nmpc_qp *h, const double *x, const double *du, const do
             d_ocp_qp_set_lg(k, lg, &h->qp);
         }
     }
-    const int condensed = h->n2 < n;
-    struct d_ocp_qp *ipm_qp = condensed ? &h->pqp : &h->qp;
-    struct d_ocp_qp_sol *ipm_sol = condensed ? &h->psol : &h->sol;
-    if (condensed)
-        d_part_cond_qp_cond(&h->qp, &h->pqp, &h->parg, &h->pws);
     int status = 0, iter = 0, total = 0;
     for (int attempt = h->warm_start && h->have_solution ? 0 : 1; attempt < 2; attempt++) {
         /* HPIPM warm_start: 3 hot start (lam, t as given), 2 its own clipping, 0 cold; a
@@ -398,19 +341,14 @@ int nmpc_qp_solve(struct nmpc_qp *h, const double *x, const double *du, const do
             zero_primal(h);
             if (warm == 3)
                 warm_start_duals(h);
-            if (condensed)
-                d_part_cond_qp_cond_sol(&h->qp, &h->pqp, &h->sol, &h->psol, &h->parg,
-                                        &h->pws);
         }
-        d_ocp_qp_ipm_solve(ipm_qp, ipm_sol, &h->arg, &h->ws);
+        d_ocp_qp_ipm_solve(&h->qp, &h->sol, &h->arg, &h->ws);
         d_ocp_qp_ipm_get_status(&h->ws, &status);
         d_ocp_qp_ipm_get_iter(&h->ws, &iter);
         total += iter;
         if (status == 0)
             break;
     }
-    if (condensed)
-        d_part_cond_qp_expand_sol(&h->qp, &h->psol, &h->sol, &h->parg, &h->pws);
     h->have_solution = status == 0;
     info[0] = total;
     d_ocp_qp_ipm_get_max_res_stat(&h->ws, info + 1);

@@ -88,7 +88,7 @@ class HpipmSqpStep:
         self._lib.nmpc_qp_create.argtypes = [
             ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
             ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_int, ctypes.c_double,
-            ctypes.c_double, ctypes.c_int, ctypes.c_void_p, ctypes.c_int]
+            ctypes.c_double, ctypes.c_int, ctypes.c_void_p]
         self._lib.nmpc_qp_solve.restype = ctypes.c_int
         self._lib.nmpc_qp_solve.argtypes = [ctypes.c_void_p] * 12
         self._lib.nmpc_qp_free.argtypes = [ctypes.c_void_p]
@@ -107,7 +107,7 @@ class HpipmSqpStep:
             n, k, _pointer(q), _pointer(r), _pointer(bounds), config.slack_weight_linear,
             config.slack_weight_quadratic, _MODES[config.hpipm_mode], config.hpipm_iter_max,
             config.hpipm_mu0, config.hpipm_tolerance, int(config.hpipm_warm_start),
-            _pointer(warm), config.hpipm_cond_block)
+            _pointer(warm))
         if not self._handle:
             raise RuntimeError('nmpc_qp_create failed (sizes or memory)')
         self._x = np.zeros((n + 1, NX))

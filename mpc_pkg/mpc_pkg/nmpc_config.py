@@ -75,8 +75,6 @@ class NmpcConfig:
                                            # inequality at lambda t >= this (0: HPIPM's own
                                            # warm start, lambda and t >= 0.1 each) [-]
     hpipm_warm_t_min: float = 1.0e-3       # and its slack t >= this [unit of the row]
-    hpipm_cond_block: int = 1              # compiled mode: stages per block of HPIPM's partial
-                                           # condensing (1 = none; ceil(N / block) stages)
     compiled: bool = True                  # generated C + our HPIPM driver, cached on disk
                                            # (gcc); False: CasADi's VM and hpipm interface
     cache_dir: str = ''                    # '' = default_cache_dir()
@@ -102,13 +100,12 @@ class NmpcConfig:
         if not (self.hpipm_warm_mu == 0.0 or (math.isfinite(self.hpipm_warm_mu)
                                               and self.hpipm_warm_mu > self.hpipm_tolerance)):
             # speed_abs exits once mu <= tolerance: a warm start below it would take no step
-            raise ValueError('hpipm_warm_mu must be 0 (HPIPM\'s own warm start) or finite and '
+            raise ValueError('hpipm_warm_mu must be 0 (the warm start of HPIPM) or finite and '
                              '> hpipm_tolerance')
         for name in ('hpipm_mu0', 'hpipm_tolerance', 'hpipm_warm_t_min'):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f'{name} must be > 0')
-        for name in ('horizon', 'rk4_steps', 'n_obstacles', 'sqp_iterations', 'hpipm_iter_max',
-                     'hpipm_cond_block'):
+        for name in ('horizon', 'rk4_steps', 'n_obstacles', 'sqp_iterations', 'hpipm_iter_max'):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f'{name} must be >= 1')
         if self.n_obstacles > MAX_OBSTACLES:

@@ -123,22 +123,6 @@ def test_cache_key_covers_settings_and_sources(tmp_path):
     assert key != codegen.cache_key({'horizon': 25}, [str(src)])
 
 
-@pytest.mark.parametrize('block', [2, 5])
-def test_partially_condensed_qp_has_the_same_solution(tmp_path, block):
-    """HPIPM's partial condensing (blocks of `block` stages) solves the same QP: the same SQP
-    steps as the stage-wise QP to 1e-8, warm-started solves included."""
-    stagewise = NmpcController(NmpcConfig(cache_dir=str(tmp_path), **TIGHT))
-    condensed = NmpcController(NmpcConfig(cache_dir=str(tmp_path), hpipm_cond_block=block,
-                                          **TIGHT))
-    x0, ref, obstacles = problem(25)
-    for _ in range(4):
-        a, b = stagewise.solve(x0, ref, obstacles), condensed.solve(x0, ref, obstacles)
-        assert a.status == b.status == NmpcStatus.OK
-        np.testing.assert_allclose(condensed._plan, stagewise._plan, atol=1e-8)
-        x0 = a.predicted_states[1]
-        ref = np.vstack([ref[1:], ref[-1]])
-
-
 def resolve_iterations(tmp_path, warm_mu):
     """IPM iterations of re-solving, warm-started, the QP the controller has just solved, and
     the two steps of the applied input (the solve and the re-solve)."""
@@ -162,3 +146,5 @@ def test_a_warm_start_at_the_solution_needs_one_or_two_iterations(tmp_path):
     assert iterations <= 2
     np.testing.assert_allclose(again, first, atol=0.05)    # the QP tolerance (1e-2) apart
     assert resolve_iterations(tmp_path, 0.0)[0] > iterations
+    with pytest.raises(ValueError, match='hpipm_warm_mu'):   # speed_abs would take no step
+        NmpcConfig(hpipm_warm_mu=5e-3)
