@@ -34,5 +34,21 @@
     obstacles_rate: 5.0               # [Hz] live; simulated time, 0 = off
     obstacles_spacing: 0.25           # [m] live
     map_cloud_spacing: 0.25           # [m]
+    sensor_model: 'surface'           # surface (the paper's, through walls) | lidar | depth_camera
+    sensor_offset: [0.0, 0.0, 0.0]    # [m] sensor origin in base_link (FLU)
+    sensor_rpy: [0.0, 0.0, 0.0]       # [rad] sensor orientation in base_link, R = Rz Ry Rx
+    lidar_channels: 16
+    lidar_vertical_fov: 30.0          # [deg] +-15 deg about the sensor's xy plane
+    lidar_horizontal_samples: 900     # rays per ring and turn
+    depth_camera_hfov: 87.0           # [deg]
+    depth_camera_vfov: 58.0           # [deg]
+    depth_camera_width: 160           # rays per row
+    depth_camera_height: 120          # rows
+    cloud_range_noise: 0.0            # [m] range error sigma along each ray
+    cloud_dropout: 0.0                # probability of a missing return
+    cloud_outlier_fraction: 0.0       # probability of a return replaced by a random point
+    sensor_seed: 0                    # cloud noise = f(seed, step, vehicle)
+    publish_map: true                 # false: no map_cloud (map_count 0), sensor only
+    world_events: []                  # t [s], obstacle index, dx, dy, dz [m]; 5 per event
     frame_id: 'map'
     child_frame_id: 'base_link'

@@ -38,10 +38,12 @@ from sim_pkg.sim.failsafe import Failsafe
 from sim_pkg.sim.fleet import (StepRound, fleet_starts, nearest_vehicles, neighbour_points,
                                topic_prefix)
 from sim_pkg.sim.sim_health import SimCounters, SimHealth
+from sim_pkg.sim.sensor_params import sensor_config, sensor_from_params
 from sim_pkg.sim.sim_outputs import VehicleOutputs
 from sim_pkg.sim.sim_params import SimParameters
 from sim_pkg.sim.simulator import QuadrotorSimulator
 from sim_pkg.sim.worlds import load_world
+from sim_pkg.sim.worlds.events import WorldEvents, parse_world_events
 
 COMMAND_TOPIC = 'rotor_thrusts'
 GRAPH_PERIOD = 0.5      # wall seconds between checks of who publishes rotor_thrusts
@@ -129,6 +131,9 @@ class QuadrotorSimNode(Node):
         self.lockstep = p.clock_mode == 'lockstep'
         self.world = load_world(p.world, resolution=p.world_resolution,
                                 seed=p.seed if p.seed >= 0 else None)
+        self.events = WorldEvents(parse_world_events(p.world_events, self.world))
+        self._apply_world_events(0.0)
+        self.sensor = sensor_from_params(p, p.ground_is_obstacle)
         self.dt_ns = int(round(p.dt * 1e9))
         self.vehicles = [Vehicle(self, k, name, QuadrotorSimulator(
             p.quadrotor(), self.world, self._initial_state(p, position, yaw), dt=p.dt,
@@ -151,7 +156,9 @@ class QuadrotorSimNode(Node):
         self.create_timer(GRAPH_PERIOD, self._check_publishers, clock=steady)
         self._setup_health(p, steady)
 
-        self._publish_map_cloud(p.map_cloud_spacing)
+        self.map_stamp, self.map_count = Time(), 0     # named in every sim_status
+        if p.publish_map:
+            self._publish_map_cloud(p.map_cloud_spacing)
         self._update_fleet()
         for v in self.vehicles:
             if v.sim.in_collision:
@@ -195,6 +202,8 @@ class QuadrotorSimNode(Node):
                 v.gate.timeout = new.command_timeout
         if 'command_source' in names:
             self._check_publishers()
+        if names & {'r_det', 'obstacles_spacing'}:
+            self.sensor.config = sensor_config(new, new.ground_is_obstacle)
         if 'paused' in names and old.paused != new.paused:
             self.get_logger().info('paused' if new.paused else 'running')
             self.waiting_since = time.monotonic()
@@ -336,6 +345,7 @@ class QuadrotorSimNode(Node):
         if duration > 0.0 and self._time() >= duration - 1e-9:
             self.get_logger().info(f'duration {duration} s reached; shutting down')
             raise SystemExit(0)
+        self._apply_world_events((self.vehicles[0].sim.counters.steps + 1) * self.dt_ns * 1e-9)
         for v in self.vehicles:
             if v.pending is not None:
                 v.sim.command, v.pending = v.pending, None
@@ -351,6 +361,13 @@ class QuadrotorSimNode(Node):
         self.stamp = self._stamp()
         self.step_began = time.monotonic()
         self._publish_state()
+
+    def _apply_world_events(self, t: float) -> None:
+        """Move the obstacles whose world event is due at simulated time t [s] (the step about
+        to be reached), so its clearance, collisions and clouds see the moved world."""
+        for e in self.events.apply_due(self.world, t):
+            self.get_logger().info(f'world event at t = {t:.2f} s: obstacle {e.obstacle} moved '
+                                   f'by {list(e.offset)} m')
 
     def _update_fleet(self) -> None:
         """Distances between the vehicles' centres; a collision below 2 vehicle_radius (two
@@ -405,7 +422,8 @@ class QuadrotorSimNode(Node):
         static_obstacles."""
         p = self.params.values
         header = Header(stamp=stamp, frame_id=p.frame_id)
-        pts = self.world.points_within(v.sim.position_enu, p.r_det, p.obstacles_spacing)
+        scan = self.sensor.scan(self.world, v.sim.state, v.sim.counters.steps, v.index)
+        pts = scan.points
         if v.static_cloud_pub is not None:
             v.static_cloud_pub.publish(xyz_to_cloud(pts, header))
             others = neighbour_points(np.asarray(positions), v.index, p.r_det,
@@ -417,7 +435,7 @@ class QuadrotorSimNode(Node):
         if not v.obstacles_count or stamp_ns(stamp) != stamp_ns(v.obstacles_stamp):
             v.obstacles_count += 1          # not again for a re-announced step
         v.obstacles_stamp = stamp
-        v.sensor_origin = v.sim.position_enu
+        v.sensor_origin = scan.origin
         self._cloud_published(v, pts, stamp)
 
     def _status(self, v: Vehicle, stamp: Time, late: list[str]) -> SimStatus:
@@ -450,7 +468,7 @@ class QuadrotorSimNode(Node):
         msg = xyz_to_cloud(pts, Header(stamp=self.stamp, frame_id=frame_id))
         for v in self.vehicles:
             v.map_pub.publish(msg)
-        self.map_stamp, self.map_count = msg.header.stamp, 1   # named in every sim_status
+        self.map_stamp, self.map_count = msg.header.stamp, 1
         self.get_logger().info(f'map_cloud: {len(pts)} points at {spacing} m spacing')
         self._publish_map_markers(pts)
 

@@ -11,14 +11,16 @@ from dataclasses import dataclass
 from core_pkg.schema import ModelParameters, param
 from sim_pkg.sim.disturbance_params import DisturbanceParameters
 from sim_pkg.sim.fleet import fleet_errors
+from sim_pkg.sim.sensor_params import SensorParameters
 
 CLOCK_MODES = ('real_time', 'lockstep')
 
 
 @dataclass(frozen=True)
-class SimParameters(DisturbanceParameters, ModelParameters):
-    """Table 1 and the disturbances (inherited; the plant's, the wind's and the sensors',
-    ``disturbance_params``) plus the world, the clock, the sensor and the command handling."""
+class SimParameters(SensorParameters, DisturbanceParameters, ModelParameters):
+    """Table 1, the disturbances (the plant's, the wind's, the odometry's and the IMU's,
+    ``disturbance_params``) and the obstacle sensor (``sensor_params``), inherited, plus the
+    world, the clock and the command handling."""
 
     world: str = param('paper_obstacles', 'built-in world (empty, paper_obstacles, forest, '
                        'city) or a path to a .yaml world file or a .3dmap voxel map')
@@ -85,4 +87,5 @@ class SimParameters(DisturbanceParameters, ModelParameters):
     @staticmethod
     def consistency(values: dict) -> list[str]:
         return (fleet_errors(tuple(values['vehicles']), tuple(values['vehicle_starts']))
-                + DisturbanceParameters.disturbance_errors(values))
+                + DisturbanceParameters.disturbance_errors(values)
+                + SensorParameters.sensor_errors(values))

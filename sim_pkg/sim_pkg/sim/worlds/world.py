@@ -38,9 +38,20 @@ class World:
         self.obstacles: tuple[Obstacle, ...] = tuple(obstacles)
         self._surface: dict[tuple[int, float], np.ndarray] = {}
         self._all_surface: dict[float, np.ndarray] = {}
+        self.revision = 0        # counts changes of the obstacles (world events)
 
     def __repr__(self) -> str:
         return f'World({self.name!r}, {len(self.obstacles)} obstacles)'
+
+    def replace_obstacle(self, k: int, obstacle: Obstacle) -> None:
+        """Put ``obstacle`` in place of obstacle ``k`` (a world event): every later query, the
+        clearance and the sensors see the new geometry."""
+        obstacles = list(self.obstacles)
+        obstacles[k] = obstacle
+        self.obstacles = tuple(obstacles)
+        self._surface = {key: pts for key, pts in self._surface.items() if key[0] != k}
+        self._all_surface.clear()
+        self.revision += 1
 
     def in_bounds(self, points: Any) -> np.ndarray:
         """(N,) bool: point inside the closed flight volume."""

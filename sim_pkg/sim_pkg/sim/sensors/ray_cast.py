@@ -1,0 +1,197 @@
+"""Exact ray casting against a World's solids and the ground plane z = 0: the range to the first
+surface along each ray from one origin, for the simulator's range sensors.
+
+Frame: map (REP-103 ENU), metres. All rays of a cast start at one origin (the sensor's);
+directions are unit vectors. A convex primitive gives each ray the interval [t_in, t_out] of the
+line inside it: the slab test in the box's own (yawed) frame, the quadratic for the sphere and
+the cylinder's side intersected with the slab of its caps. A voxel set is walked cell by cell
+(3-D DDA, Amanatides & Woo 1987). The range is t_in, or 0 when the origin is inside a solid; a
+surface farther than ``max_range`` is no return (``inf``).
+
+Only the (primitive, ray) pairs whose ray passes through the primitive's bounding sphere and,
+seen from above, through its footprint circle are solved (two cone tests on all rays at once, a
+matrix product each), so a scan costs about one exact solve per ray and obstacle it can hit.
+Pure numpy (no rclpy).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from sim_pkg.sim.worlds.primitives import Box, Cylinder, Sphere
+from sim_pkg.sim.worlds.voxel_set import VoxelSet
+
+NO_RETURN = np.inf      # range of a ray that meets no surface within max_range
+
+
+def _unit_rows(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of ``v`` scaled to unit length (zero rows stay zero) and their lengths."""
+    n = np.linalg.norm(v, axis=1)
+    return np.divide(v, n[:, None], out=np.zeros_like(v), where=n[:, None] > 0.0), n
+
+
+def _slab(o: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """Interval [t0, t1] (elementwise) of o + t d inside lo <= x <= hi along one axis; a ray
+    parallel to the slab is inside for every t or for none."""
+    with np.errstate(divide='ignore', invalid='ignore'):
+        a = (lo - o) / d
+        b = (hi - o) / d
+    t0, t1 = np.minimum(a, b), np.maximum(a, b)
+    parallel = d == 0.0
+    if parallel.any():
+        inside = (o >= lo) & (o <= hi)
+        t0 = np.where(parallel, np.where(inside, -np.inf, np.inf), t0)
+        t1 = np.where(parallel, np.where(inside, np.inf, -np.inf), t1)
+    return t0, t1
+
+
+def _entry(t_in: np.ndarray, t_out: np.ndarray) -> np.ndarray:
+    """Range of the first surface from an interval: t_in, 0 if the origin is inside, else inf."""
+    hit = (t_in <= t_out) & (t_out >= 0.0)
+    return np.where(hit, np.maximum(t_in, 0.0), np.inf)
+
+
+def _cone(dirs: np.ndarray, origin: np.ndarray, centres: np.ndarray, radii: np.ndarray
+          ) -> np.ndarray:
+    """(N, M) bool: ray n passes within radii[m] of centres[m] (ahead of the origin, or the
+    origin is within it). Works in 2-D (xy) or 3-D; ``dirs`` are unit or zero rows."""
+    u, dist = _unit_rows(centres - origin)
+    ratio = np.divide(radii, dist, out=np.full_like(radii, 2.0), where=dist > 0.0)
+    limit = np.where(ratio >= 1.0, -2.0, np.sqrt(np.maximum(1.0 - ratio * ratio, 0.0)))
+    return dirs @ u.T >= limit - 1e-12
+
+
+class RayCaster:
+    """Casts rays against one World (and the ground plane when ``ground``). The world's
+    primitives are packed into arrays here: build a new caster when the world changes."""
+
+    def __init__(self, world, ground: bool = False) -> None:
+        self.world = world
+        self.ground = bool(ground)
+        obs = world.obstacles
+        boxes = [o for o in obs if isinstance(o, Box)]
+        spheres = [o for o in obs if isinstance(o, Sphere)]
+        cyls = [o for o in obs if isinstance(o, Cylinder)]
+        self.voxel_sets = [o for o in obs if isinstance(o, VoxelSet)]
+        self.box_centre = np.array([b.center for b in boxes]).reshape(-1, 3)
+        self.box_half = 0.5 * np.array([b.size for b in boxes]).reshape(-1, 3)
+        yaw = np.array([b.yaw for b in boxes])
+        self.box_cos, self.box_sin = np.cos(yaw), np.sin(yaw)
+        self.sphere_centre = np.array([s.center for s in spheres]).reshape(-1, 3)
+        self.sphere_radius = np.array([s.radius for s in spheres])
+        self.cyl_xy = np.array([c.center for c in cyls]).reshape(-1, 2)
+        self.cyl_radius = np.array([c.radius for c in cyls])
+        self.cyl_z = np.array([(c.z_min, c.z_max) for c in cyls]).reshape(-1, 2)
+        # every primitive's bounding sphere (3-D) and footprint circle (xy), for the cone tests,
+        # and which solver (0 box, 1 sphere, 2 cylinder) and row of its arrays it is
+        self._centre = np.vstack([self.box_centre, self.sphere_centre,
+                                  np.column_stack([self.cyl_xy, self.cyl_z.mean(axis=1)])])
+        self._radius = np.concatenate([
+            np.linalg.norm(self.box_half, axis=1), self.sphere_radius,
+            np.hypot(self.cyl_radius, 0.5 * (self.cyl_z[:, 1] - self.cyl_z[:, 0]))])
+        self._footprint = np.concatenate([np.linalg.norm(self.box_half[:, :2], axis=1),
+                                          self.sphere_radius, self.cyl_radius])
+        counts = (len(boxes), len(spheres), len(cyls))
+        self._kind = np.repeat(np.arange(3), counts)
+        self._row = np.concatenate([np.arange(n) for n in counts])
+        self._solvers = (self._boxes, self._spheres, self._cylinders)
+
+    def cast(self, origin, directions, max_range: float) -> np.ndarray:
+        """(N,) range [m] along each unit direction (N, 3) from ``origin`` (3,) [m, map] to the
+        first surface, ``NO_RETURN`` (inf) when none is within ``max_range``."""
+        o = np.asarray(origin, dtype=np.float64).reshape(3)
+        d = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+        best = np.full(len(d), np.inf)
+        if self.ground:
+            with np.errstate(divide='ignore'):
+                t = np.where(d[:, 2] < 0.0, -o[2] / d[:, 2], np.inf)
+            best = np.minimum(best, 0.0 if o[2] <= 0.0 else t)
+        near = np.flatnonzero(np.linalg.norm(self._centre - o, axis=1) - self._radius
+                              <= max_range)
+        if len(near):
+            d_xy, _ = _unit_rows(d[:, :2])
+            mask = (_cone(d, o, self._centre[near], self._radius[near])
+                    & _cone(d_xy, o[:2], self._centre[near, :2], self._footprint[near]))
+            rays, k = np.nonzero(mask)
+            kind, row = self._kind[near[k]], self._row[near[k]]
+            for n, solve in enumerate(self._solvers):
+                sel = kind == n
+                if sel.any():
+                    np.minimum.at(best, rays[sel], solve(o, d[rays[sel]], row[sel]))
+        for vs in self.voxel_sets:
+            best = np.minimum(best, voxel_ranges(vs, o, d, max_range))
+        best[best > max_range] = np.inf
+        return best
+
+    def _boxes(self, o: np.ndarray, d: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """Slab test of rays d (K, 3) against boxes j (K,), in each box's own frame."""
+        c, s = self.box_cos[j], self.box_sin[j]
+        rel = o - self.box_centre[j]
+        local_o = np.column_stack([c * rel[:, 0] + s * rel[:, 1],
+                                   -s * rel[:, 0] + c * rel[:, 1], rel[:, 2]])
+        local_d = np.column_stack([c * d[:, 0] + s * d[:, 1],
+                                   -s * d[:, 0] + c * d[:, 1], d[:, 2]])
+        half = self.box_half[j]
+        t0, t1 = _slab(local_o, local_d, -half, half)
+        return _entry(t0.max(axis=1), t1.min(axis=1))
+
+    def _spheres(self, o: np.ndarray, d: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """|o + t d - c| = r: t = -b -+ sqrt(b^2 - (|o - c|^2 - r^2)) with b = d . (o - c)."""
+        rel = o - self.sphere_centre[j]
+        b = np.einsum('ij,ij->i', d, rel)
+        disc = b * b - (np.einsum('ij,ij->i', rel, rel) - self.sphere_radius[j] ** 2)
+        root = np.sqrt(np.maximum(disc, 0.0))
+        t_in = np.where(disc >= 0.0, -b - root, np.inf)
+        return _entry(t_in, np.where(disc >= 0.0, -b + root, -np.inf))
+
+    def _cylinders(self, o: np.ndarray, d: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """Side: a t^2 + 2 b t + c = 0 in xy (a = dx^2 + dy^2); caps: the slab z_min..z_max."""
+        rel = o[:2] - self.cyl_xy[j]
+        a = d[:, 0] ** 2 + d[:, 1] ** 2
+        b = d[:, 0] * rel[:, 0] + d[:, 1] * rel[:, 1]
+        cc = rel[:, 0] ** 2 + rel[:, 1] ** 2 - self.cyl_radius[j] ** 2
+        disc = b * b - a * cc
+        root = np.sqrt(np.maximum(disc, 0.0))
+        vertical = a == 0.0
+        safe_a = np.where(vertical, 1.0, a)
+        s0 = np.where(disc >= 0.0, (-b - root) / safe_a, np.inf)
+        s1 = np.where(disc >= 0.0, (-b + root) / safe_a, -np.inf)
+        s0 = np.where(vertical, np.where(cc <= 0.0, -np.inf, np.inf), s0)
+        s1 = np.where(vertical, np.where(cc <= 0.0, np.inf, -np.inf), s1)
+        z0, z1 = _slab(np.full(len(d), o[2]), d[:, 2], self.cyl_z[j, 0], self.cyl_z[j, 1])
+        return _entry(np.maximum(s0, z0), np.minimum(s1, z1))
+
+
+def voxel_ranges(vs: VoxelSet, origin: np.ndarray, dirs: np.ndarray, max_range: float
+                 ) -> np.ndarray:
+    """(N,) range to the first occupied voxel of ``vs`` along each ray (inf: none within
+    max_range): the ray is clipped to the grid, then every ray steps to its next cell boundary
+    together (3-D DDA); a hit is the entry range of the occupied cell (faces are occupied)."""
+    r = vs.resolution
+    shape = np.asarray(vs.occupancy.shape)
+    out = np.full(len(dirs), np.inf)
+    t0, t1 = _slab(np.broadcast_to(origin, dirs.shape), dirs, 0.0, vs.extent)
+    t = np.maximum(t0.max(axis=1), 0.0)
+    limit = np.minimum(t1.min(axis=1), max_range)
+    idx = np.flatnonzero(t <= limit)
+    if not len(idx):
+        return out
+    d, t, limit = dirs[idx], t[idx], limit[idx]
+    cell = np.clip(np.floor((origin + t[:, None] * d) / r).astype(np.int64), 0, shape - 1)
+    step = np.sign(d).astype(np.int64)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        t_max = np.where(step != 0, ((cell + (step > 0)) * r - origin) / d, np.inf)
+        t_delta = np.where(step != 0, r / np.abs(d), np.inf)
+    rows = np.arange(len(idx))
+    while len(idx):
+        hit = vs.occupancy[cell[:, 0], cell[:, 1], cell[:, 2]]
+        out[idx[hit]] = t[hit]
+        axis = np.argmin(t_max, axis=1)
+        rows = rows[:len(idx)]
+        t = t_max[rows, axis]
+        cell[rows, axis] += step[rows, axis]
+        t_max[rows, axis] += t_delta[rows, axis]
+        go = (~hit & (t <= limit) & np.all((cell >= 0) & (cell < shape), axis=1))
+        idx, t, limit = idx[go], t[go], limit[go]
+        cell, step, t_max, t_delta = cell[go], step[go], t_max[go], t_delta[go]
+    return out

@@ -1,0 +1,115 @@
+"""Ray casting against exact geometry: each primitive at the distance computed by hand here, the
+first surface occludes the rest, the voxel DDA agrees with its voxels as boxes."""
+import math
+
+import numpy as np
+import pytest
+
+from sim_pkg.sim.sensors.ray_cast import RayCaster, voxel_ranges
+from sim_pkg.sim.worlds import Box, Cylinder, Sphere, VoxelSet, World
+
+
+def world(*obstacles):
+    return World('t', [-50.0, -50.0, -50.0], [50.0, 50.0, 50.0], obstacles)
+
+
+def unit(*v):
+    v = np.asarray(v, dtype=float)
+    return v / np.linalg.norm(v)
+
+
+def cast(w, origin, *dirs, max_range=20.0, ground=False):
+    return RayCaster(w, ground).cast(np.asarray(origin, float), np.array(dirs), max_range)
+
+
+def test_box_faces_edges_and_a_yawed_corner():
+    w = world(Box((5.0, 0.0, 0.0), (2.0, 2.0, 2.0)))
+    a = math.atan2(0.5, 4.0)          # hits the face x = 4 at y = 0.5
+    assert cast(w, (0, 0, 0), (1, 0, 0), (math.cos(a), math.sin(a), 0.0)) == pytest.approx(
+        [4.0, 4.0 / math.cos(a)], abs=1e-12)
+    # just past the edge (y = 1.0 at x = 4 is the edge; 1.01 misses), and pointing away
+    b = math.atan2(1.01, 4.0)
+    assert np.all(np.isinf(cast(w, (0, 0, 0), (math.cos(b), math.sin(b), 0.0), (-1, 0, 0))))
+    # yawed 45 deg: a vertical edge points at the origin, sqrt(2) from the centre
+    w45 = world(Box((5.0, 0.0, 0.0), (2.0, 2.0, 2.0), yaw=math.pi / 4))
+    assert cast(w45, (0, 0, 0), (1, 0, 0))[0] == pytest.approx(5.0 - math.sqrt(2.0), abs=1e-12)
+
+
+def test_sphere_on_and_off_axis():
+    w = world(Sphere((0.0, 6.0, 0.0), 1.5))
+    a = 0.2                            # rad off the centre line, < asin(1.5 / 6)
+    expected = 6.0 * math.cos(a) - math.sqrt(1.5 ** 2 - (6.0 * math.sin(a)) ** 2)
+    assert cast(w, (0, 0, 0), (0, 1, 0), (math.sin(a), math.cos(a), 0.0)) == pytest.approx(
+        [4.5, expected], abs=1e-12)
+    tangent_miss = math.asin(1.5 / 6.0) + 1e-6
+    assert np.isinf(cast(w, (0, 0, 0), (math.sin(tangent_miss), math.cos(tangent_miss), 0))[0])
+
+
+def test_cylinder_side_cap_and_a_ray_passing_over_it():
+    w = world(Cylinder((0.0, -5.0), 1.0, 0.0, 3.0))
+    assert cast(w, (0, 0, 1), (0, -1, 0))[0] == pytest.approx(4.0, abs=1e-12)       # side
+    assert cast(w, (0.3, -5.2, 7.0), (0, 0, -1))[0] == pytest.approx(4.0, abs=1e-12)  # top cap
+    over = unit(0.0, -4.0, 1.2)       # at the side (y = -4) it is at z = 3.2 > 3, cap at 3.33
+    assert np.isinf(cast(w, (0, 0, 2), over)[0])
+    taller = world(Cylinder((0.0, -5.0), 1.0, 0.0, 4.0))
+    assert cast(taller, (0, 0, 2), over)[0] == pytest.approx(math.hypot(4.0, 1.2), abs=1e-12)
+
+
+def test_ground_range_limit_and_inside():
+    w = world(Sphere((12.0, 0.0, 2.0), 1.0), Box((0.0, -6.0, 2.0), (1.0, 1.0, 1.0)))
+    down = (math.cos(math.radians(30)), 0.0, -math.sin(math.radians(30)))
+    assert cast(w, (0, 5, 2), down, ground=True)[0] == pytest.approx(4.0, abs=1e-12)
+    assert np.isinf(cast(w, (0, 5, 2), down, ground=False)[0])
+    assert np.isinf(cast(w, (0, 0, 2), (1, 0, 0), max_range=10.0)[0])     # sphere at 11 m
+    assert cast(w, (5, 0, 2), (1, 0, 0), max_range=10.0)[0] == pytest.approx(6.0)
+    assert cast(w, (0.1, -6, 2), (0, 0, 1))[0] == 0.0                       # inside the box
+
+
+def test_first_surface_occludes_what_is_behind():
+    wall = Box((3.0, 0.0, 0.0), (0.2, 10.0, 10.0))
+    w = world(wall, Box((6.0, 0.0, 0.0), (1.0, 1.0, 1.0)), Sphere((6.0, 2.0, 0.0), 0.5))
+    rng = np.random.default_rng(1)
+    dirs = rng.standard_normal((5000, 3))
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    r = cast(w, (0, 0, 0), *dirs)
+    hit = np.isfinite(r)
+    pts = r[hit, None] * dirs[hit]
+    assert hit.sum() > 200 and np.all(pts[:, 0] <= 2.9 + 1e-9)   # nothing behind the wall
+    # what a ray-cast sensor returns lies on a surface: the wall's face x = 2.9
+    assert np.abs(wall.signed_distance(pts)).max() < 1e-9
+    # without the wall the same rays reach the box and the sphere
+    r2 = cast(world(*w.obstacles[1:]), (0, 0, 0), *dirs)
+    assert np.isfinite(r2).sum() > 0 and np.all(r2[np.isfinite(r2)] > 5.0)
+
+
+def test_voxel_dda_hits_faces_and_agrees_with_its_voxels_as_boxes():
+    occ = np.zeros((10, 10, 10), dtype=bool)
+    occ[6, 2, 2] = True               # the cube [3, 3.5] x [1, 1.5] x [1, 1.5] at r = 0.5
+    vs = VoxelSet(occ, 0.5)
+    o = np.array([0.0, 1.25, 1.25])
+    assert voxel_ranges(vs, o, np.array([[1.0, 0, 0]]), 20.0)[0] == pytest.approx(3.0, abs=1e-12)
+    d = unit(3.0, -0.05, 0.05)
+    assert voxel_ranges(vs, o, d[None], 20.0)[0] == pytest.approx(
+        math.hypot(3.0, 0.05, 0.05), abs=1e-12)
+    # a random voxel world, from inside and outside the grid: DDA = slab tests on its cubes
+    rng = np.random.default_rng(4)
+    occ = rng.random((12, 9, 7)) < 0.08
+    vs = VoxelSet(occ, 0.7)
+    boxes = [Box(tuple((i + 0.5) * 0.7), (0.7, 0.7, 0.7)) for i in np.argwhere(occ)]
+    dirs = rng.standard_normal((3000, 3))
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    for origin in ([0.35, 3.5, 2.45], [-1.0, -1.5, 2.0]):
+        origin = np.asarray(origin)
+        assert not vs.contains(origin[None])[0]
+        got = voxel_ranges(vs, origin, dirs, 8.0)
+        want = RayCaster(world(*boxes)).cast(origin, dirs, 8.0)
+        assert np.isfinite(want).sum() > 100
+        assert np.array_equal(np.isfinite(got), np.isfinite(want))
+        assert np.allclose(got[np.isfinite(got)], want[np.isfinite(want)], atol=1e-9)
+
+
+def test_caster_uses_the_voxel_sets_of_a_world():
+    occ = np.zeros((4, 4, 4), dtype=bool)
+    occ[3, 0, 0] = True
+    w = World('v', [0, 0, 0], [4, 4, 4], (VoxelSet(occ, 1.0),))
+    assert cast(w, (0.5, 0.5, 0.5), (1, 0, 0))[0] == pytest.approx(2.5)
