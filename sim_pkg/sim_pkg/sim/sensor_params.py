@@ -40,7 +40,7 @@ class SensorParameters:
     depth_camera_width: int = param(160, 'depth_camera: pixels (rays) per row', low=1)
     depth_camera_height: int = param(120, 'depth_camera: rows', low=1)
     cloud_range_noise: float = param(0.0, 'standard deviation of the range error along each '
-                                     "ray from the sensor origin", 'm', low=0.0)
+                                     'ray from the sensor origin', 'm', low=0.0)
     cloud_dropout: float = param(0.0, 'probability that a return is missing', low=0.0, high=1.0)
     cloud_outlier_fraction: float = param(0.0, 'probability that a return is replaced by a '
                                           'random point within r_det of the sensor', low=0.0,
