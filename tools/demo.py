@@ -39,6 +39,7 @@ from sim_pkg.bag.ros import recorder_ready
 from core_pkg.model.quadrotor_model import QuadrotorParams
 from sim_pkg.sim.disturbance_params import profile_names
 from sim_pkg.sim.fleet import fleet_start_values, read_fleet_file
+from sim_pkg.sim.sensors.range_sensor import SENSOR_MODELS
 from sim_pkg.sim.worlds import load_world
 
 REPO = Path(__file__).resolve().parent.parent
@@ -228,6 +229,10 @@ def main() -> int:
     ap.add_argument('--fleet', type=Path, help='fleet file (YAML): vehicles with name, start, '
                                                'goal')
     ap.add_argument('--no-bag', action='store_true', help='fleet: no recorder (benchmarks)')
+    ap.add_argument('--no-map', action='store_true',
+                    help='no map_cloud: the planner and the NMPC know only what the sensor sees')
+    ap.add_argument('--sensor', choices=SENSOR_MODELS, default='surface',
+                    help="the simulator's obstacle sensor (sensor_model)")
     ap.add_argument('--lookahead', type=float, default=FLEET_LOOKAHEAD, metavar='S',
                     help="fleet: the simulator's vehicle_lookahead [s]")
     ap.add_argument('--cloud-rate', type=float, default=FLEET_CLOUD_RATE, metavar='HZ',
@@ -282,7 +287,8 @@ def main() -> int:
                     params_file=[_config('sim_pkg', 'quadrotor_sim'), table1],
                     params={'world': args.world, 'clock_mode': args.clock, 'paused': True,
                             'command_source': 'nmpc_controller',
-                            'disturbance': args.disturbance})
+                            'disturbance': args.disturbance, 'sensor_model': args.sensor,
+                            'publish_map': not args.no_map})
         wait('the simulator did not start', lambda: flight.odom, sim, 30.0)
         # planner and NMPC are managed nodes: started unconfigured, then brought up in order
         # (configure all, activate all), as Nav2's lifecycle manager does
@@ -294,7 +300,8 @@ def main() -> int:
             planner = start('planner_pkg', 'hlt_planner',
                             params_file=_config('planner_pkg', 'hlt_planner'),
                             params={'use_sim_time': sim_time, 'use_goal_param': not args.fly_to,
-                                    'goal': goal.tolist(), 'autostart': False})
+                                    'goal': goal.tolist(), 'autostart': False,
+                                    'plan_without_map': args.no_map})
             managed.append(('hlt_planner', planner))
         nmpc = start('mpc_pkg', 'nmpc_controller',
                      params_file=[_config('mpc_pkg', 'nmpc_controller'), table1],

@@ -44,6 +44,11 @@ def base_to_map(state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return frames.ned_to_enu(x[POSITION]), r
 
 
+def rotate(v: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` (N, 3) rotated by ``r`` (3, 3): v @ r.T, without BLAS threads."""
+    return v[:, :1] * r[:, 0] + v[:, 1:2] * r[:, 1] + v[:, 2:] * r[:, 2]
+
+
 @dataclass(frozen=True)
 class SensorConfig:
     """What the sensor is; angles in radians, lengths in metres (see the module docstring)."""
@@ -123,7 +128,7 @@ class RangeSensor:
         if c.model == 'surface':
             exact = world.points_within(origin, c.r_det, c.spacing)
             return Scan(self.noise.apply(exact, origin, c.r_det, step, vehicle), origin)
-        dirs = c.directions @ r_map_sensor.T
+        dirs = rotate(c.directions, r_map_sensor)
         ranges = self.caster(world).cast(origin, dirs, c.r_det)
         hit = np.isfinite(ranges)
         exact = origin + ranges[hit, None] * dirs[hit]

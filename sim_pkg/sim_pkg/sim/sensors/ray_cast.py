@@ -21,6 +21,7 @@ from sim_pkg.sim.worlds.primitives import Box, Cylinder, Sphere
 from sim_pkg.sim.worlds.voxel_set import VoxelSet
 
 NO_RETURN = np.inf      # range of a ray that meets no surface within max_range
+AZIMUTH_BINS = 1024     # rays are binned by azimuth to find the ones that can reach a primitive
 
 
 def _unit_rows(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -45,20 +46,85 @@ def _slab(o: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray
     return t0, t1
 
 
+def _slabs(o: np.ndarray, d: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Interval of rays o + t d (K, 3 each) inside the centred boxes |x| <= half (K, 3): the
+    intersection of the three slabs, axis by axis on 1-D arrays."""
+    t_in, t_out = _slab(o[:, 0], d[:, 0], -half[:, 0], half[:, 0])
+    for a in (1, 2):
+        t0, t1 = _slab(o[:, a], d[:, a], -half[:, a], half[:, a])
+        np.maximum(t_in, t0, out=t_in)
+        np.minimum(t_out, t1, out=t_out)
+    return t_in, t_out
+
+
 def _entry(t_in: np.ndarray, t_out: np.ndarray) -> np.ndarray:
     """Range of the first surface from an interval: t_in, 0 if the origin is inside, else inf."""
     hit = (t_in <= t_out) & (t_out >= 0.0)
     return np.where(hit, np.maximum(t_in, 0.0), np.inf)
 
 
-def _cone(dirs: np.ndarray, origin: np.ndarray, centres: np.ndarray, radii: np.ndarray
-          ) -> np.ndarray:
-    """(N, M) bool: ray n passes within radii[m] of centres[m] (ahead of the origin, or the
-    origin is within it). Works in 2-D (xy) or 3-D; ``dirs`` are unit or zero rows."""
+def _cone_limits(origin: np.ndarray, centres: np.ndarray, radii: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit directions (M, D) from ``origin`` to ``centres`` (2-D or 3-D), the cosine a ray's
+    angle to them must reach to pass within ``radii`` (-2: the origin is within, every ray
+    passes) and the half-angle [rad] of that cone (pi when within)."""
     u, dist = _unit_rows(centres - origin)
     ratio = np.divide(radii, dist, out=np.full_like(radii, 2.0), where=dist > 0.0)
-    limit = np.where(ratio >= 1.0, -2.0, np.sqrt(np.maximum(1.0 - ratio * ratio, 0.0)))
-    return dirs @ u.T >= limit - 1e-12
+    inside = ratio >= 1.0
+    limit = np.where(inside, -2.0, np.sqrt(np.maximum(1.0 - ratio * ratio, 0.0)))
+    return u, limit, np.where(inside, np.pi, np.arcsin(np.minimum(ratio, 1.0)))
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot products of (K, D) arrays."""
+    out = a[:, 0] * b[:, 0]
+    for k in range(1, a.shape[1]):
+        out += a[:, k] * b[:, k]
+    return out
+
+
+def _azimuth_bins(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rays sorted by azimuth bin (order (N,)) and where each bin starts in that order
+    (AZIMUTH_BINS + 1,): a ray of azimuth bin k is order[starts[k]:starts[k + 1]]."""
+    az = np.arctan2(d[:, 1], d[:, 0])
+    bins = np.minimum(((az + np.pi) * (AZIMUTH_BINS / (2.0 * np.pi))).astype(np.int16),
+                      AZIMUTH_BINS - 1)
+    order = np.argsort(bins, kind='stable')          # a radix sort for int16
+    starts = np.concatenate([[0], np.cumsum(np.bincount(bins, minlength=AZIMUTH_BINS))])
+    return order, starts
+
+
+def _pairs(d: np.ndarray, origin: np.ndarray, centre: np.ndarray, radius: np.ndarray,
+           footprint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(ray, primitive) index pairs whose ray passes through the primitive's bounding sphere
+    (centre, radius) and, seen from above, its footprint circle. Candidates come from the
+    azimuth bins the footprint spans (one bin of margin), then both tests are exact."""
+    n_xy = np.hypot(d[:, 0], d[:, 1])
+    d_xy = np.divide(d[:, :2], n_xy[:, None], out=np.zeros((len(d), 2)),
+                     where=n_xy[:, None] > 0.0)
+    u2, lim2, half = _cone_limits(origin[:2], centre[:, :2], footprint)
+    u3, lim3, _ = _cone_limits(origin, centre, radius)
+    order, starts = _azimuth_bins(d)
+    scale = AZIMUTH_BINS / (2.0 * np.pi)
+    az = np.arctan2(u2[:, 1], u2[:, 0]) + np.pi
+    lo = np.floor((az - half) * scale).astype(np.int64) - 1
+    hi = np.floor((az + half) * scale).astype(np.int64) + 1
+    every = hi - lo + 1 >= AZIMUTH_BINS
+    lo, hi = np.where(every, 0, lo), np.where(every, AZIMUTH_BINS - 1, hi)
+    # bin ranges that wrap around +-pi are split in two
+    bins = AZIMUTH_BINS
+    seg_lo = np.concatenate([np.maximum(lo, 0), np.where(lo < 0, lo + bins, 0)])
+    seg_hi = np.concatenate([np.minimum(hi, bins - 1), np.where(lo < 0, bins - 1, hi - bins)])
+    seg_prim = np.concatenate([np.arange(len(lo)), np.arange(len(lo))])
+    used = seg_hi >= seg_lo
+    seg_lo, seg_hi, seg_prim = seg_lo[used], seg_hi[used], seg_prim[used]
+    first, length = starts[seg_lo], starts[seg_hi + 1] - starts[seg_lo]
+    offset = np.repeat(first - (np.cumsum(length) - length), length)
+    rays = order[np.arange(int(length.sum())) + offset]
+    prim = np.repeat(seg_prim, length)
+    keep = ((_dot(d_xy[rays], u2[prim]) >= lim2[prim] - 1e-12)
+            & (_dot(d[rays], u3[prim]) >= lim3[prim] - 1e-12))
+    return rays[keep], prim[keep]
 
 
 class RayCaster:
@@ -109,10 +175,7 @@ class RayCaster:
         near = np.flatnonzero(np.linalg.norm(self._centre - o, axis=1) - self._radius
                               <= max_range)
         if len(near):
-            d_xy, _ = _unit_rows(d[:, :2])
-            mask = (_cone(d, o, self._centre[near], self._radius[near])
-                    & _cone(d_xy, o[:2], self._centre[near, :2], self._footprint[near]))
-            rays, k = np.nonzero(mask)
+            rays, k = _pairs(d, o, self._centre[near], self._radius[near], self._footprint[near])
             kind, row = self._kind[near[k]], self._row[near[k]]
             for n, solve in enumerate(self._solvers):
                 sel = kind == n
@@ -127,13 +190,15 @@ class RayCaster:
         """Slab test of rays d (K, 3) against boxes j (K,), in each box's own frame."""
         c, s = self.box_cos[j], self.box_sin[j]
         rel = o - self.box_centre[j]
-        local_o = np.column_stack([c * rel[:, 0] + s * rel[:, 1],
-                                   -s * rel[:, 0] + c * rel[:, 1], rel[:, 2]])
-        local_d = np.column_stack([c * d[:, 0] + s * d[:, 1],
-                                   -s * d[:, 0] + c * d[:, 1], d[:, 2]])
-        half = self.box_half[j]
-        t0, t1 = _slab(local_o, local_d, -half, half)
-        return _entry(t0.max(axis=1), t1.min(axis=1))
+        local_o = np.empty_like(rel)
+        local_o[:, 0] = c * rel[:, 0] + s * rel[:, 1]
+        local_o[:, 1] = c * rel[:, 1] - s * rel[:, 0]
+        local_o[:, 2] = rel[:, 2]
+        local_d = np.empty_like(d)
+        local_d[:, 0] = c * d[:, 0] + s * d[:, 1]
+        local_d[:, 1] = c * d[:, 1] - s * d[:, 0]
+        local_d[:, 2] = d[:, 2]
+        return _entry(*_slabs(local_o, local_d, self.box_half[j]))
 
     def _spheres(self, o: np.ndarray, d: np.ndarray, j: np.ndarray) -> np.ndarray:
         """|o + t d - c| = r: t = -b -+ sqrt(b^2 - (|o - c|^2 - r^2)) with b = d . (o - c)."""
@@ -170,9 +235,10 @@ def voxel_ranges(vs: VoxelSet, origin: np.ndarray, dirs: np.ndarray, max_range: 
     r = vs.resolution
     shape = np.asarray(vs.occupancy.shape)
     out = np.full(len(dirs), np.inf)
-    t0, t1 = _slab(np.broadcast_to(origin, dirs.shape), dirs, 0.0, vs.extent)
-    t = np.maximum(t0.max(axis=1), 0.0)
-    limit = np.minimum(t1.min(axis=1), max_range)
+    t0, t1 = _slabs(np.broadcast_to(origin - 0.5 * vs.extent, dirs.shape), dirs,
+                    np.broadcast_to(0.5 * vs.extent, dirs.shape))
+    t = np.maximum(t0, 0.0)
+    limit = np.minimum(t1, max_range)
     idx = np.flatnonzero(t <= limit)
     if not len(idx):
         return out

@@ -1,0 +1,121 @@
+#!/usr/bin/env python3
+"""Cost of the simulator's obstacle sensors: one 16 x 900 LiDAR scan and one 160 x 120 depth
+image (``RangeSensor.scan``, as the node calls it, ground included) in paper_obstacles, forest
+and city, against two baselines timed side by side at the same poses, interleaved:
+
+- ``surface``: today's sensor (``World.points_within``, r_det 10 m, 0.25 m spacing);
+- ``brute``: the same ray cast without the cone tests (every ray against every primitive in
+  range): what the culling saves.
+
+Poses: ``--poses`` seeded random poses in each world's flight volume, 1.5-6 m up, at least
+0.5 m clear of the obstacles, random heading, tilted up to 10 deg. Times are wall
+clock (``time.perf_counter``) per scan on this shared machine: the load average is printed
+with them, and the ratios are what count. Usage::
+
+    python sim_pkg/benchmarks/benchmark_sensors.py                 # 20 poses x 5 repeats
+    python sim_pkg/benchmarks/benchmark_sensors.py --poses 5 --repeats 2
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+from datetime import datetime, timezone
+
+import numpy as np
+
+from sim_pkg.model import frames
+from sim_pkg.sim.sensors.range_sensor import RangeSensor, SensorConfig, rotate
+from sim_pkg.sim.worlds import load_world
+
+WORLDS = ('paper_obstacles', 'forest', 'city')
+MODELS = ('lidar', 'depth_camera')
+
+
+def poses(world, n: int, seed: int = 0) -> list[np.ndarray]:
+    """``n`` seeded model states (12,) in the world's flight volume, 1.5-6 m up and at least
+    0.5 m clear of the obstacles, random heading, tilted up to 10 deg about a random axis."""
+    rng = np.random.default_rng(seed)
+    lo, hi = world.bounds_min.copy(), world.bounds_max.copy()
+    lo[2], hi[2] = 1.5, 6.0
+    out = []
+    while len(out) < n:
+        p = rng.uniform(lo, hi)
+        if world.distance(p) < 0.5:
+            continue
+        axis = rng.standard_normal(3)
+        axis *= math.sin(0.5 * math.radians(rng.uniform(0.0, 10.0))) / np.linalg.norm(axis)
+        tilt = np.array([*axis, math.sqrt(1.0 - axis @ axis)])
+        yaw = frames.quaternion_to_matrix(frames.enu_yaw_to_quaternion(rng.uniform(-3.14, 3.14)))
+        q = frames.matrix_to_quaternion(yaw @ frames.quaternion_to_matrix(tilt))
+        out.append(frames.ros_to_model_state(p, q, np.zeros(3), np.zeros(3)))
+    return out
+
+
+def brute_cast(sensor: RangeSensor, world, state) -> np.ndarray:
+    """The sensor's ranges, every ray against every primitive within range (no cone tests)."""
+    caster = sensor.caster(world)
+    origin, r = sensor.pose(state)
+    d = rotate(sensor.config.directions, r)
+    best = np.where(d[:, 2] < 0.0, -origin[2] / np.where(d[:, 2] < 0.0, d[:, 2], -1.0), np.inf)
+    near = np.flatnonzero(np.linalg.norm(caster._centre - origin, axis=1) - caster._radius
+                          <= sensor.config.r_det)
+    for j in near:
+        solve = caster._solvers[caster._kind[j]]
+        best = np.minimum(best, solve(origin, d, np.full(len(d), caster._row[j])))
+    best[best > sensor.config.r_det] = np.inf
+    return best
+
+
+def timed(fn) -> tuple[float, float]:
+    """(wall, CPU) seconds of one call: under load the wall time includes waiting for a core."""
+    w, c = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - w, time.process_time() - c
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--poses', type=int, default=20)
+    ap.add_argument('--repeats', type=int, default=5)
+    args = ap.parse_args()
+    print(f'{datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC, load average '
+          f'{" ".join(f"{x:.2f}" for x in os.getloadavg())} on {os.cpu_count()} cores')
+    print('| world | sensor | rays | returns | scan wall median / p95 [ms] | scan CPU median [ms] '
+          '| surface [ms] | scan / surface | brute [ms] | brute / scan |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
+    for name in WORLDS:
+        world = load_world(name)
+        states = poses(world, args.poses)
+        surface = RangeSensor(SensorConfig('surface'))
+        for model in MODELS:
+            sensor = RangeSensor(SensorConfig(model, ground=True))
+            for x in states:     # warm up; the brute force agrees with the culled cast
+                ranges = sensor.scan(world, x, 0).ranges
+                brute = brute_cast(sensor, world, x)
+                assert np.array_equal(np.isfinite(ranges), np.isfinite(brute))
+                assert np.allclose(ranges[np.isfinite(ranges)], brute[np.isfinite(brute)])
+            scan, surf, brute, returns = [], [], [], []
+            for k in range(args.repeats):
+                for x in states:
+                    scan.append(timed(lambda: returns.append(len(sensor.scan(world, x, k)
+                                                                 .points))))
+                    surf.append(timed(lambda: surface.scan(world, x, k)))
+                    brute.append(timed(lambda: brute_cast(sensor, world, x)))
+            wall = {key: 1e3 * np.array(t)[:, 0] for key, t in
+                    (('scan', scan), ('surface', surf), ('brute', brute))}
+            med = {key: float(np.median(t)) for key, t in wall.items()}
+            cpu = 1e3 * float(np.median(np.array(scan)[:, 1]))
+            print(f'| {name} | {model} | {len(sensor.config.directions)} | '
+                  f'{int(np.median(returns))} | {med["scan"]:.2f} / '
+                  f'{np.percentile(wall["scan"], 95):.2f} | {cpu:.2f} | {med["surface"]:.2f} | '
+                  f'{med["scan"] / med["surface"]:.2f} | {med["brute"]:.2f} | '
+                  f'{med["brute"] / med["scan"]:.1f} |', flush=True)
+    print(f'load average at the end {" ".join(f"{x:.2f}" for x in os.getloadavg())}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
