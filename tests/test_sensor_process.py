@@ -21,10 +21,10 @@ def test_lockstep_lidar_cloud_and_sensor_origin(ros_node, procs):
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from ros_processes import spin_until
     from sensor_msgs.msg import PointCloud2
-    from sim_pkg.model.frames import quaternion_to_matrix
-    from sim_pkg.ros_io import schema
-    from sim_pkg.ros_io.odometry import odometry_state
-    from sim_pkg.ros_io.point_cloud import cloud_to_xyz
+    from core_pkg.model.frames import quaternion_to_matrix
+    from core_pkg import schema
+    from core_pkg.ros_io.odometry import odometry_state
+    from core_pkg.ros_io.point_cloud import cloud_to_xyz
     from sim_pkg.sim.sensor_params import sensor_from_params
     from sim_pkg.sim.sim_params import SimParameters
     from sim_pkg.sim.worlds import load_world

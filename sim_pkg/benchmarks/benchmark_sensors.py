@@ -25,7 +25,7 @@ from datetime import datetime, timezone
 
 import numpy as np
 
-from sim_pkg.model import frames
+from core_pkg.model import frames
 from sim_pkg.sim.sensors.range_sensor import RangeSensor, SensorConfig, rotate
 from sim_pkg.sim.worlds import load_world
 

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from sim_pkg.model import frames
-from sim_pkg.ros_io import schema as sch
+from core_pkg.model import frames
+from core_pkg import schema as sch
 from sim_pkg.sim.sensor_params import sensor_from_params
 from sim_pkg.sim.sensors.range_sensor import RangeSensor, SensorConfig
 from sim_pkg.sim.sensors.scan_pattern import depth_camera_directions, lidar_directions

@@ -3,8 +3,8 @@ and the collisions see the moved world; malformed events are refused naming the 
 import numpy as np
 import pytest
 
-from sim_pkg.model import frames
-from sim_pkg.model.quadrotor_model import QuadrotorParams
+from core_pkg.model import frames
+from core_pkg.model.quadrotor_model import QuadrotorParams
 from sim_pkg.sim.sensors.range_sensor import RangeSensor, SensorConfig
 from sim_pkg.sim.simulator import QuadrotorSimulator
 from sim_pkg.sim.worlds import Box, Cylinder, Sphere, VoxelSet, World

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from sim_pkg.ros_io.schema import param
+from core_pkg.schema import param
 from sim_pkg.sim.sensors.cloud_noise import CloudNoise
 from sim_pkg.sim.sensors.range_sensor import SENSOR_MODELS, RangeSensor, SensorConfig
 from sim_pkg.sim.worlds.events import world_event_errors

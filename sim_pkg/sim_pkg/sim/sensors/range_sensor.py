@@ -22,8 +22,8 @@ from functools import cached_property
 
 import numpy as np
 
-from sim_pkg.model import frames
-from sim_pkg.model.state import EULER, POSITION
+from core_pkg.model import frames
+from core_pkg.model.state import EULER, POSITION
 from sim_pkg.sim.sensors.cloud_noise import CloudNoise
 from sim_pkg.sim.sensors.ray_cast import RayCaster
 from sim_pkg.sim.sensors.scan_pattern import depth_camera_directions, lidar_directions
