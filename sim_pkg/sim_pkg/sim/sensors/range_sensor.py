@@ -45,8 +45,8 @@ def base_to_map(state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def rotate(v: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Rows of ``v`` (N, 3) rotated by ``r`` (3, 3): v @ r.T, without BLAS threads."""
-    return v[:, :1] * r[:, 0] + v[:, 1:2] * r[:, 1] + v[:, 2:] * r[:, 2]
+    """Rows of ``v`` (N, 3) rotated by ``r`` (3, 3)."""
+    return v @ r.T
 
 
 @dataclass(frozen=True)

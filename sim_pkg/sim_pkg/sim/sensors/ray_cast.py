@@ -8,9 +8,10 @@ the cylinder's side intersected with the slab of its caps. A voxel set is walked
 (3-D DDA, Amanatides & Woo 1987). The range is t_in, or 0 when the origin is inside a solid; a
 surface farther than ``max_range`` is no return (``inf``).
 
-Only the (primitive, ray) pairs whose ray passes through the primitive's bounding sphere and,
-seen from above, through its footprint circle are solved (two cone tests on all rays at once, a
-matrix product each), so a scan costs about one exact solve per ray and obstacle it can hit.
+Only the (primitive, ray) pairs that can meet are solved: the rays are binned by azimuth (one
+int16 radix sort), a primitive's footprint circle seen from the origin names the bins it spans,
+and of those rays the ones through its bounding sphere are kept (a cone test). A scan costs
+about one exact solve per ray and obstacle in its direction, and no N x M arrays.
 Pure numpy (no rclpy).
 """
 from __future__ import annotations
@@ -96,23 +97,20 @@ def _azimuth_bins(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _pairs(d: np.ndarray, origin: np.ndarray, centre: np.ndarray, radius: np.ndarray,
            footprint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(ray, primitive) index pairs whose ray passes through the primitive's bounding sphere
-    (centre, radius) and, seen from above, its footprint circle. Candidates come from the
-    azimuth bins the footprint spans (one bin of margin), then both tests are exact."""
-    n_xy = np.hypot(d[:, 0], d[:, 1])
-    d_xy = np.divide(d[:, :2], n_xy[:, None], out=np.zeros((len(d), 2)),
-                     where=n_xy[:, None] > 0.0)
-    u2, lim2, half = _cone_limits(origin[:2], centre[:, :2], footprint)
+    """(ray, primitive) index pairs whose ray may pass through the primitive: its azimuth lies
+    in the bins that the primitive's footprint circle spans seen from the origin (one bin of
+    margin each side), and it passes through the primitive's bounding sphere (exact test)."""
+    u2, _, half = _cone_limits(origin[:2], centre[:, :2], footprint)
     u3, lim3, _ = _cone_limits(origin, centre, radius)
     order, starts = _azimuth_bins(d)
-    scale = AZIMUTH_BINS / (2.0 * np.pi)
+    bins = AZIMUTH_BINS
+    scale = bins / (2.0 * np.pi)
     az = np.arctan2(u2[:, 1], u2[:, 0]) + np.pi
     lo = np.floor((az - half) * scale).astype(np.int64) - 1
     hi = np.floor((az + half) * scale).astype(np.int64) + 1
-    every = hi - lo + 1 >= AZIMUTH_BINS
-    lo, hi = np.where(every, 0, lo), np.where(every, AZIMUTH_BINS - 1, hi)
+    every = hi - lo + 1 >= bins
+    lo, hi = np.where(every, 0, lo), np.where(every, bins - 1, hi)
     # bin ranges that wrap around +-pi are split in two
-    bins = AZIMUTH_BINS
     seg_lo = np.concatenate([np.maximum(lo, 0), np.where(lo < 0, lo + bins, 0)])
     seg_hi = np.concatenate([np.minimum(hi, bins - 1), np.where(lo < 0, bins - 1, hi - bins)])
     seg_prim = np.concatenate([np.arange(len(lo)), np.arange(len(lo))])
@@ -122,8 +120,7 @@ def _pairs(d: np.ndarray, origin: np.ndarray, centre: np.ndarray, radius: np.nda
     offset = np.repeat(first - (np.cumsum(length) - length), length)
     rays = order[np.arange(int(length.sum())) + offset]
     prim = np.repeat(seg_prim, length)
-    keep = ((_dot(d_xy[rays], u2[prim]) >= lim2[prim] - 1e-12)
-            & (_dot(d[rays], u3[prim]) >= lim3[prim] - 1e-12))
+    keep = _dot(d[rays], u3[prim]) >= lim3[prim] - 1e-12
     return rays[keep], prim[keep]
 
 
@@ -143,12 +140,13 @@ class RayCaster:
         self.box_half = 0.5 * np.array([b.size for b in boxes]).reshape(-1, 3)
         yaw = np.array([b.yaw for b in boxes])
         self.box_cos, self.box_sin = np.cos(yaw), np.sin(yaw)
+        self.box_yawed = bool(np.any(yaw != 0.0))
         self.sphere_centre = np.array([s.center for s in spheres]).reshape(-1, 3)
         self.sphere_radius = np.array([s.radius for s in spheres])
         self.cyl_xy = np.array([c.center for c in cyls]).reshape(-1, 2)
         self.cyl_radius = np.array([c.radius for c in cyls])
         self.cyl_z = np.array([(c.z_min, c.z_max) for c in cyls]).reshape(-1, 2)
-        # every primitive's bounding sphere (3-D) and footprint circle (xy), for the cone tests,
+        # every primitive's bounding sphere (3-D) and footprint circle (xy), for the culling,
         # and which solver (0 box, 1 sphere, 2 cylinder) and row of its arrays it is
         self._centre = np.vstack([self.box_centre, self.sphere_centre,
                                   np.column_stack([self.cyl_xy, self.cyl_z.mean(axis=1)])])
@@ -188,8 +186,10 @@ class RayCaster:
 
     def _boxes(self, o: np.ndarray, d: np.ndarray, j: np.ndarray) -> np.ndarray:
         """Slab test of rays d (K, 3) against boxes j (K,), in each box's own frame."""
-        c, s = self.box_cos[j], self.box_sin[j]
         rel = o - self.box_centre[j]
+        if not self.box_yawed:
+            return _entry(*_slabs(rel, d, self.box_half[j]))
+        c, s = self.box_cos[j], self.box_sin[j]
         local_o = np.empty_like(rel)
         local_o[:, 0] = c * rel[:, 0] + s * rel[:, 1]
         local_o[:, 1] = c * rel[:, 1] - s * rel[:, 0]
