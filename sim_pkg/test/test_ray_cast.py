@@ -113,3 +113,32 @@ def test_caster_uses_the_voxel_sets_of_a_world():
     occ[3, 0, 0] = True
     w = World('v', [0, 0, 0], [4, 4, 4], (VoxelSet(occ, 1.0),))
     assert cast(w, (0.5, 0.5, 0.5), (1, 0, 0))[0] == pytest.approx(2.5)
+
+
+def test_culling_keeps_every_hit_of_every_ray():
+    """The azimuth bins and bounding-sphere test drop only pairs that cannot meet: the cast
+    equals every ray solved against every primitive (seeded world of all kinds, yawed boxes,
+    origins inside footprints and bounding spheres, rays near the vertical and across +-pi)."""
+    rng = np.random.default_rng(7)
+    obs = []
+    for _ in range(15):
+        obs.append(Box(tuple(rng.uniform(-8, 8, 3)), tuple(rng.uniform(0.3, 4, 3)),
+                       float(rng.uniform(-3, 3))))
+        obs.append(Sphere(tuple(rng.uniform(-8, 8, 3)), float(rng.uniform(0.2, 2))))
+        z0 = float(rng.uniform(-3, 3))
+        obs.append(Cylinder(tuple(rng.uniform(-8, 8, 2)), float(rng.uniform(0.2, 1.5)), z0,
+                            z0 + float(rng.uniform(0.5, 9))))
+    caster = RayCaster(world(*obs), ground=False)
+    dirs = rng.standard_normal((4000, 3))
+    dirs[:50, :2] *= 1e-9                                   # nearly vertical
+    dirs[50:100, 1] = rng.choice([-1e-12, 0.0, 1e-12], 50)  # azimuth about +-pi and 0
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    for _ in range(6):
+        o = rng.uniform(-9, 9, 3)
+        got = caster.cast(o, dirs, 12.0)
+        want = np.full(len(dirs), np.inf)
+        for j, solve in zip(caster._row, [caster._solvers[k] for k in caster._kind]):
+            want = np.minimum(want, solve(o, dirs, np.full(len(dirs), j)))
+        want[want > 12.0] = np.inf
+        assert np.isfinite(want).sum() > 100
+        assert np.array_equal(got, want)
