@@ -260,6 +260,8 @@ def stamp_of(msg):
     ('obstacles_rate', -1.0, 'obstacles_rate'),                  # silently turned the sensor off
     ('clock_mode', 'warp', 'clock_mode must be one of real_time, lockstep'),
     ('mass', -1.0, 'mass must be > 0'),
+    ('world_events', [1.0, 0.0, 0.0, 0.0, 1.0], "obstacle 0 does not exist (world 'empty'"),
+    ('sensor_model', 'radar', 'sensor_model must be one of surface, lidar, depth_camera'),
 ])
 def test_bad_start_parameter_gives_one_fatal_line_and_exit_1(procs, name, value, reason):
     sim = procs('sim_pkg', 'quadrotor_sim', params={'world': 'empty', name: value})

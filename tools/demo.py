@@ -232,7 +232,8 @@ def main() -> int:
     ap.add_argument('--no-map', action='store_true',
                     help='no map_cloud: the planner and the NMPC know only what the sensor sees')
     ap.add_argument('--sensor', choices=SENSOR_MODELS, default='surface',
-                    help="the simulator's obstacle sensor (sensor_model)")
+                    help="the simulator's obstacle sensor (sensor_model); a depth_camera looks "
+                    'along the heading the NMPC holds, so the vehicle then starts facing the goal')
     ap.add_argument('--lookahead', type=float, default=FLEET_LOOKAHEAD, metavar='S',
                     help="fleet: the simulator's vehicle_lookahead [s]")
     ap.add_argument('--cloud-rate', type=float, default=FLEET_CLOUD_RATE, metavar='HZ',
@@ -273,6 +274,9 @@ def main() -> int:
                 or not condition():
             raise RuntimeError(f'{what}:\n' + proc.output())
 
+    origin = world.start if world.start is not None else np.array([0.0, 0.0, 1.0])
+    facing = ({'initial_yaw': float(np.arctan2(goal[1] - origin[1], goal[0] - origin[0]))}
+              if args.sensor == 'depth_camera' else {})
     # Table 1 for the simulator and the NMPC, after each node's own file (a file that brings the
     # wildcard /** before a node's own section would override the -p values below)
     table1 = _config('core_pkg', 'quadrotor_model')
@@ -288,7 +292,7 @@ def main() -> int:
                     params={'world': args.world, 'clock_mode': args.clock, 'paused': True,
                             'command_source': 'nmpc_controller',
                             'disturbance': args.disturbance, 'sensor_model': args.sensor,
-                            'publish_map': not args.no_map})
+                            'publish_map': not args.no_map, **facing})
         wait('the simulator did not start', lambda: flight.odom, sim, 30.0)
         # planner and NMPC are managed nodes: started unconfigured, then brought up in order
         # (configure all, activate all), as Nav2's lifecycle manager does

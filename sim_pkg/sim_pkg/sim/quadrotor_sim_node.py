@@ -1,9 +1,10 @@
 """ROS 2 node `quadrotor_sim`: flies the Eq. (5) quadrotor in a world, publishes odometry, the
-obstacle sensor cloud, the whole map once, and a status with true clearance and collisions.
+obstacle sensor cloud, the whole map once (unless ``publish_map`` is false), and a status with
+true clearance and collisions.
 
 Thin by design: the physics is ``simulator.QuadrotorSimulator``, the command policy
-``command_gate``, the offboard-loss failsafe ``failsafe``, the geometry ``worlds``, the
-parameters ``sim_params``, the fleet ``fleet``. Topics are relative, so ``-r __ns:=/drone1``
+``command_gate``, the offboard-loss failsafe ``failsafe``, the geometry ``worlds`` (and its
+``events``), the obstacle sensor ``sensors``, the parameters ``sim_params``, the fleet ``fleet``. Topics are relative, so ``-r __ns:=/drone1``
 namespaces everything; with ``vehicles`` each vehicle has its topics under ``<name>/`` and they
 share ``/clock`` (in lockstep the fleet steps once every vehicle has answered the step).
 """
