@@ -4,9 +4,10 @@ true clearance and collisions.
 
 Thin by design: the physics is ``simulator.QuadrotorSimulator``, the command policy
 ``command_gate``, the offboard-loss failsafe ``failsafe``, the geometry ``worlds`` (and its
-``events``), the obstacle sensor ``sensors``, the parameters ``sim_params``, the fleet ``fleet``. Topics are relative, so ``-r __ns:=/drone1``
-namespaces everything; with ``vehicles`` each vehicle has its topics under ``<name>/`` and they
-share ``/clock`` (in lockstep the fleet steps once every vehicle has answered the step).
+``events``), the obstacle sensor ``sensors``, the parameters ``sim_params``, the fleet
+``fleet``. Topics are relative, so ``-r __ns:=/drone1`` namespaces everything; with
+``vehicles`` each vehicle has its topics under ``<name>/`` and they share ``/clock`` (in
+lockstep the fleet steps once every vehicle has answered the step).
 """
 from __future__ import annotations
 
