@@ -128,17 +128,20 @@ def test_culling_keeps_every_hit_of_every_ray():
         z0 = float(rng.uniform(-3, 3))
         obs.append(Cylinder(tuple(rng.uniform(-8, 8, 2)), float(rng.uniform(0.2, 1.5)), z0,
                             z0 + float(rng.uniform(0.5, 9))))
-    caster = RayCaster(world(*obs), ground=False)
     dirs = rng.standard_normal((4000, 3))
     dirs[:50, :2] *= 1e-9                                   # nearly vertical
     dirs[50:100, 1] = rng.choice([-1e-12, 0.0, 1e-12], 50)  # azimuth about +-pi and 0
     dirs /= np.linalg.norm(dirs, axis=1)[:, None]
-    for _ in range(6):
-        o = rng.uniform(-9, 9, 3)
-        got = caster.cast(o, dirs, 12.0)
-        want = np.full(len(dirs), np.inf)
-        for j, solve in zip(caster._row, [caster._solvers[k] for k in caster._kind]):
-            want = np.minimum(want, solve(o, dirs, np.full(len(dirs), j)))
-        want[want > 12.0] = np.inf
-        assert np.isfinite(want).sum() > 100
-        assert np.array_equal(got, want)
+    for ground in (False, True):
+        caster = RayCaster(world(*obs), ground=ground)
+        for _ in range(6):
+            o = rng.uniform([-9, -9, 0.5], [9, 9, 9])
+            got = caster.cast(o, dirs, 12.0)
+            want = np.full(len(dirs), np.inf)
+            if ground:    # the ground first cuts rays short: what it hides must stay hidden
+                want = np.where(dirs[:, 2] < 0, o[2] / np.maximum(-dirs[:, 2], 1e-300), np.inf)
+            for j, solve in zip(caster._row, [caster._solvers[k] for k in caster._kind]):
+                want = np.minimum(want, solve(o, dirs, np.full(len(dirs), j)))
+            want[want > 12.0] = np.inf
+            assert np.isfinite(want).sum() > 100
+            assert np.array_equal(got, want)

@@ -10,7 +10,8 @@ surface farther than ``max_range`` is no return (``inf``).
 
 Only the (primitive, ray) pairs that can meet are solved: the rays are binned by azimuth (one
 int16 radix sort), a primitive's footprint circle seen from the origin names the bins it spans,
-and of those rays the ones through its bounding sphere are kept (a cone test). A scan costs
+and of those rays the ones through its bounding sphere are kept (a cone test) unless the
+ground stops them before that sphere begins. A scan costs
 about one exact solve per ray and obstacle in its direction, and no N x M arrays.
 Pure numpy (no rclpy).
 """
@@ -96,12 +97,14 @@ def _azimuth_bins(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _pairs(d: np.ndarray, origin: np.ndarray, centre: np.ndarray, radius: np.ndarray,
-           footprint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+           footprint: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(ray, primitive) index pairs whose ray may pass through the primitive: its azimuth lies
     in the bins that the primitive's footprint circle spans seen from the origin (one bin of
-    margin each side), and it passes through the primitive's bounding sphere (exact test)."""
+    margin each side), it passes through the primitive's bounding sphere (exact test), and the
+    sphere begins before the ray's ``reach`` (N,) [m] (the range limit or a nearer ground)."""
     u2, _, half = _cone_limits(origin[:2], centre[:, :2], footprint)
     u3, lim3, _ = _cone_limits(origin, centre, radius)
+    nearest = np.linalg.norm(centre - origin, axis=1) - radius
     order, starts = _azimuth_bins(d)
     bins = AZIMUTH_BINS
     scale = bins / (2.0 * np.pi)
@@ -120,6 +123,8 @@ def _pairs(d: np.ndarray, origin: np.ndarray, centre: np.ndarray, radius: np.nda
     offset = np.repeat(first - (np.cumsum(length) - length), length)
     rays = order[np.arange(int(length.sum())) + offset]
     prim = np.repeat(seg_prim, length)
+    keep = nearest[prim] <= reach[rays]
+    rays, prim = rays[keep], prim[keep]
     keep = _dot(d[rays], u3[prim]) >= lim3[prim] - 1e-12
     return rays[keep], prim[keep]
 
@@ -173,7 +178,8 @@ class RayCaster:
         near = np.flatnonzero(np.linalg.norm(self._centre - o, axis=1) - self._radius
                               <= max_range)
         if len(near):
-            rays, k = _pairs(d, o, self._centre[near], self._radius[near], self._footprint[near])
+            rays, k = _pairs(d, o, self._centre[near], self._radius[near], self._footprint[near],
+                             np.minimum(best, max_range))
             kind, row = self._kind[near[k]], self._row[near[k]]
             for n, solve in enumerate(self._solvers):
                 sel = kind == n
