@@ -77,6 +77,10 @@ def test_first_surface_occludes_what_is_behind():
     assert hit.sum() > 200 and np.all(pts[:, 0] <= 2.9 + 1e-9)   # nothing behind the wall
     # what a ray-cast sensor returns lies on a surface: the wall's face x = 2.9
     assert np.abs(wall.signed_distance(pts)).max() < 1e-9
+    # the paper's see-through surface sensor reports the hidden box and sphere
+    seen_through = w.points_within(np.zeros(3), 20.0, 0.25)
+    assert np.sum(np.abs(w.obstacles[1].signed_distance(seen_through)) < 1e-9) > 50
+    assert np.sum(np.abs(w.obstacles[2].signed_distance(seen_through)) < 1e-9) > 10
     # without the wall the same rays reach the box and the sphere
     r2 = cast(world(*w.obstacles[1:]), (0, 0, 0), *dirs)
     assert np.isfinite(r2).sum() > 0 and np.all(r2[np.isfinite(r2)] > 5.0)
