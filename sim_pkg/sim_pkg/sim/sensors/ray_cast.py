@@ -11,8 +11,8 @@ surface farther than ``max_range`` is no return (``inf``).
 Only the (primitive, ray) pairs that can meet are solved: the rays are binned by azimuth (one
 int16 radix sort), a primitive's footprint circle seen from the origin names the bins it spans,
 and of those rays the ones through its bounding sphere are kept (a cone test) unless the
-ground stops them before that sphere begins. A scan costs
-about one exact solve per ray and obstacle in its direction, and no N x M arrays.
+ground stops them before that sphere begins. A scan costs about one exact solve per ray and
+obstacle in its direction, and no N x M arrays.
 Pure numpy (no rclpy).
 """
 from __future__ import annotations
@@ -134,7 +134,6 @@ class RayCaster:
     primitives are packed into arrays here: build a new caster when the world changes."""
 
     def __init__(self, world, ground: bool = False) -> None:
-        self.world = world
         self.ground = bool(ground)
         obs = world.obstacles
         boxes = [o for o in obs if isinstance(o, Box)]
@@ -170,7 +169,7 @@ class RayCaster:
         first surface, ``NO_RETURN`` (inf) when none is within ``max_range``."""
         o = np.asarray(origin, dtype=np.float64).reshape(3)
         d = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
-        best = np.full(len(d), np.inf)
+        best = np.full(len(d), NO_RETURN)
         if self.ground:
             with np.errstate(divide='ignore'):
                 t = np.where(d[:, 2] < 0.0, -o[2] / d[:, 2], np.inf)
@@ -187,7 +186,7 @@ class RayCaster:
                     np.minimum.at(best, rays[sel], solve(o, d[rays[sel]], row[sel]))
         for vs in self.voxel_sets:
             best = np.minimum(best, voxel_ranges(vs, o, d, max_range))
-        best[best > max_range] = np.inf
+        best[best > max_range] = NO_RETURN
         return best
 
     def _boxes(self, o: np.ndarray, d: np.ndarray, j: np.ndarray) -> np.ndarray:
