@@ -106,7 +106,7 @@ class RangeSensor:
         self.config = config
         self.noise = noise
         self._caster: RayCaster | None = None
-        self._caster_key: tuple = ()
+        self._caster_of: tuple = ()         # (world, its revision, ground) the caster was built for
 
     def pose(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(sensor origin [m, map], R_map_sensor (3, 3)) for a model state (12, NED/FRD)."""
@@ -116,9 +116,11 @@ class RangeSensor:
         return origin, r_map_base @ self.config.r_base_sensor
 
     def caster(self, world) -> RayCaster:
-        key = (id(world), getattr(world, 'revision', 0), self.config.ground)
-        if self._caster is None or key != self._caster_key:
-            self._caster, self._caster_key = RayCaster(world, self.config.ground), key
+        """The ray caster of ``world`` as it is now (rebuilt after a world event)."""
+        of = self._caster_of
+        if not of or of[0] is not world or of[1:] != (world.revision, self.config.ground):
+            self._caster = RayCaster(world, self.config.ground)
+            self._caster_of = (world, world.revision, self.config.ground)
         return self._caster
 
     def scan(self, world, state: np.ndarray, step: int, vehicle: int = 0) -> Scan:
