@@ -34,7 +34,7 @@ def test_lockstep_lidar_cloud_and_sensor_origin(ros_node, procs):
     params = {'world': 'paper_obstacles', 'clock_mode': 'lockstep', 'sensor_model': 'lidar',
               'sensor_offset': OFFSET, 'sensor_rpy': [0.0, 0.1, 0.3], 'publish_map': False,
               'obstacles_rate': 5.0, 'cloud_range_noise': 0.02, 'cloud_dropout': 0.1,
-              'cloud_outlier_fraction': 0.01, 'sensor_seed': 4,
+              'cloud_outlier_fraction': 0.01, 'disturbance_seed': 4,
               'world_events': [0.6, 0.0, 0.0, 0.0, 30.0]}      # the first sphere leaves at step 12
     sim = procs('sim_pkg', 'quadrotor_sim', params=params)
     odoms, clouds, status, maps = {}, {}, {}, []

@@ -47,7 +47,6 @@
     cloud_range_noise: 0.0            # [m] range error sigma along each ray
     cloud_dropout: 0.0                # probability of a missing return
     cloud_outlier_fraction: 0.0       # probability of a return replaced by a random point
-    sensor_seed: 0                    # cloud noise = f(seed, step, vehicle)
     publish_map: true                 # false: no map_cloud (map_count 0), sensor only
     world_events: []                  # t [s], obstacle index, dx, dy, dz [m]; 5 per event
     frame_id: 'map'

@@ -45,8 +45,6 @@ class SensorParameters:
     cloud_outlier_fraction: float = param(0.0, 'probability that a return is replaced by a '
                                           'random point within r_det of the sensor', low=0.0,
                                           high=1.0)
-    sensor_seed: int = param(0, 'seed of the cloud noise: the noise of a cloud is a function of '
-                             '(seed, step, vehicle index)', low=0)
     publish_map: bool = param(True, 'publish the whole map once on map_cloud; false: no map '
                               '(sim_status.map_count 0), the stack flies on the sensor alone')
     world_events: tuple = param((), 'obstacles that move: time [s], obstacle index, dx, dy, dz '
@@ -76,4 +74,4 @@ def sensor_config(p, ground: bool) -> SensorConfig:
 
 def cloud_noise(p) -> CloudNoise:
     return CloudNoise(p.cloud_range_noise, p.cloud_dropout, p.cloud_outlier_fraction,
-                      p.sensor_seed)
+                      p.disturbance_seed)

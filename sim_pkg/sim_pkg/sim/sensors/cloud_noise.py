@@ -6,8 +6,10 @@ For a return p sensed from the origin o (map, ENU, m) at range r = |p - o| along
   uniformly in the ball of radius r_det about o (a stray return: dust, a reflection);
 - range noise: every other return moves along its ray to o + max(r + sigma n, 0) u, n ~ N(0, 1)
   (the Gaussian range error of a LiDAR or a depth camera's depth, Gazebo's ray-sensor model).
-In lockstep the noise is a function of (seed, step, vehicle) only: ``np.random.default_rng``
-of that triple, the draws made in a fixed order for all returns whatever the parameters.
+The noise of a cloud is a function of (seed, vehicle, step) only: ``np.random.default_rng((seed,
+vehicle, SEED_STREAM, step))``, the draws made in a fixed order for all returns whatever the
+parameters (the seed is ``disturbance_seed``, shared with the wind, odometry and IMU streams
+1-3; the cloud's stream is 4).
 Pure numpy (no rclpy).
 """
 from __future__ import annotations
@@ -15,6 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+SEED_STREAM = 4     # the cloud's stream in np.random.default_rng((seed, vehicle, stream, step))
 
 
 @dataclass(frozen=True)
@@ -45,7 +49,7 @@ class CloudNoise:
         if not self.active or not len(pts):
             return pts
         n = len(pts)
-        rng = np.random.default_rng((self.seed, int(step), int(vehicle)))
+        rng = np.random.default_rng((self.seed, int(vehicle), SEED_STREAM, int(step)))
         keep = rng.random(n) >= self.dropout
         gauss = rng.standard_normal(n)
         outlier = rng.random(n) < self.outlier_fraction
