@@ -29,3 +29,5 @@ uint32 waypoint_count            # number of poses in the published path [-]
 uint32 path_count                # planned_path messages published so far by this planner process [-]
 bool step_ack                    # true: lockstep acknowledgement of the step header.stamp (may repeat
                                  # the last result code); false: an ordinary result report
+builtin_interfaces/Time path_stamp  # step_ack: stamp of the newest planned_path published (path_count
+                                 # > 0), so a (re)started controller knows the latched path is it

@@ -50,4 +50,5 @@ def test_result_codes_match_the_message_constants():
 def test_message_ends_with_the_contract_fields():
     fields = [line.split('#')[0].split() for line in MSG.read_text().splitlines()]
     fields = [f for f in fields if len(f) == 2]
-    assert fields[-2:] == [['uint32', 'path_count'], ['bool', 'step_ack']]
+    assert fields[-3:] == [['uint32', 'path_count'], ['bool', 'step_ack'],
+                           ['builtin_interfaces/Time', 'path_stamp']]
