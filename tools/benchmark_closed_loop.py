@@ -47,7 +47,7 @@ CLK_TCK = os.sysconf('SC_CLK_TCK')
 CATEGORIES = (
     ('NMPC solve', ('control_loop.py', 'nmpc.py', 'sqp_step.py', 'hpipm_qp.py', 'tracking.py',
                     'reference.py', 'bezier.py')),
-    ('planner (Replanner, sync)', ('replanner.py', 'step_sync.py', 'occupancy', 'planner.py',
+    ('planner (Replanner, sync)', ('replanner.py', 'lockstep.py', 'occupancy', 'planner.py',
                                    'line_of_sight.py')),
     ('sim physics + sensor', ('simulator.py', 'quadrotor_model.py', 'worlds/', 'failsafe.py',
                               'command_gate.py')),

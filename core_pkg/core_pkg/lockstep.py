@@ -245,13 +245,13 @@ class ControllerGate:
             return None
         return s
 
-    def step_odom(self) -> Any:
-        """The odometry the pending step names; after a timeout without it, the newest one
-        received (None: none, or no pending step)."""
+    def step_odom(self, newest: bool = False) -> Any:
+        """The odometry the pending step names (None: not in, or no pending step); `newest`
+        (after a timeout without it): else the newest one received."""
         s = self.pending
         if s is None or not self._odom:
             return None
-        return self._odom.get(s.odom, self._odom[max(self._odom)])
+        return self._odom.get(s.odom, self._odom[max(self._odom)] if newest else None)
 
     def missing(self, smoothing: bool = False) -> list[str]:
         """The inputs of the pending step still missing; `smoothing`: a path received is being

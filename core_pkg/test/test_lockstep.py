@@ -16,7 +16,9 @@ DT = 10 * MS            # one step
 def step(k, odom=None, cloud=None, map_stamp=None, imu=None, origin=None):
     """sim_status k: odometry of step `odom` (default k), cloud / map / imu of those steps."""
     t = k * DT
-    pair = (lambda j: (0, 0) if j is None else (j * DT, 1))
+
+    def pair(j):
+        return (0, 0) if j is None else (j * DT, 1)
     return Announcement.of(t, pair(k if odom is None else odom), pair(cloud), pair(map_stamp),
                            pair(imu), origin)
 
@@ -328,3 +330,13 @@ def test_round_paused_repeats_the_step():
     r.answer(0)
     assert r.watch(5.0, 0.0, 0.0, 0.5, 2.0, paused=True) == Action.REPEAT
     assert r.timeouts == [0]
+
+
+def test_nmpc_smooths_only_from_the_named_odometry_and_solves_from_the_newest_on_timeout():
+    gate = ControllerGate(expect_acks=False)
+    gate.odom(DT, 'odom1')
+    gate.announce(step(2))                          # names odom 2, not in yet
+    assert gate.step_odom() is None                 # a path waits for it
+    assert gate.poll(0.0, 1.0)[0] == Verdict.WAIT
+    assert gate.poll(1.0, 1.0)[0] == Verdict.TIMEOUT
+    assert gate.step_odom(newest=True) == 'odom1'

@@ -8,13 +8,13 @@ obstacle memory of ``tracking``, the NMPC, the safety layer); this node converts
 
 - real time (no use_sim_time): a timer every dt on the node clock, one solve per period on
   the latest odometry (a faster odometry does not run the reference faster);
-- use_sim_time with lockstep_sync (the lockstep protocol, top README): step k is solved once odom k,
-  sim_status k, the cloud and the map_cloud sim_status names and (once a planner acknowledges
-  steps) the
-  planner's step_ack k and the path it counts are in, and a path received is smoothed;
-  bounded by sync_timeout (wall time);
-- use_sim_time without lockstep_sync: one solve per new odometry stamp.
-A re-announced step (odometry of an already answered stamp) gets the same command again.
+- use_sim_time with lockstep_sync (docs/lockstep.md; ``core_pkg.lockstep.ControllerGate``):
+  step k is solved once sim_status k, the odometry, cloud, map and imu it names and (path mode)
+  the planner's step_ack k and the path it names are in, and a path received is smoothed
+  (from the odometry of the step it is flown from); bounded by sync_timeout (wall time); the
+  command is stamped t_k. A re-announced step gets the same command again;
+- use_sim_time without lockstep_sync: one solve per new odometry stamp (an odometry of an
+  answered stamp gets the same command again).
 Long paths are smoothed in a worker thread: the control step never waits for it in real time.
 
 Managed (lifecycle) node: parameters are declared and checked at construction (a bad one: one
@@ -48,19 +48,21 @@ from mpc_pkg import nmpc_health
 from mpc_pkg.control_loop import ControlLoop, StepOutput
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_params import NmpcParameters
-from mpc_pkg.path_cdr import PathFormatError, path_points
+from mpc_pkg.path_cdr import PathFormatError, path_points, path_stamp
 from mpc_pkg.tracking import PreparedPath
 from mpc_pkg.trajectory import SampledReference, at_rest, sample_reference
 from core_pkg.model import frames
 from core_pkg import marker_geometry
 from core_pkg.ros_io import diagnostics_msg, markers
 from core_pkg.health import PERIOD, Health
+from core_pkg.lockstep import ControllerGate, Verdict
 from core_pkg.ros_io.managed import ManagedNode
 from core_pkg.ros_io.node_main import run_node
 from core_pkg.ros_io.odometry import OdometryState, read_odometry, stamp_ns
 from core_pkg.ros_io.parameters import NodeParameters
 from core_pkg.ros_io.path_msg import path_from_points
 from core_pkg.ros_io.point_cloud import read_cloud
+from core_pkg.ros_io.step_msg import ack, announcement
 
 
 REFERENCE_POSES = 1000     # reference_path is thinned to about this many poses (publish cost)
@@ -83,7 +85,7 @@ class NmpcNode(ManagedNode):
         # /diagnostics in every lifecycle state (configure sets these again)
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and v.lockstep_sync
         self.last_status: Optional[MpcStatus] = None
-        self.sync_timeouts = 0
+        self.gate = ControllerGate(expect_acks=v.mode == 'path')
         self._setup_health(v, Clock(clock_type=ClockType.STEADY_TIME))
         if v.autostart:
             self.autostart()
@@ -150,25 +152,9 @@ class NmpcNode(ManagedNode):
         self.waiting_rejoin: Optional[np.ndarray] = None   # waypoints to re-join after a jump
         self.loop.rejoin = self._rejoin
         self.job: Optional[Future] = None
-        self.job_counts = False       # the job is a planner path (counted for the ack)
-        self.paths_received = 0
-        self.paths_taken = 0          # received paths fully handled (adopted or superseded)
-        # lockstep inputs
-        self.sim_status_ns: Optional[int] = None
-        self.obstacles_stamp_ns = 0
-        self.cloud_ns = -1                # stamp of the newest obstacles cloud received
-        self.obstacles_count = 0
-        self.map_stamp_ns = 0             # the map_cloud sim_status names (map_count > 0)
-        self.map_count = 0
-        self.map_ns = -1                  # stamp of the newest map_cloud handled
-        # a planner acknowledges steps (until it misses one): expected from the start when a
-        # planner is in the loop (path mode), so the first step waits for it whatever arrives
-        # first at start-up
-        self.planner_acks = self.params.values.mode == 'path'
-        self.ack_ns: Optional[int] = None
-        self.ack_path_count = 0
-        self.wait_since: Optional[float] = None
-        self.sync_timeouts = 0
+        # lockstep: what the announced step names and what is in; path mode expects the
+        # planner's acks from the start, so step 0 waits for one whatever arrives first
+        self.gate = ControllerGate(expect_acks=v.mode == 'path')
         self.inactive_path: Optional[PreparedPath] = None   # taken up while inactive
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -182,8 +168,13 @@ class NmpcNode(ManagedNode):
                                                     'reference_trajectory', latched)
         made = [self.thrust_pub, self.reference_pub, self.predicted_pub, self.goal_pub,
                 self.trajectory_pub]
+        # lockstep: reliable and latched (the simulator's are), so a (re)started controller has
+        # the cloud sim_status names, also one published steps before it started
+        clouds = (QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL) if self.lockstep
+                  else qos_profile_sensor_data)
         made.append(self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles,
-                                             qos_profile_sensor_data))
+                                             clouds))
         made.append(self.create_subscription(PointCloud2, 'map_cloud', self._on_map_cloud,
                                              latched))
         made.append(self.create_subscription(Path, 'planned_path', self._on_path, latched,
@@ -216,7 +207,7 @@ class NmpcNode(ManagedNode):
         pts = read_cloud(msg, self.frame_id, 'obstacles', self.get_logger())
         if pts is not None:
             self.loop.obstacles.add_sensed(pts)
-            self.cloud_ns = max(self.cloud_ns, stamp_ns(msg.header.stamp))
+            self.gate.obstacles(stamp_ns(msg.header.stamp))
             self._try_lockstep()
 
     def _on_map_cloud(self, msg: PointCloud2) -> None:
@@ -224,7 +215,7 @@ class NmpcNode(ManagedNode):
         if pts is not None:
             self.loop.obstacles.add_known(pts)
         # handled, even when refused: a step waits for the map, not for a readable one
-        self.map_ns = max(self.map_ns, stamp_ns(msg.header.stamp))
+        self.gate.map_handled(stamp_ns(msg.header.stamp))
         self._try_lockstep()
 
     def _on_path(self, data: bytes) -> None:
@@ -233,10 +224,12 @@ class NmpcNode(ManagedNode):
         self._heard('planned_path', None)
         if self.params.values.mode != 'path':
             return
-        self.paths_received += 1
-        if self.waiting_path is not None:
-            self.paths_taken += 1            # superseded before it was started
-        self.waiting_path = data
+        try:
+            stamp = path_stamp(data)
+        except PathFormatError:
+            stamp = 0                        # the worker reports it; a step naming it times out
+        self.gate.path_received(stamp)
+        self.waiting_path = data             # a path waiting before is superseded
         self._start_job()
 
     def _rejoin(self, waypoints: np.ndarray, position, velocity) -> None:
@@ -246,12 +239,14 @@ class NmpcNode(ManagedNode):
 
     def _start_job(self) -> None:
         """Read, check and smooth the waiting path in the worker (one at a time; needs a
-        position). A re-join after a jump is smoothed the same way but is no planner path."""
-        if self.job is not None or self.odom is None:
+        position: in lockstep the odometry of the step it is flown from). A re-join after a jump
+        is smoothed the same way but is no planner path."""
+        odom = self.gate.step_odom() if self.lockstep else self.odom
+        if self.job is not None or odom is None:
             return
         if self.waiting_path is None and self.waiting_rejoin is None:
             return
-        v, odom = self.params.values, self.odom
+        v = self.params.values
         data, self.waiting_path = self.waiting_path, None
         if data is None:
             data, self.waiting_rejoin = self.waiting_rejoin, None
@@ -259,7 +254,6 @@ class NmpcNode(ManagedNode):
             self.waiting_rejoin = None     # a new planner path replaces the re-join
         memory, reference = self.loop.obstacles, self.loop.reference
         limits, frame_id = reference.limits, self.frame_id
-        self.job_counts = isinstance(data, bytes)
 
         def job() -> tuple[Optional[PreparedPath], str]:
             if isinstance(data, np.ndarray):
@@ -286,7 +280,6 @@ class NmpcNode(ManagedNode):
         if self.job is None or not self.job.done():
             return
         job, self.job = self.job, None
-        self.paths_taken += int(self.job_counts)
         try:
             prepared, error = job.result()
         except Exception as exc:  # noqa: BLE001 - a bad path must not stop the controller
@@ -305,10 +298,10 @@ class NmpcNode(ManagedNode):
             self.inactive_path = prepared
             self.get_logger().info('new path kept: taken up at activation (inactive)')
             return
-        hold = len(prepared.waypoints) == 1 or prepared.path.length < 1e-6
+        hold = prepared.is_hold(self.params.values.goal_tolerance)
         if hold:
-            # a path of one point (a planner's hold, e.g. a FlyTo cancel): hover at that point
-            # (as at deactivation), not a reversed path from where the vehicle is now
+            # a planner's hold (one pose where the vehicle was): hover at that point (as at
+            # deactivation), not a reversed path from where the vehicle is now
             self.loop.reference.hold(prepared.waypoints[-1])
             self.loop.nmpc.reset()
         else:
@@ -359,30 +352,32 @@ class NmpcNode(ManagedNode):
 
     def _on_sim_status(self, msg: SimStatus) -> None:
         self._heard('sim_status', msg.header.stamp)
-        self.sim_status_ns = stamp_ns(msg.header.stamp)
-        self.obstacles_stamp_ns = stamp_ns(msg.obstacles_stamp)
-        self.obstacles_count = msg.obstacles_count
-        self.map_stamp_ns = stamp_ns(msg.map_stamp)
-        self.map_count = msg.map_count
+        if self.gate.announce(announcement(msg)):
+            if self.commanding:
+                # a re-announced step (a paused or waiting simulator): the same answer again,
+                # so a subscriber that joined late (a recorder) has the step too
+                self._publish_command(self.last_command, msg.header.stamp)
+                if self.last_status is not None:
+                    self.status_pub.publish(self.last_status)
+            return
+        self._start_job()
         self._try_lockstep()
 
     def _on_planner_status(self, msg: PlannerStatus) -> None:
         self._heard('planner_status', msg.header.stamp)
-        if not msg.step_ack:
-            return
-        self.planner_acks = True
-        self.ack_ns = stamp_ns(msg.header.stamp)
-        self.ack_path_count = msg.path_count
-        self._try_lockstep()
+        if msg.step_ack:
+            self.gate.acknowledged(ack(msg))
+            self._try_lockstep()
 
     def _on_odom(self, msg: Odometry) -> None:
         self._heard('odom', msg.header.stamp)
         odom = read_odometry(msg, self.frame_id, self.get_logger())
         if odom is None:
             return
-        if self.solved_ns is not None and odom.stamp_ns == self.solved_ns and self.commanding:
-            # a re-announced step (a paused or waiting simulator): the same answer again, so a
-            # subscriber that joined late (a recorder) has the step too
+        sim_time = bool(self.get_parameter('use_sim_time').value)
+        if (not self.lockstep and sim_time and self.commanding
+                and odom.stamp_ns == self.solved_ns):
+            # an answered stamp again: the same answer again (as a re-announced lockstep step)
             self._publish_command(self.last_command, msg.header.stamp)
             if self.last_status is not None:
                 self.status_pub.publish(self.last_status)
@@ -392,59 +387,40 @@ class NmpcNode(ManagedNode):
         if self.stale_reported:
             self.get_logger().info('odometry back')
         self.stale_reported = False
-        self._start_job()
         if self.lockstep:
+            self.gate.odom(odom.stamp_ns, odom)
+            self._start_job()
             self._try_lockstep()
-        elif self.get_parameter('use_sim_time').value and self.commanding:
-            self._control()
+            return
+        self._start_job()
+        if sim_time and self.commanding:
+            self._control(odom, odom.stamp_ns)
 
     # --- when a step runs --------------------------------------------------------------------
     def _on_control_timer(self) -> None:
         if not self.commanding or self.odom is None \
                 or self._odom_age() >= self.params.values.odom_timeout:
             return                                     # the watchdog reports it
-        self._control()
+        self._control(self.odom, None)
 
-    def _missing(self) -> list[str]:
-        """The inputs of step `odom` still missing (lockstep)."""
-        k = self.odom.stamp_ns
-        missing = []
-        if self.sim_status_ns != k:
-            missing.append('sim_status')
-        elif self.obstacles_count and self.cloud_ns < self.obstacles_stamp_ns:
-            missing.append('obstacles cloud')
-        if self.map_count and self.map_ns < self.map_stamp_ns:
-            missing.append('map_cloud')
-        if self.planner_acks:
-            if self.ack_ns is None or self.ack_ns < k:
-                missing.append('planner step_ack')
-            elif self.ack_path_count > self.paths_taken:
-                missing.append('planned_path')
-        if self.job is not None or self.waiting_path is not None \
-                or self.waiting_rejoin is not None:
-            missing.append('path smoothing')   # a path received is flown from the next step
-        return missing
+    def _smoothing(self) -> bool:
+        """A path received is waiting or being smoothed (flown from the next step solved)."""
+        return self.job is not None or self.waiting_path is not None \
+            or self.waiting_rejoin is not None
 
     def _try_lockstep(self) -> None:
-        if not self.lockstep or not self.commanding or self.odom is None \
-                or self.odom.stamp_ns == self.solved_ns:
+        if not self.lockstep or not self.commanding:
             return
         self._finish_job()
-        missing = self._missing()
-        if not missing:
-            self._control()
-            return
-        if self.wait_since is None:
-            self.wait_since = time.monotonic()
-        elif time.monotonic() - self.wait_since >= self.params.values.sync_timeout:
-            self.sync_timeouts += 1
+        timeout = self.params.values.sync_timeout
+        verdict, missing = self.gate.poll(time.monotonic(), timeout, self._smoothing())
+        if verdict == Verdict.TIMEOUT:
             self.get_logger().warning(
-                f'lockstep: step {self.odom.stamp_ns * 1e-9:.2f} s still lacks '
-                f"{', '.join(missing)} after {self.params.values.sync_timeout} s; solving "
-                f'with what is there ({self.sync_timeouts} sync timeouts)')
-            if any(m.startswith('planner') or m == 'planned_path' for m in missing):
-                self.planner_acks = False      # until it acknowledges a step again
-            self._control()
+                f'lockstep: step {self.gate.pending.stamp * 1e-9:.2f} s still lacks '
+                f"{', '.join(missing)} after {timeout} s; solving with what is there "
+                f'({self.gate.timeouts} sync timeouts)')
+        if verdict in (Verdict.SOLVE, Verdict.TIMEOUT):
+            self._control(self.gate.step_odom(newest=True), self.gate.pending.stamp)
 
     def _poll(self) -> None:
         """Worker results and lockstep timeouts (steady clock, never blocks)."""
@@ -452,15 +428,17 @@ class NmpcNode(ManagedNode):
         self._try_lockstep()
 
     # --- control -----------------------------------------------------------------------------
-    def _control(self) -> None:
+    def _control(self, odom: OdometryState, step_ns: Optional[int]) -> None:
+        """Solve from `odom`; the command answers the step stamped `step_ns` (None: real time,
+        stamped now)."""
         self._finish_job()
-        odom = self.odom
         out: StepOutput = self.loop.step(odom.x, odom.position, odom.velocity, odom.yaw)
-        self.solved_ns, self.wait_since = odom.stamp_ns, None
+        if self.lockstep:
+            self.gate.solved()
+        self.solved_ns = step_ns
         if out.event:
             self.get_logger().warning(out.event)
-        stamp = self._stamp_of(odom.stamp_ns) if self.get_parameter(
-            'use_sim_time').value else self.get_clock().now().to_msg()
+        stamp = self._stamp() if step_ns is None else self._stamp_of(step_ns)
         self._publish_command(out.thrust, stamp)
         result = out.result
         err = odom.position - out.reference_position
@@ -471,7 +449,7 @@ class NmpcNode(ManagedNode):
             max_slack=float(result.max_slack),
             nearest_obstacle_distance=self.loop.obstacles.nearest_distance(odom.position),
             tracking_error=Vector3(x=float(err[0]), y=float(err[1]), z=float(err[2])),
-            sync_timeouts=self.sync_timeouts)
+            sync_timeouts=self.gate.timeouts)
         self.status_pub.publish(self.last_status)
         if out.predicted is not None:
             self.predicted_pub.publish(path_from_points(
@@ -510,14 +488,14 @@ class NmpcNode(ManagedNode):
             self.status_pub.publish(MpcStatus(
                 header=Header(stamp=now.to_msg(), frame_id=self.frame_id),
                 status=MpcStatus.STALE_INPUT, message='waiting for odometry',
-                nearest_obstacle_distance=float('inf'), sync_timeouts=self.sync_timeouts))
+                nearest_obstacle_distance=float('inf'), sync_timeouts=self.gate.timeouts))
             return
         if not self.commanding:
             # configured, never activated: no commands, but a status (lifecycle)
             self.status_pub.publish(MpcStatus(
                 header=Header(stamp=now.to_msg(), frame_id=self.frame_id),
                 status=MpcStatus.NO_REFERENCE, message='inactive (lifecycle): no commands',
-                nearest_obstacle_distance=float('inf'), sync_timeouts=self.sync_timeouts))
+                nearest_obstacle_distance=float('inf'), sync_timeouts=self.gate.timeouts))
             return
         waited = self._odom_age()
         if waited < self.params.values.odom_timeout:
@@ -531,7 +509,7 @@ class NmpcNode(ManagedNode):
         self.status_pub.publish(MpcStatus(
             header=Header(stamp=now.to_msg(), frame_id=self.frame_id),
             status=MpcStatus.STALE_INPUT, message=f'no odometry for {waited:.1f} s: hover command',
-            nearest_obstacle_distance=float('inf'), sync_timeouts=self.sync_timeouts))
+            nearest_obstacle_distance=float('inf'), sync_timeouts=self.gate.timeouts))
 
     # --- diagnostics and markers (interfaces C and D) ----------------------------------------
     def _setup_health(self, v: NmpcParameters, steady: Clock) -> None:
@@ -572,8 +550,8 @@ class NmpcNode(ManagedNode):
     def _publish_diagnostics(self) -> None:
         message = self.last_status.message if self.last_status is not None else ''
         report = self.health.report(self.get_clock().now().nanoseconds,
-                                    self.nmpc_health.checks(self.sync_timeouts, message),
-                                    self.nmpc_health.values(self.sync_timeouts))
+                                    self.nmpc_health.checks(self.gate.timeouts, message),
+                                    self.nmpc_health.values(self.gate.timeouts))
         self.diagnostics_pub.publish(diagnostics_msg.diagnostic_array([report]))
 
     def destroy_node(self) -> None:

@@ -62,3 +62,9 @@ def path_points(data: bytes) -> tuple[str, np.ndarray]:
         points[i] = r.unpack('3d', 24, 8)
         r.unpack('4d', 32, 8)             # orientation
     return frame_id, points
+
+
+def path_stamp(data: bytes) -> int:
+    """header.stamp [ns] of a serialized nav_msgs/Path (read from its first bytes only)."""
+    sec, nanosec = _Reader(bytes(data[:_ENCAPSULATION + 8])).unpack('iI', 8, 4)
+    return sec * 1_000_000_000 + nanosec

@@ -93,6 +93,14 @@ class PreparedPath:
     timed: TimedPath
     smoothing_ms: float            # wall time of prepare_path [ms] (log only)
 
+    def is_hold(self, radius: float) -> bool:
+        """A planner's hold (e.g. a FlyTo cancel): one pose within `radius` [m] of where the
+        vehicle was when it was smoothed, or nothing to fly. One pose farther away is a goal
+        like any other: flown smoothed from the vehicle."""
+        return bool(self.path.length < 1e-6 or (
+            len(self.waypoints) == 1
+            and np.linalg.norm(self.waypoints[0] - self.joined[0]) <= radius))
+
     @property
     def goal(self) -> np.ndarray:
         return self.joined[-1]

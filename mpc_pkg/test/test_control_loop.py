@@ -141,3 +141,23 @@ def test_live_cruise_speed_re_times_the_path(nmpc):
     speed = np.linalg.norm(np.diff(log.p_ref, axis=0), axis=1) / 0.05
     assert speed[60:99].max() == pytest.approx(2.0, abs=0.05)
     assert speed[101:].max() <= 0.5 + 1e-6
+
+
+def test_a_one_pose_path_away_is_a_goal_flown_smoothed_to_goal_reached(nmpc):
+    """A planned_path of one pose 3 m from the vehicle: smoothed from where the vehicle is (a
+    straight 3 m segment from it), flown without slack to GOAL_REACHED; the same pose at the
+    vehicle is a hold."""
+    loop = make_loop(nmpc)
+    sim = hover_sim()
+    goal = HOVER + [3.0, 0.0, 0.0]
+    x, pos, vel, _ = sc.estimate(sim.state)
+    prepared = loop.reference.prepare_path(goal[None], pos, vel)
+    assert not prepared.is_hold(loop.values.goal_tolerance)
+    assert prepared.path.length == pytest.approx(3.0, abs=1e-9)
+    assert loop.reference.prepare_path(pos[None], pos, vel).is_hold(
+        loop.values.goal_tolerance)
+    loop.adopt(prepared)
+    log = sc.run_control_loop(loop, sim, 400)
+    assert NmpcStatus.SLACK_ACTIVE not in log.status
+    assert log.status[-1] == NmpcStatus.GOAL_REACHED
+    assert np.linalg.norm(true_positions(log)[-1] - goal) < loop.values.goal_tolerance

@@ -5,7 +5,7 @@ from nav_msgs.msg import Path
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Header
 
-from mpc_pkg.path_cdr import PathFormatError, path_points
+from mpc_pkg.path_cdr import PathFormatError, path_points, path_stamp
 from core_pkg.ros_io.path_msg import path_from_points
 
 
@@ -26,3 +26,12 @@ def test_positions_and_frame_as_serialized(n, frame):
 def test_malformed_bytes_raise_a_format_error(data):
     with pytest.raises(PathFormatError):
         path_points(data)
+
+
+def test_the_stamp_as_serialized():
+    from builtin_interfaces.msg import Time
+    msg = path_from_points([[1.0, 2.0, 3.0]], Header(stamp=Time(sec=12, nanosec=340_000_000),
+                                                     frame_id='map'))
+    assert path_stamp(serialize_message(msg)) == 12_340_000_000
+    with pytest.raises(PathFormatError):
+        path_stamp(b'\x00\x01\x00\x00\x01')

@@ -4,8 +4,8 @@ Lazy Theta* / A* baselines) on the inflated voxel map, from the vehicle to the g
 Thin by design: the map upkeep and the replanning policy are ``replanner.Replanner``; the node
 converts messages (map frame = ENU), holds the parameters (``planner_params``) and publishes.
 With use_sim_time and ``lockstep_sync`` it feeds the Replanner in simulated-time order, one step
-per ``sim_status`` (``step_sync.StepSync``; the lockstep protocol of the top README), and
-acknowledges every step on ``planner_status``.
+per ``sim_status`` (``core_pkg.lockstep.PlannerSync``; docs/lockstep.md), and acknowledges
+every step on ``planner_status``, naming its newest path.
 
 Managed (lifecycle) node: the parameters are declared and checked at construction (a bad one:
 one [FATAL] line, exit 1); configure makes the Replanner, the topics, the ``fly_to`` action and
@@ -21,6 +21,7 @@ from concurrent.futures import Future as Job, ThreadPoolExecutor
 from typing import Optional
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point, PoseStamped
 from msgs_pkg.action import FlyTo
@@ -48,16 +49,17 @@ from planner_pkg.line_of_sight import BACKEND as LOS_BACKEND
 from planner_pkg.planner import ALGORITHMS
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Code, Outcome, Replanner
-from planner_pkg.step_sync import Step, StepSync
 from core_pkg import marker_geometry
 from core_pkg.ros_io import diagnostics_msg, markers
 from core_pkg.health import PERIOD, Health
+from core_pkg.lockstep import PlannerSync, Step
 from core_pkg.ros_io.managed import ManagedNode
 from core_pkg.ros_io.node_main import run_node
 from core_pkg.ros_io.odometry import read_odometry, stamp_ns
 from core_pkg.ros_io.parameters import NodeParameters
 from core_pkg.ros_io.path_msg import path_from_points
 from core_pkg.ros_io.point_cloud import read_cloud
+from core_pkg.ros_io.step_msg import announcement
 
 
 INFLATED_MARKER_VOXEL = 0.5     # m: the inflated map in ~/markers/paths, thinned to this voxel
@@ -94,9 +96,10 @@ class HltPlannerNode(ManagedNode):
         p = self.params.values
         self.replanner = Replanner(p, log=self.get_logger().info)
         self.path_count = 0
+        self.path_stamp = Time()         # of the newest planned_path
         self.last_code: Optional[Code] = None
         self.own_goal = False            # a goal_pose (or the goal parameter) was received
-        self.sync = StepSync()                   # lockstep: inputs ordered by stamp
+        self.sync = PlannerSync()                # lockstep: inputs ordered by stamp
         self.flight: Optional[FlightTask] = None     # the FlyTo goal being served
         self.flight_handle = None
         self.flight_futures: dict = {}               # goal handle -> Future of its Ending
@@ -350,19 +353,18 @@ class HltPlannerNode(ManagedNode):
     # --- lockstep ----------------------------------------------------------------------------
     def _on_sim_status(self, msg: SimStatus) -> None:
         self._heard('sim_status', msg.header.stamp)
-        if stamp_ns(msg.header.stamp) == self.sync.done:
-            self._ack(self.sync.done)      # a re-announced step: acknowledged again (recorders)
+        step = announcement(msg)
+        if not self.sync.status(step):
+            if step.stamp == self.sync.done:
+                self._ack(self.sync.done)  # a re-announced step: acknowledged again (recorders)
             return
-        self.sync.status(stamp_ns(msg.header.stamp),
-                         stamp_ns(msg.obstacles_stamp) if msg.obstacles_count else None,
-                         stamp_ns(msg.map_stamp) if msg.map_count else None)
         self._advance()
-        if msg.map_count and self.sync.map_handled < stamp_ns(msg.map_stamp):
+        if self.sync.waits_for_map(step):
             # a remapped or lost map_cloud would hold every step: say so (the NMPC goes on
             # without our acknowledgements after its sync_timeout)
             self.get_logger().warn(
-                f'lockstep: steps wait for the map_cloud stamped {stamp_ns(msg.map_stamp)} ns '
-                'that sim_status names; none handled yet', throttle_duration_sec=5.0)
+                f'lockstep: steps wait for the map_cloud stamped {step.map} ns that sim_status '
+                'names; none handled yet', throttle_duration_sec=5.0)
 
     def _advance(self) -> None:
         """Process every step whose inputs are all there, in simulated-time order."""
@@ -388,11 +390,13 @@ class HltPlannerNode(ManagedNode):
         self._feedback()
 
     def _ack(self, stamp: int) -> None:
-        """The step acknowledgement: every input up to `stamp` is handled, its path published."""
+        """The step acknowledgement: every input up to `stamp` is handled, its path published
+        and named (path_stamp: a restarted controller holding the latched path knows it is it)."""
         code = Code.NO_GOAL if self.last_code is None else self.last_code
         ack = PlannerStatus(header=self._header(stamp), step_ack=True,
                             algorithm=self.params.values.algorithm, path_count=self.path_count,
-                            result=int(code), message='step processed')
+                            result=int(code), message='step processed',
+                            path_stamp=self.path_stamp)
         self.status_pub.publish(ack)
         self._heard('planner_status', ack.header.stamp)
 
@@ -413,8 +417,10 @@ class HltPlannerNode(ManagedNode):
     def _publish_path(self, outcome: Outcome, stamp: Optional[int]) -> None:
         if outcome.waypoints is None:
             return
-        self.path_pub.publish(path_from_points(outcome.waypoints, self._header(stamp)))
+        header = self._header(stamp)
+        self.path_pub.publish(path_from_points(outcome.waypoints, header))
         self.path_count += 1
+        self.path_stamp = header.stamp
         self._path_published(outcome, self._header(stamp))
         timeout = self.params.values.ack_timeout
         if timeout > 0 and not self.path_pub.wait_for_all_acked(

@@ -1,5 +1,10 @@
 """The common `main` of our nodes: spin until Ctrl-C / SIGTERM / shutdown, then exit cleanly.
 
+SIGINT and SIGTERM set a flag (``stop``) instead of rclpy's handlers shutting the context down
+under running callbacks: the loop stops spinning, the node is destroyed, then the context is
+shut down, so no callback ever runs on an invalid context (no "[FATAL] Exception in 'timers'
+callback ... publisher's context is invalid" at a Ctrl-C).
+
 The executor is rclpy's EventsExecutor (C++, event queue): a lockstep step is a chain of DDS
 hops through four processes, and the SingleThreadedExecutor rebuilds its wait set from every
 entity of the node in Python at each wake-up (the largest share of the recorder's CPU and a
@@ -23,6 +28,9 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.signals import SignalHandlerOptions
+
+from core_pkg.ros_io.stop import install_stop_handlers
 
 # What a node raises while it is being built from bad parameters or files: one line, exit 1.
 CONFIGURATION_ERRORS = (ValueError, OSError, ParameterException)
@@ -49,14 +57,15 @@ def run_node(factory: Callable[[], 'rclpy.node.Node'], args=None, events: bool =
     or type, a missing file: CONFIGURATION_ERRORS raised while constructing) is printed as one
     ``[FATAL]`` line without a traceback and exits with status 1. `events`: see
     `make_executor`."""
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
     try:
-        node = factory()
+        node = factory()           # a Ctrl-C while it builds: KeyboardInterrupt, as in Python
+        stop = install_stop_handlers()
         executor = make_executor(events)
         executor.add_node(node)
-        while rclpy.ok():
+        while rclpy.ok() and not stop.is_set():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
         pass

@@ -41,7 +41,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sim_pkg.bag.params import PlayParameters
 from sim_pkg.bag.qos import adapt_offer_to_recorded_offers
 from sim_pkg.bag.reader import BagError, BagReader
-from sim_pkg.bag.ros import StopFlag, import_message_type, install_stop_handlers, qos_to_rclpy
+from core_pkg.ros_io.stop import StopFlag, install_stop_handlers
+from sim_pkg.bag.ros import import_message_type, qos_to_rclpy
 from core_pkg.ros_io.node_main import CONFIGURATION_ERRORS
 from core_pkg.ros_io.parameters import NodeParameters
 from core_pkg.schema import build

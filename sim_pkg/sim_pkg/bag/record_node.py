@@ -56,8 +56,8 @@ from rclpy.utilities import remove_ros_args
 
 from sim_pkg.bag.params import RecordParameters
 from sim_pkg.bag.qos import adapt_request_to_offers
-from sim_pkg.bag.ros import (import_message_type, install_stop_handlers, is_hidden_topic,
-                             qos_from_rclpy, qos_to_rclpy)
+from core_pkg.ros_io.stop import install_stop_handlers
+from sim_pkg.bag.ros import import_message_type, is_hidden_topic, qos_from_rclpy, qos_to_rclpy
 from sim_pkg.bag.steps import STAMPED_FIRST_FIELDS, TopicSteps, report
 from sim_pkg.bag.writer import BagWriter, BagWriterError
 from core_pkg.ros_io import diagnostics_msg

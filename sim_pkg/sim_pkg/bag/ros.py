@@ -1,13 +1,10 @@
 """rclpy glue shared by the bag_record and bag_play nodes: QoS conversions between rclpy and
-sim_pkg.bag.qos.QosProfile, message classes by type name, SIGINT/SIGTERM handling, and the
-reading of the recorder's ``~/recording`` status by the tools that wait for it."""
+sim_pkg.bag.qos.QosProfile, message classes by type name, and the reading of the recorder's
+``~/recording`` status by the tools that wait for it (SIGINT/SIGTERM: ``core_pkg.ros_io.stop``)."""
 from __future__ import annotations
 
 import importlib
-import os
-import select
-import signal
-from typing import Iterable, Optional
+from typing import Iterable
 
 from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
@@ -81,55 +78,6 @@ def import_message_type(type_name: str):
 
 def is_hidden_topic(name: str) -> bool:
     return any(token.startswith('_') for token in name.split('/'))
-
-
-class StopFlag:
-    """Set by a signal handler, waited on by the main loop, without locks.
-
-    threading.Event cannot be set from a signal handler: the handler runs in the main thread,
-    and if the signal lands while that thread holds the Event's internal lock (inside
-    ``wait()``), ``set()`` blocks on that lock forever. Here ``set()`` only assigns a bool and
-    writes a byte to a pipe, and ``wait()`` is a ``select`` on that pipe.
-    """
-
-    def __init__(self) -> None:
-        self._set = False
-        self._read_fd, self._write_fd = os.pipe()
-        os.set_blocking(self._write_fd, False)
-
-    def set(self) -> None:
-        self._set = True
-        try:
-            os.write(self._write_fd, b'x')
-        except BlockingIOError:   # pipe full: already woken many times
-            pass
-
-    def is_set(self) -> bool:
-        return self._set
-
-    def wait(self, timeout: Optional[float] = None) -> bool:
-        """True once set; False if `timeout` seconds pass first (None: no limit)."""
-        while not self._set:
-            try:
-                select.select([self._read_fd], [], [], timeout)
-            except InterruptedError:
-                pass
-            if timeout is not None:
-                break
-        return self._set
-
-
-def install_stop_handlers() -> StopFlag:
-    """SIGINT and SIGTERM set the returned flag (rclpy's own handlers are not installed, so
-    the node can close its bag before the context goes away)."""
-    stop = StopFlag()
-
-    def handler(signum, frame):
-        stop.set()
-
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
-    return stop
 
 
 def recording_counts(status) -> dict[str, int]:

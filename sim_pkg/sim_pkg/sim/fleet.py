@@ -1,6 +1,6 @@
 """Several vehicles in one simulated world, without ROS: who is in the fleet, where each starts,
-what each one's obstacle sensor sees of the others, how close they come, and which of them has
-answered the current lockstep step.
+what each one's obstacle sensor sees of the others and how close they come (which of them has
+answered the current lockstep step: ``core_pkg.lockstep.StepRound``).
 
 Frame: map (REP-103 ENU), metres. A vehicle's body, as the other vehicles' sensors report it, is
 a sphere of radius ``arm_length + vehicle_margin`` about its centre, given as points: the point
@@ -122,27 +122,3 @@ def nearest_vehicles(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if len(p) < 2:
         return np.full(len(p), np.inf), np.full(len(p), -1)
     return d.min(axis=1), d.argmin(axis=1)
-
-
-class StepRound:
-    """Lockstep with several vehicles: which of them has answered the current step. The fleet
-    steps together once every vehicle has; the ones still missing are named when late."""
-
-    def __init__(self, names: list[str]) -> None:
-        self.names = list(names)
-        self.answered = [False] * len(names)
-
-    def answer(self, i: int) -> bool:
-        """Vehicle i answered the current step; True when every vehicle has."""
-        self.answered[i] = True
-        return self.complete
-
-    @property
-    def complete(self) -> bool:
-        return all(self.answered)
-
-    def missing(self) -> list[int]:
-        return [i for i, a in enumerate(self.answered) if not a]
-
-    def next_step(self) -> None:
-        self.answered = [False] * len(self.names)

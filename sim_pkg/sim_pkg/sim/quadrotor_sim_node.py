@@ -28,6 +28,7 @@ from core_pkg.model import frames
 from core_pkg import marker_geometry
 from core_pkg.ros_io import diagnostics_msg, markers
 from core_pkg.health import PERIOD, Health, Input
+from core_pkg.lockstep import Action, StepRound
 from core_pkg.ros_io.node_main import run_node
 from core_pkg.ros_io.odometry import stamp_ns
 from core_pkg.ros_io.parameters import NodeParameters
@@ -35,8 +36,7 @@ from core_pkg.ros_io.point_cloud import xyz_to_cloud
 from sim_pkg.sim.command_gate import ACCEPTED, FOREIGN, WRONG_FRAME, CommandGate
 from sim_pkg.sim.disturbance_params import plant_params, wind_params
 from sim_pkg.sim.failsafe import Failsafe
-from sim_pkg.sim.fleet import (StepRound, fleet_starts, nearest_vehicles, neighbour_points,
-                               topic_prefix)
+from sim_pkg.sim.fleet import fleet_starts, nearest_vehicles, neighbour_points, topic_prefix
 from sim_pkg.sim.sim_health import SimCounters, SimHealth
 from sim_pkg.sim.sim_outputs import VehicleOutputs
 from sim_pkg.sim.sim_params import SimParameters
@@ -81,10 +81,6 @@ class Vehicle:
         self.gate = CommandGate(p.command_timeout)
         self.failsafe = Failsafe(sim.params)
         self.pending = None              # lockstep: the command answering this step
-        self.received_command = False
-        self.timeouts = 0                # lockstep steps whose command came later than timeout
-        self.holds = 0                   # lockstep steps advanced with the held command
-        self.late = False                # the command of the current step is late
         self.obstacles_stamp = Time()
         self.obstacles_count = 0
         self.sensor_origin = np.zeros(3)        # where the newest cloud was sensed from [m, map]
@@ -98,7 +94,9 @@ class Vehicle:
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        cloud = QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE)
+        # latched: a (re)started consumer has the cloud sim_status names (docs/lockstep.md)
+        cloud = QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.outputs = VehicleOutputs(node, prefix, p, index)     # odom, imu, ground truth
         self.status_pub = node.create_publisher(SimStatus, prefix + 'sim_status', reliable)
         self.cloud_pub = node.create_publisher(PointCloud2, prefix + 'obstacles', cloud)
@@ -223,7 +221,6 @@ class QuadrotorSimNode(Node):
                 f'({v.sim.counters.rejected_commands} rejected so far)',
                 throttle_duration_sec=2.0)
             return
-        v.received_command = True
         if v.gate.heard(time.monotonic()):
             self.get_logger().info(f'{v.label}rotor_thrusts back at t = {v.sim.time:.2f} s; '
                                    'failsafe off')
@@ -273,45 +270,43 @@ class QuadrotorSimNode(Node):
         v.command_publishers, v.foreign_publishers = names, foreign
 
     def _watchdog(self) -> None:
+        """Paused (or before every vehicle's first command): announce the step again; lockstep
+        with a late command: count it, announce again, after lockstep_give_up step with the
+        held one (``core_pkg.lockstep.StepRound.watch``)."""
         p = self.params.values
-        waited = time.monotonic() - self.waiting_since
-        if waited < p.lockstep_timeout:
+        if not (self.lockstep or p.paused):
             return
-        if p.paused or (self.lockstep and p.lockstep_wait_first_command
-                        and not all(v.received_command for v in self.vehicles)):
-            if not p.paused:
-                silent = [v.name for v in self.vehicles if not v.received_command]
+        now = time.monotonic()
+        action = self.round.watch(now, self.waiting_since, self.step_began, p.lockstep_timeout,
+                                  p.lockstep_give_up, p.paused,
+                                  self.lockstep and p.lockstep_wait_first_command)
+        if action == Action.NONE:
+            return
+        if action == Action.REPEAT:
+            silent = [self.vehicles[i].name for i in self.round.silent()]
+            if not p.paused and self.lockstep:
                 self.get_logger().info(
                     'lockstep: waiting for the first rotor_thrusts command'
                     + (f" of {', '.join(silent)}" if self.vehicles[0].name else ''),
                     throttle_duration_sec=5.0)
             self._publish_state()   # same stamp, for subscribers that joined late
             return
-        if not self.lockstep:
-            return
-        # the command of this step is late: say so (once per step, counted per vehicle) and
-        # re-announce the step; step on with the held commands only after lockstep_give_up
-        late = time.monotonic() - self.step_began
-        missing = [self.vehicles[i] for i in self.round.missing()]
-        for v in missing:
-            if not v.late:
-                v.late = True
-                v.timeouts += 1
-        who = ''.join(f' of {v.name}' for v in missing[:1] if v.name) + ''.join(
-            f', {v.name}' for v in missing[1:])
-        if p.lockstep_give_up > 0.0 and late >= p.lockstep_give_up:
-            for v in missing:
-                v.holds += 1
+        late = now - self.step_began
+        missing = self.round.missing()
+        who = ''.join(f' of {self.vehicles[i].name}' for i in missing[:1]
+                      if self.vehicles[i].name) + ''.join(
+            f', {self.vehicles[i].name}' for i in missing[1:])
+        if action == Action.GIVE_UP:
             self.get_logger().warn(
                 f'lockstep: no rotor_thrusts{who} for {late:.2f} s at t = '
-                f'{self._time():.2f} s; holding the last command ({missing[0].holds} steps held '
-                'so far)', throttle_duration_sec=2.0)
+                f'{self._time():.2f} s; holding the last command '
+                f'({self.round.holds[missing[0]]} steps held so far)', throttle_duration_sec=2.0)
             self._advance()
             return
         self.get_logger().warn(
             f'lockstep: waiting {late:.2f} s for the rotor_thrusts{who} of t = '
-            f'{self._time():.2f} s ({missing[0].timeouts} late steps so far); re-announcing '
-            'the step', throttle_duration_sec=2.0)
+            f'{self._time():.2f} s ({self.round.timeouts[missing[0]]} late steps so far); '
+            're-announcing the step', throttle_duration_sec=2.0)
         self._publish_state()
 
     def _real_time_step(self) -> None:
@@ -345,7 +340,6 @@ class QuadrotorSimNode(Node):
                 self.get_logger().error(f'{v.label}integration produced a non-finite state '
                                         '(attitude at the Euler singularity?); state held',
                                         throttle_duration_sec=2.0)
-            v.late = False
         self._update_fleet()
         self.round.next_step()
         self.stamp = self._stamp()
@@ -390,7 +384,8 @@ class QuadrotorSimNode(Node):
         if self.clock_pub is not None:
             self.clock_pub.publish(ClockMsg(clock=stamp))
         due = self._cloud_due()
-        late = [v.name for v in self.vehicles if v.late and v.name]
+        late = [v.name for v, is_late in zip(self.vehicles, self.round.late)
+                if is_late and v.name]
         positions = [v.sim.position_enu for v in self.vehicles]
         for v in self.vehicles:
             if due:
@@ -430,7 +425,8 @@ class QuadrotorSimNode(Node):
             clamped_commands=c.clamped_commands, ignored_commands=g.ignored,
             foreign_commands=g.foreign, command_publishers=len(v.command_publishers),
             command_lost=v.gate.lost, command_losses=g.losses,
-            lockstep_timeouts=v.timeouts, lockstep_holds=v.holds,
+            lockstep_timeouts=self.round.timeouts[v.index],
+            lockstep_holds=self.round.holds[v.index],
             applied_thrust=[float(f) for f in v.sim.command],
             obstacles_stamp=v.obstacles_stamp, obstacles_count=v.obstacles_count,
             map_stamp=self.map_stamp, map_count=self.map_count,
@@ -497,7 +493,7 @@ class QuadrotorSimNode(Node):
                 clearance=float(v.sim.clearance), in_collision=bool(v.sim.in_collision),
                 collisions=c.collisions, rejected=c.rejected_commands + g.wrong_frame,
                 foreign=g.foreign, ignored=g.ignored, command_lost=v.gate.lost,
-                lockstep_holds=v.holds, steps=c.steps)
+                lockstep_holds=self.round.holds[v.index], steps=c.steps)
             reports.append(v.health.report(self._now_ns(), self.sim_health.checks(counters),
                                            SimHealth.values(counters)))
         self.diagnostics_pub.publish(diagnostics_msg.diagnostic_array(reports))

@@ -1,10 +1,11 @@
-"""Lockstep ordering (step_sync.StepSync): the same publications in any arrival order give the
-same steps, each with the cloud its sim_status names and the goals due at it."""
+"""The planner's lockstep ordering (core_pkg.lockstep.PlannerSync): the same publications in
+any arrival order give the same steps, each with the cloud its sim_status names and the goals
+due at it."""
 import itertools
 
 import numpy as np
 
-from planner_pkg.step_sync import StepSync
+from core_pkg.lockstep import Announcement, PlannerSync
 
 DT = 50_000_000
 
@@ -26,7 +27,10 @@ def publications(steps=9, cloud_every=4):
 
 def feed(sync, item, log):
     topic, stamp, payload = item
-    getattr(sync, topic)(stamp, payload)
+    if topic == 'status':       # sim_status: the odometry of its own step, the cloud `payload`
+        sync.status(Announcement(stamp, stamp, payload))
+    else:
+        getattr(sync, topic)(stamp, payload)
     for step in sync.ready():
         log.append((step.stamp, step.position.tolist(),
                     [(t, p.tolist(), o.tolist()) for t, p, o in step.clouds],
@@ -34,7 +38,7 @@ def feed(sync, item, log):
 
 
 def run(order):
-    sync, log = StepSync(), []
+    sync, log = PlannerSync(), []
     feed(sync, ('goal', 3 * DT, np.array([20.0, 15.0, 6.0])), log)
     for step in publications():
         for item in order(step):
@@ -55,7 +59,7 @@ def test_arrival_order_does_not_change_the_steps():
 
 
 def test_late_cloud_holds_the_step_and_all_later_ones():
-    sync, log = StepSync(), []
+    sync, log = PlannerSync(), []
     pubs = publications()
     cloud = pubs[0][0]
     for item in pubs[0][1:] + pubs[1]:
@@ -66,7 +70,7 @@ def test_late_cloud_holds_the_step_and_all_later_ones():
 
 
 def test_a_step_whose_odometry_never_comes_is_skipped_and_reannounced_steps_ignored():
-    sync, log = StepSync(), []
+    sync, log = PlannerSync(), []
     pubs = publications()
     feed(sync, pubs[0][0], log)           # cloud 1
     feed(sync, pubs[0][2], log)           # status 1 without odom 1
@@ -79,7 +83,7 @@ def test_a_step_whose_odometry_never_comes_is_skipped_and_reannounced_steps_igno
 
 
 def test_zero_stamped_goal_is_applied_at_the_next_step():
-    sync, log = StepSync(), []
+    sync, log = PlannerSync(), []
     for item in publications()[0]:
         feed(sync, item, log)
     feed(sync, ('goal', 0, np.array([1.0, 2.0, 3.0])), log)
@@ -91,13 +95,13 @@ def test_zero_stamped_goal_is_applied_at_the_next_step():
 def test_a_cloud_of_step_0_is_waited_for():
     """A lockstep simulator stamps its first step 0: sim_status 0 names the cloud stamped 0
     (obstacles_count 1), which is not the same as "no cloud yet" (None)."""
-    sync, log = StepSync(), []
+    sync, log = PlannerSync(), []
     feed(sync, ('odom', 0, np.array([0.0, 0.0, 2.0])), log)
     feed(sync, ('status', 0, 0), log)
     assert log == []                                   # the cloud of step 0 is still missing
     feed(sync, ('cloud', 0, np.ones((1, 3))), log)
     assert [s[0] for s in log] == [0] and len(log[0][2]) == 1
-    sync2, log2 = StepSync(), []
+    sync2, log2 = PlannerSync(), []
     feed(sync2, ('odom', 0, np.array([0.0, 0.0, 2.0])), log2)
     feed(sync2, ('status', 0, None), log2)             # no cloud published: nothing to wait for
     assert [s[0] for s in log2] == [0] and log2[0][2] == []
@@ -108,18 +112,18 @@ def test_a_step_waits_for_the_map_its_status_names():
     only once that map is handled, so a map arriving after the step's odometry and sim_status
     (a loaded machine) is still part of the step; an older map does not count, and a status
     that names no map waits for none."""
-    sync, log = StepSync(), []
+    sync, log = PlannerSync(), []
     feed(sync, ('odom', 0, np.array([0.0, 0.0, 2.0])), log)
-    sync.status(0, None, 0)
+    sync.status(Announcement(0, 0, None, 0))
     assert list(sync.ready()) == []                    # the map of step 0 is not in yet
     sync.map(0)
     assert [s.stamp for s in sync.ready()] == [0]
     sync.odom(DT, np.array([0.1, 0.0, 2.0]))
-    sync.status(DT, None, DT)                          # a newer map was published at step 1
+    sync.status(Announcement(DT, DT, None, DT))         # a newer map was published at step 1
     sync.map(0)
     assert list(sync.ready()) == []
     sync.map(DT)
     assert [s.stamp for s in sync.ready()] == [DT]
     sync.odom(2 * DT, np.array([0.2, 0.0, 2.0]))
-    sync.status(2 * DT, None, None)
+    sync.status(Announcement(2 * DT, 2 * DT))
     assert [s.stamp for s in sync.ready()] == [2 * DT]
