@@ -147,8 +147,11 @@ def test_replay_into_a_fresh_controller_reproduces_the_thrusts(paper_flight, ros
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     deep = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     types = {t: type(data[t][0][2]) for t in per_step if data[t]}
-    pubs = {t: ros_node.create_publisher(types[t], t, latched if t == '/planned_path' else deep)
-            for t in types}
+    # the simulator's clouds are latched (depth 2), and so is the NMPC's lockstep subscription
+    clouds = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    qos = {'/planned_path': latched, '/obstacles': clouds}
+    pubs = {t: ros_node.create_publisher(types[t], t, qos.get(t, deep)) for t in types}
     map_pub = ros_node.create_publisher(type(data['/map_cloud'][0][2]), '/map_cloud', latched)
     clock_pub = ros_node.create_publisher(Clock, '/clock', deep)
     got = {}

@@ -31,9 +31,9 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Optional
 
 import numpy as np
-from builtin_interfaces.msg import Duration, Time
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, Quaternion, Transform, Twist, Vector3
+from geometry_msgs.msg import PoseStamped, Vector3
 from msgs_pkg.msg import MpcStatus, PlannerStatus, RotorThrust, SimStatus
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
@@ -41,7 +41,7 @@ from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
-from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from mpc_pkg import nmpc_health
@@ -50,8 +50,7 @@ from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_params import NmpcParameters
 from mpc_pkg.path_cdr import PathFormatError, path_points, path_stamp
 from mpc_pkg.tracking import PreparedPath
-from mpc_pkg.trajectory import SampledReference, at_rest, sample_reference
-from core_pkg.model import frames
+from mpc_pkg.trajectory import at_rest, sample_reference
 from core_pkg import marker_geometry
 from core_pkg.ros_io import diagnostics_msg, markers
 from core_pkg.health import PERIOD, Health
@@ -63,6 +62,7 @@ from core_pkg.ros_io.parameters import NodeParameters
 from core_pkg.ros_io.path_msg import path_from_points
 from core_pkg.ros_io.point_cloud import read_cloud
 from core_pkg.ros_io.step_msg import ack, announcement
+from core_pkg.ros_io.trajectory_msg import trajectory_msg
 
 
 REFERENCE_POSES = 1000     # reference_path is thinned to about this many poses (publish cost)
@@ -312,7 +312,9 @@ class NmpcNode(ManagedNode):
         yaw = self.loop.yaw_enu if self.loop.yaw_enu is not None else self.odom.yaw
         sampled = (at_rest(prepared.waypoints[-1]) if hold else
                    sample_reference(prepared.timed, self.params.values.dt, REFERENCE_POSES))
-        self.trajectory_pub.publish(self._trajectory_msg(sampled, yaw, header))
+        self.trajectory_pub.publish(trajectory_msg(sampled.times, sampled.positions,
+                                                   sampled.velocities, sampled.accelerations,
+                                                   yaw, header))
         pts = prepared.path.points
         every = max(4, int(np.ceil(len(pts) / REFERENCE_POSES)))
         self.reference_pub.publish(path_from_points(
@@ -329,26 +331,6 @@ class NmpcNode(ManagedNode):
             f'new path: {len(prepared.waypoints)} waypoints, smoothed {prepared.path.length:.2f}'
             f' m, {timed.duration:.1f} s at up to {self.loop.reference.limits.v_cruise} m/s '
             f'(smoothing {prepared.smoothing_ms:.0f} ms, in the worker)')
-
-    @staticmethod
-    def _trajectory_msg(ref: SampledReference, yaw: float,
-                        header: Header) -> MultiDOFJointTrajectory:
-        """reference_trajectory: one joint (base_link) in map; velocities and accelerations
-        in map (ENU) too; the heading held along the flight."""
-        q = frames.enu_yaw_to_quaternion(yaw)          # (x, y, z, w)
-        rotation = Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
-        msg = MultiDOFJointTrajectory(header=header, joint_names=['base_link'])
-        for t, p, v, a in zip(ref.times, ref.positions, ref.velocities, ref.accelerations):
-            sec, nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
-            msg.points.append(MultiDOFJointTrajectoryPoint(
-                transforms=[Transform(translation=Vector3(x=float(p[0]), y=float(p[1]),
-                                                          z=float(p[2])), rotation=rotation)],
-                velocities=[Twist(linear=Vector3(x=float(v[0]), y=float(v[1]),
-                                                 z=float(v[2])))],
-                accelerations=[Twist(linear=Vector3(x=float(a[0]), y=float(a[1]),
-                                                    z=float(a[2])))],
-                time_from_start=Duration(sec=sec, nanosec=nanosec)))
-        return msg
 
     def _on_sim_status(self, msg: SimStatus) -> None:
         self._heard('sim_status', msg.header.stamp)

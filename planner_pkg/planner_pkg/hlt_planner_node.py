@@ -60,6 +60,7 @@ from core_pkg.ros_io.parameters import NodeParameters
 from core_pkg.ros_io.path_msg import path_from_points
 from core_pkg.ros_io.point_cloud import read_cloud
 from core_pkg.ros_io.step_msg import announcement
+from core_pkg.ros_io.trajectory_msg import trajectory_points
 
 
 INFLATED_MARKER_VOXEL = 0.5     # m: the inflated map in ~/markers/paths, thinned to this voxel
@@ -659,13 +660,9 @@ class HltPlannerNode(ManagedNode):
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         """The controller's timed reference: the time remaining in the feedback."""
-        times = np.array([p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec
-                          for p in msg.points])
-        points = np.array([[p.transforms[0].translation.x, p.transforms[0].translation.y,
-                            p.transforms[0].translation.z] for p in msg.points
-                           if p.transforms]).reshape(-1, 3)
-        if len(points) == len(times):
-            self.trajectory = (times, points)
+        trajectory = trajectory_points(msg)
+        if trajectory is not None:
+            self.trajectory = trajectory
 
     def _feedback(self) -> None:
         if self.flight is None or self.flight.done or self.flight_handle is None:
