@@ -10,6 +10,7 @@
   <!-- Python headers for the optional compiled line-of-sight kernel (setup.py; pure Python without) -->
   <build_depend>python3-dev</build_depend>
 
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>

@@ -35,7 +35,8 @@ PIP_ONLY = {'casadi', 'mcap'}
 # modules that may talk to ROS: the nodes and the ROS glue
 ROS_SIDE = ('_node.py', 'ros_io/parameters.py', 'ros_io/point_cloud.py', 'ros_io/path_msg.py',
             'ros_io/odometry.py', 'ros_io/node_main.py', 'ros_io/diagnostics_msg.py',
-            'ros_io/markers.py', 'ros_io/managed.py', 'bag/ros.py', 'analysis/plot_run.py',
+            'ros_io/markers.py', 'ros_io/managed.py', 'ros_io/trajectory_msg.py', 'bag/ros.py',
+            'analysis/plot_run.py', 'fly_to_server.py', 'nmpc_messages.py',
             'sim/sim_outputs.py')      # the simulator node's publishers, split off the node
 
 

@@ -33,7 +33,7 @@ from typing import Optional
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, Vector3
+from geometry_msgs.msg import PoseStamped
 from msgs_pkg.msg import MpcStatus, PlannerStatus, RotorThrust, SimStatus
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
@@ -45,12 +45,12 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from mpc_pkg import nmpc_health
+from mpc_pkg import nmpc_messages as messages
 from mpc_pkg.control_loop import ControlLoop, StepOutput
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_params import NmpcParameters
 from mpc_pkg.path_cdr import PathFormatError, path_points, path_stamp
 from mpc_pkg.tracking import PreparedPath
-from mpc_pkg.trajectory import at_rest, sample_reference
 from core_pkg import marker_geometry
 from core_pkg.ros_io import diagnostics_msg, markers
 from core_pkg.health import PERIOD, Health
@@ -62,10 +62,8 @@ from core_pkg.ros_io.parameters import NodeParameters
 from core_pkg.ros_io.path_msg import path_from_points
 from core_pkg.ros_io.point_cloud import read_cloud
 from core_pkg.ros_io.step_msg import ack, announcement
-from core_pkg.ros_io.trajectory_msg import trajectory_msg
 
 
-REFERENCE_POSES = 1000     # reference_path is thinned to about this many poses (publish cost)
 HORIZON_MARKER_PERIOD = 0.1   # wall seconds between two ~/markers/horizon (publish cost)
 
 
@@ -79,7 +77,6 @@ class NmpcNode(ManagedNode):
         self.loop: Optional[ControlLoop] = None        # made at configure
         self.commanding = False     # rotor_thrusts go out (active, or holding after deactivate)
         self.active = False
-        self.managed: list = []                        # what configure made, cleanup drops
         self.status_pub = self.create_publisher(       # a plain publisher: every state
             MpcStatus, 'mpc_status', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         # /diagnostics in every lifecycle state (configure sets these again)
@@ -115,15 +112,9 @@ class NmpcNode(ManagedNode):
         self.active = self.commanding = False
         if self.loop is None:
             return
-        for entity in self.managed:
-            if hasattr(entity, 'publish'):
-                self.destroy_publisher(entity)
-            elif hasattr(entity, 'timer_period_ns'):
-                self.destroy_timer(entity)
-            else:
-                self.destroy_subscription(entity)
+        self.release_owned()
         self.worker.shutdown(wait=False, cancel_futures=True)
-        self.managed, self.loop = [], None
+        self.loop = None
 
     def _configure(self) -> None:
         """Build (or load) the NMPC, make the control loop, the topics and the timers."""
@@ -160,41 +151,33 @@ class NmpcNode(ManagedNode):
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.thrust_pub = self.create_publisher(RotorThrust, 'rotor_thrusts', reliable)
-        self.reference_pub = self.create_publisher(Path, 'reference_path', latched)
-        self.predicted_pub = self.create_publisher(Path, 'predicted_path', reliable)
-        self.goal_pub = self.create_publisher(PoseStamped, 'active_goal', latched)
-        self.trajectory_pub = self.create_publisher(MultiDOFJointTrajectory,
-                                                    'reference_trajectory', latched)
-        made = [self.thrust_pub, self.reference_pub, self.predicted_pub, self.goal_pub,
-                self.trajectory_pub]
+        self.thrust_pub = self.owned_publisher(RotorThrust, 'rotor_thrusts', reliable)
+        self.reference_pub = self.owned_publisher(Path, 'reference_path', latched)
+        self.predicted_pub = self.owned_publisher(Path, 'predicted_path', reliable)
+        self.goal_pub = self.owned_publisher(PoseStamped, 'active_goal', latched)
+        self.trajectory_pub = self.owned_publisher(MultiDOFJointTrajectory,
+                                                   'reference_trajectory', latched)
         # lockstep: reliable and latched (the simulator's are), so a (re)started controller has
         # the cloud sim_status names, also one published steps before it started
         clouds = (QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL) if self.lockstep
                   else qos_profile_sensor_data)
-        made.append(self.create_subscription(PointCloud2, 'obstacles', self._on_obstacles,
-                                             clouds))
-        made.append(self.create_subscription(PointCloud2, 'map_cloud', self._on_map_cloud,
-                                             latched))
-        made.append(self.create_subscription(Path, 'planned_path', self._on_path, latched,
-                                             raw=True))
-        made.append(self.create_subscription(Odometry, 'odom', self._on_odom,
-                                             qos_profile_sensor_data))
+        self.owned_subscription(PointCloud2, 'obstacles', self._on_obstacles, clouds)
+        self.owned_subscription(PointCloud2, 'map_cloud', self._on_map_cloud, latched)
+        self.owned_subscription(Path, 'planned_path', self._on_path, latched, raw=True)
+        self.owned_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep:
             # best effort: accepts reliable and best-effort publishers (a lost marker costs a
             # sync_timeout, counted)
             markers = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
-            made.append(self.create_subscription(SimStatus, 'sim_status', self._on_sim_status,
-                                                 markers))
-            made.append(self.create_subscription(PlannerStatus, 'planner_status',
-                                                 self._on_planner_status, markers))
+            self.owned_subscription(SimStatus, 'sim_status', self._on_sim_status, markers)
+            self.owned_subscription(PlannerStatus, 'planner_status', self._on_planner_status,
+                                    markers)
         elif not self.get_parameter('use_sim_time').value:
-            made.append(self.create_timer(v.dt, self._on_control_timer))
-        made.append(self.create_timer(0.01, self._poll, clock=steady))
-        made.append(self.create_timer(0.1, self._watchdog, clock=steady))
-        self.managed = made
+            self.owned_timer(v.dt, self._on_control_timer)
+        self.owned_timer(0.01, self._poll, clock=steady)
+        self.owned_timer(0.1, self._watchdog, clock=steady)
 
     # --- parameters ----------------------------------------------------------------------------
     def _on_params(self, old, new, names) -> None:
@@ -310,21 +293,11 @@ class NmpcNode(ManagedNode):
                  self.get_parameter('use_sim_time').value else self._stamp())
         header = Header(stamp=stamp, frame_id=self.frame_id)
         yaw = self.loop.yaw_enu if self.loop.yaw_enu is not None else self.odom.yaw
-        sampled = (at_rest(prepared.waypoints[-1]) if hold else
-                   sample_reference(prepared.timed, self.params.values.dt, REFERENCE_POSES))
-        self.trajectory_pub.publish(trajectory_msg(sampled.times, sampled.positions,
-                                                   sampled.velocities, sampled.accelerations,
-                                                   yaw, header))
-        pts = prepared.path.points
-        every = max(4, int(np.ceil(len(pts) / REFERENCE_POSES)))
-        self.reference_pub.publish(path_from_points(
-            pts[::every].tolist() + [pts[-1].tolist()], header))
-        self._publish_reference_markers(np.vstack([pts[::every], pts[-1:]]), header)
-        goal = PoseStamped(header=header)
-        last = prepared.waypoints[-1]
-        goal.pose.position.x, goal.pose.position.y, goal.pose.position.z = (float(c)
-                                                                            for c in last)
-        goal.pose.orientation.w = 1.0
+        trajectory, reference, shown, goal = messages.taken_up(
+            prepared, hold, yaw, self.params.values.dt, header)
+        self.trajectory_pub.publish(trajectory)
+        self.reference_pub.publish(reference)
+        self._publish_reference_markers(shown, header)
         self.goal_pub.publish(goal)
         timed = prepared.timed
         self.get_logger().info(
@@ -422,16 +395,9 @@ class NmpcNode(ManagedNode):
             self.get_logger().warning(out.event)
         stamp = self._stamp() if step_ns is None else self._stamp_of(step_ns)
         self._publish_command(out.thrust, stamp)
-        result = out.result
-        err = odom.position - out.reference_position
-        self.last_status = MpcStatus(
-            header=Header(stamp=stamp, frame_id=self.frame_id), status=int(out.status),
-            message=out.message, solve_time_ms=float(result.solve_time_ms),
-            sqp_iterations=int(result.sqp_iterations), cost=float(result.cost),
-            max_slack=float(result.max_slack),
-            nearest_obstacle_distance=self.loop.obstacles.nearest_distance(odom.position),
-            tracking_error=Vector3(x=float(err[0]), y=float(err[1]), z=float(err[2])),
-            sync_timeouts=self.gate.timeouts)
+        self.last_status = messages.step_status(
+            Header(stamp=stamp, frame_id=self.frame_id), out, odom.position,
+            self.loop.obstacles.nearest_distance(odom.position), self.gate.timeouts)
         self.status_pub.publish(self.last_status)
         if out.predicted is not None:
             self.predicted_pub.publish(path_from_points(
@@ -467,17 +433,11 @@ class NmpcNode(ManagedNode):
             if not self.waiting_reported:
                 self.get_logger().info('waiting for odometry')
                 self.waiting_reported = True
-            self.status_pub.publish(MpcStatus(
-                header=Header(stamp=now.to_msg(), frame_id=self.frame_id),
-                status=MpcStatus.STALE_INPUT, message='waiting for odometry',
-                nearest_obstacle_distance=float('inf'), sync_timeouts=self.gate.timeouts))
+            self._idle_status(now, MpcStatus.STALE_INPUT, 'waiting for odometry')
             return
         if not self.commanding:
             # configured, never activated: no commands, but a status (lifecycle)
-            self.status_pub.publish(MpcStatus(
-                header=Header(stamp=now.to_msg(), frame_id=self.frame_id),
-                status=MpcStatus.NO_REFERENCE, message='inactive (lifecycle): no commands',
-                nearest_obstacle_distance=float('inf'), sync_timeouts=self.gate.timeouts))
+            self._idle_status(now, MpcStatus.NO_REFERENCE, 'inactive (lifecycle): no commands')
             return
         waited = self._odom_age()
         if waited < self.params.values.odom_timeout:
@@ -488,10 +448,13 @@ class NmpcNode(ManagedNode):
             self.stale_reported = True
         if self.commanding:
             self._publish_command(self.loop.hover, now.to_msg())
-        self.status_pub.publish(MpcStatus(
-            header=Header(stamp=now.to_msg(), frame_id=self.frame_id),
-            status=MpcStatus.STALE_INPUT, message=f'no odometry for {waited:.1f} s: hover command',
-            nearest_obstacle_distance=float('inf'), sync_timeouts=self.gate.timeouts))
+        self._idle_status(now, MpcStatus.STALE_INPUT,
+                          f'no odometry for {waited:.1f} s: hover command')
+
+    def _idle_status(self, now, status: int, message: str) -> None:
+        self.status_pub.publish(messages.idle_status(
+            Header(stamp=now.to_msg(), frame_id=self.frame_id), status, message,
+            self.gate.timeouts))
 
     # --- diagnostics and markers (interfaces C and D) ----------------------------------------
     def _setup_health(self, v: NmpcParameters, steady: Clock) -> None:

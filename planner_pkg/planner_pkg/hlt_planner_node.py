@@ -12,30 +12,23 @@ one [FATAL] line, exit 1); configure makes the Replanner, the topics, the ``fly_
 the ``compute_path_to_pose`` service; activate accepts goals; deactivate refuses new goals (steps
 are still processed and acknowledged, a running FlyTo goes on); cleanup and shutdown drop them.
 ``autostart`` (default) configures and activates at start, so a plain ``ros2 run`` works.
-FlyTo's state machine is ``flight.FlightTask``.
+The FlyTo action is the hosted component ``fly_to_server.FlyToServer``; map_cloud
+ingestion runs in ``map_ingestion.MapIngestion``'s worker; goals are checked by ``goals``.
 """
 from __future__ import annotations
 
-from collections import deque
-from concurrent.futures import Future as Job, ThreadPoolExecutor
 from typing import Optional
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Point, PoseStamped
-from msgs_pkg.action import FlyTo
+from geometry_msgs.msg import PoseStamped
 from msgs_pkg.srv import ComputePathToPose
 from nav_msgs.msg import Odometry, Path
-from rcl_interfaces.srv import SetParameters
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.lifecycle import TransitionCallbackReturn
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.task import Future
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -43,10 +36,10 @@ from visualization_msgs.msg import MarkerArray
 
 from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
 from planner_pkg import planner_health
-from planner_pkg.cloud_voxels import VoxelBatch, points_batch, voxelize, xyz_layout
-from planner_pkg.flight import Ending, FlightTask, Result
+from planner_pkg.fly_to_server import FlyToServer
+from planner_pkg.goals import algorithm_refusal, goal_point
 from planner_pkg.line_of_sight import BACKEND as LOS_BACKEND
-from planner_pkg.planner import ALGORITHMS
+from planner_pkg.map_ingestion import MapIngestion
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Code, Outcome, Replanner
 from core_pkg import marker_geometry
@@ -60,7 +53,6 @@ from core_pkg.ros_io.parameters import NodeParameters
 from core_pkg.ros_io.path_msg import path_from_points
 from core_pkg.ros_io.point_cloud import read_cloud
 from core_pkg.ros_io.step_msg import announcement
-from core_pkg.ros_io.trajectory_msg import trajectory_points
 
 
 INFLATED_MARKER_VOXEL = 0.5     # m: the inflated map in ~/markers/paths, thinned to this voxel
@@ -78,7 +70,6 @@ class HltPlannerNode(ManagedNode):
         self.replanner: Optional[Replanner] = None       # made at configure
         self.active = False                              # accepting goals (lifecycle active)
         self.goal_param_taken = False
-        self.managed: list = []                          # what configure made, cleanup drops
         # the last statuses stay readable for late subscribers (transient local); a plain
         # publisher: it reports in every lifecycle state
         self.status_pub = self.create_publisher(PlannerStatus, 'planner_status', QoSProfile(
@@ -86,7 +77,7 @@ class HltPlannerNode(ManagedNode):
             durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.path_count = 0
         self.last_code: Optional[Code] = None
-        self._init_map_ingestion()
+        self.ingestion = MapIngestion(self, self.frame_id, self._on_map_voxels)
         self._setup_health()
         if p.autostart:
             self.autostart()
@@ -101,11 +92,6 @@ class HltPlannerNode(ManagedNode):
         self.last_code: Optional[Code] = None
         self.own_goal = False            # a goal_pose (or the goal parameter) was received
         self.sync = PlannerSync()                # lockstep: inputs ordered by stamp
-        self.flight: Optional[FlightTask] = None     # the FlyTo goal being served
-        self.flight_handle = None
-        self.flight_futures: dict = {}               # goal handle -> Future of its Ending
-        self.positions: dict[int, np.ndarray] = {}   # recent odometry by stamp [ns]
-        self.trajectory: Optional[tuple[np.ndarray, np.ndarray]] = None
         self.active_goal_msg: Optional[PoseStamped] = None
         self.feedback_ns = -1
 
@@ -115,33 +101,22 @@ class HltPlannerNode(ManagedNode):
         # busy planning falls behind by many steps); real time: any publisher, latest wins
         sensor = (QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE) if self.lockstep
                   else qos_profile_sensor_data)
-        self.path_pub = self.create_publisher(Path, 'planned_path', latched)
+        self.path_pub = self.owned_publisher(Path, 'planned_path', latched)
+        self.fly_to = FlyToServer(self, self, p.controller, self.lockstep)
         subs = [(PointCloud2, 'map_cloud', self._on_map_cloud, latched),
                 (PointCloud2, 'obstacles', self._on_obstacles, sensor),
                 (Odometry, 'odom', self._on_odom, sensor),
                 (PoseStamped, 'goal_pose', self._on_goal, qos_profile_sensor_data),
                 (PoseStamped, 'active_goal', self._on_active_goal, latched),
-                (MpcStatus, 'mpc_status', self._on_mpc_status,
+                (MpcStatus, 'mpc_status', self.fly_to.on_controller,
                  QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)),
-                (MultiDOFJointTrajectory, 'reference_trajectory', self._on_trajectory, latched)]
+                (MultiDOFJointTrajectory, 'reference_trajectory', self.fly_to.on_trajectory,
+                 latched)]
         if self.lockstep:
             subs.append((SimStatus, 'sim_status', self._on_sim_status, sensor))
-        self.managed = [self.path_pub] + [self.create_subscription(*s) for s in subs]
-        # its own reentrant group: a goal's coroutine waits (for its end, or for the
-        # controller's answer on the cruise speed) without holding the default group, which
-        # would stop every other callback of the node
-        waiting = self.fly_group = ReentrantCallbackGroup()
-        self.fly_server = ActionServer(
-            self, FlyTo, 'fly_to', execute_callback=self._fly_execute,
-            goal_callback=self._fly_goal, handle_accepted_callback=self._fly_accepted,
-            cancel_callback=self._fly_cancel, callback_group=waiting)
-        self.path_service = self.create_service(ComputePathToPose, 'compute_path_to_pose',
-                                                self._on_compute_path)
-        self.managed += [self.fly_server, self.path_service]
-        # made now: discovered by the time a goal with a cruise_speed comes
-        self.cruise_client = self.create_client(SetParameters,
-                                                f'{p.controller}/set_parameters',
-                                                callback_group=waiting)
+        for sub in subs:
+            self.owned_subscription(*sub)
+        self.owned_service(ComputePathToPose, 'compute_path_to_pose', self._on_compute_path)
         self.get_logger().info(
             f'{p.algorithm} at {p.resolution} m, d_safe {p.d_safe} m; map from map_cloud/'
             f"obstacles; {'lockstep (sim_status steps)' if self.lockstep else 'real time'}; "
@@ -174,21 +149,10 @@ class HltPlannerNode(ManagedNode):
         self.active = False
         if self.replanner is None:
             return
-        if self.flight is not None and not self.flight.done:
-            self._finish(self.flight.end(Result.PREEMPTED, 'the planner was cleaned up', None))
-        for entity in self.managed:
-            if isinstance(entity, ActionServer):
-                entity.destroy()
-            elif hasattr(entity, 'publish'):
-                self.destroy_publisher(entity)
-            elif hasattr(entity, 'srv_type'):
-                self.destroy_service(entity)
-            else:
-                self.destroy_subscription(entity)
-        if self.cruise_client is not None:
-            self.destroy_client(self.cruise_client)
-        self._map_jobs.clear()
-        self.managed, self.replanner = [], None
+        self.fly_to.preempt('the planner was cleaned up')
+        self.release_owned()
+        self.ingestion.clear()
+        self.replanner = None
 
     # --- parameters --------------------------------------------------------------------------
     def _on_params(self, old: PlannerParameters, new: PlannerParameters, names: set) -> None:
@@ -201,53 +165,23 @@ class HltPlannerNode(ManagedNode):
     # --- inputs ------------------------------------------------------------------------------
     def _on_map_cloud(self, msg: PointCloud2) -> None:
         self._heard('map_cloud', msg.header.stamp)
-        job = self._map_worker.submit(self._map_voxels, msg, self.params.values)
-        self._map_jobs.append((stamp_ns(msg.header.stamp), job))
-        job.add_done_callback(lambda _job: self._map_ready.trigger())
-
-    # --- map ingestion off the executor thread -------------------------------------------------
-    def _init_map_ingestion(self) -> None:
-        """map_cloud voxelisation runs in one worker thread (numpy releases the GIL), so goals,
-        odometry and steps are handled meanwhile; results are applied on the executor thread in
-        arrival order (guard condition). Lockstep: no step is processed while a map_cloud that
-        arrived before it is in the worker, so a step's plan uses exactly the map_clouds
-        received before the step was processed, as when they were ingested inline."""
-        self._map_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='map_cloud')
-        self._map_jobs: deque[tuple[int, Job]] = deque()   # (stamp [ns], voxelisation)
-        self._map_ready = self.create_guard_condition(self._on_map_voxels)
-
-    def _map_voxels(self, msg: PointCloud2, p: PlannerParameters) -> Optional[VoxelBatch]:
-        """Worker thread: the voxels of a map_cloud (None: another frame or malformed). The
-        float xyz layout is read in place (cloud_voxels), any other through read_cloud."""
-        layout = None
-        if msg.header.frame_id == self.frame_id:
-            layout = xyz_layout([(f.name, f.offset, f.datatype, f.count) for f in msg.fields],
-                                msg.point_step, msg.row_step, msg.width, msg.height,
-                                msg.is_bigendian, len(msg.data))
-        if layout is not None:
-            return voxelize(msg.data, layout, p.resolution, p.max_extent)
-        pts = read_cloud(msg, self.frame_id, 'map_cloud', self.get_logger())
-        return None if pts is None else points_batch(pts, p.resolution, p.max_extent)
+        self.ingestion.submit(msg, self.params.values)
 
     def _on_map_voxels(self) -> None:
         """Executor thread: apply the finished map_clouds, in arrival order."""
         if self.replanner is None:        # cleaned up while the worker read them
-            self._map_jobs.clear()
+            self.ingestion.clear()
             return
-        while self._map_jobs and self._map_jobs[0][1].done():
-            stamp, job = self._map_jobs.popleft()
+        for stamp, batch, error in self.ingestion.finished():
             self.sync.map(stamp)
-            try:
-                batch = job.result()
-            except (ValueError, TypeError, MemoryError) as exc:    # a cloud that cannot be read
-                self.get_logger().error(f'map_cloud could not be read: {exc}')
-                batch = None
+            if error:
+                self.get_logger().error(error)
             if batch is None:
                 self._status(Outcome(Code.INVALID_INPUT, 'map_cloud in another frame or '
                                                          'malformed; ignored'))
                 continue
             self._map_ingested(self.replanner.add_map_voxels(batch), batch.points)
-        if self.lockstep and not self._map_jobs:
+        if self.lockstep and not self.ingestion.busy:
             self._advance()
 
     def _map_ingested(self, added: int, points: int) -> None:
@@ -283,24 +217,17 @@ class HltPlannerNode(ManagedNode):
             self._advance()
             return
         self.replanner.set_position(state.position)
-        self._remember(state.stamp_ns, state.position)
+        self.fly_to.remember(state.stamp_ns, state.position)
         self._run()
         now = self.get_clock().now().nanoseconds
         if now - self.feedback_ns >= 100_000_000:          # real time: feedback at 10 Hz
             self.feedback_ns = now
-            self._feedback()
+            self.fly_to.feedback()
 
     def _goal_of(self, msg: PoseStamped, topic: str) -> Optional[np.ndarray]:
-        p = msg.pose.position
-        goal = np.array([p.x, p.y, p.z])
-        if msg.header.frame_id != self.frame_id:
-            self._status(Outcome(Code.INVALID_INPUT, f"{topic} in frame '{msg.header.frame_id}'"
-                                                     f", expected '{self.frame_id}'"))
-            return None
-        if not np.all(np.isfinite(goal)):
-            self._status(Outcome(Code.INVALID_INPUT,
-                                 f'{topic} has non-finite coordinates {goal.tolist()}'))
-            return None
+        goal, refused = goal_point(msg, self.frame_id, topic)
+        if refused is not None:
+            self._status(refused)
         return goal
 
     def _on_goal(self, msg: PoseStamped) -> None:
@@ -310,17 +237,14 @@ class HltPlannerNode(ManagedNode):
         goal = self._goal_of(msg, 'goal_pose')
         if goal is not None:
             self.own_goal = True
-            if self.flight is not None and not self.flight.done:
-                self._finish(self.flight.end(Result.PREEMPTED, 'replaced by a goal_pose',
-                                             self.replanner.position))
+            self.fly_to.preempt('replaced by a goal_pose')
             self.get_logger().info(f'goal {np.round(goal, 3).tolist()}')
             self._take_goal(stamp_ns(msg.header.stamp), goal)
 
     def _on_active_goal(self, msg: PoseStamped) -> None:
         """A (re)started planner adopts the goal the controller flies to (active_goal)."""
         p = msg.pose.position
-        if self.flight is not None:
-            self.flight.on_active_goal(np.array([p.x, p.y, p.z]), stamp_ns(msg.header.stamp))
+        self.fly_to.on_active_goal(np.array([p.x, p.y, p.z]), stamp_ns(msg.header.stamp))
         self.active_goal_msg = msg
         self._adopt_active_goal()
 
@@ -369,7 +293,7 @@ class HltPlannerNode(ManagedNode):
 
     def _advance(self) -> None:
         """Process every step whose inputs are all there, in simulated-time order."""
-        if self._map_jobs:
+        if self.ingestion.busy:
             return                      # a map_cloud is being ingested: its steps wait for it
         for step in self.sync.ready():
             for stamp in step.skipped:
@@ -381,14 +305,13 @@ class HltPlannerNode(ManagedNode):
         for _t, points, origin in step.clouds:
             self.replanner.add_sensed_points(points, origin)
         self.replanner.set_position(step.position)
-        self._remember(step.stamp, step.position)
+        self.fly_to.remember(step.stamp, step.position)
         for _t, goal in step.goals:
             self._apply_goal(goal, step.stamp)
-        if self.flight is not None and self.flight.cancel_requested and not self.flight.done:
-            self._hold(step.stamp, Result.CANCELLED, 'cancelled')
+        self.fly_to.at_step(step.stamp)
         self._run(step.stamp)
         self._ack(step.stamp)
-        self._feedback()
+        self.fly_to.feedback()
 
     def _ack(self, stamp: int) -> None:
         """The step acknowledgement: every input up to `stamp` is handled, its path published
@@ -413,7 +336,7 @@ class HltPlannerNode(ManagedNode):
         for outcome in self.replanner.step():
             self._publish_path(outcome, stamp)
             self._status(outcome, stamp)
-            self._flight_outcome(outcome, stamp)
+            self.fly_to.on_outcome(outcome, stamp)
 
     def _publish_path(self, outcome: Outcome, stamp: Optional[int]) -> None:
         if outcome.waypoints is None:
@@ -500,182 +423,37 @@ class HltPlannerNode(ManagedNode):
         self.path_markers_pub.publish(markers.marker_array(out))
 
 
-    # --- FlyTo (action fly_to) and compute_path_to_pose --------------------------------------
-    def _apply_goal(self, goal: np.ndarray, stamp: Optional[int]) -> bool:
-        """Hand a goal to the Replanner (with the FlyTo goal's algorithm if it is that one)."""
-        algorithm = None
-        if self.flight is not None and not self.flight.done and self.flight.goal_applied(goal):
-            algorithm = self.flight.algorithm
-        refused = self.replanner.set_goal(goal, algorithm)
-        if refused is not None:
-            self._status(refused, stamp)
-            self._flight_outcome(refused, stamp)
-        return refused is None
+    # --- the planner as FlyToServer sees it (fly_to_server.PlannerPort) ---------------------
+    @property
+    def position(self) -> Optional[np.ndarray]:
+        return self.replanner.position
 
-    def _remember(self, stamp: int, position: np.ndarray) -> None:
-        """Odometry by stamp, so a controller status is judged at its own step."""
-        self.positions[stamp] = position
-        if len(self.positions) > 200:
-            del self.positions[min(self.positions)]
+    def check_goal(self, goal: np.ndarray) -> Optional[Outcome]:
+        return self.replanner.check_goal(goal)
 
-    def _refusal(self, goal: FlyTo.Goal) -> Optional[Outcome]:
-        """Why a FlyTo goal is refused at acceptance (None: accepted)."""
-        if not self.active:
-            return Outcome(Code.INVALID_INPUT, 'fly_to refused: the planner is not active')
-        msg = goal.pose
-        point = np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
-        if msg.header.frame_id != self.frame_id:
-            return Outcome(Code.INVALID_INPUT, f"fly_to goal in frame '{msg.header.frame_id}', "
-                                               f"expected '{self.frame_id}'")
-        refused = self.replanner.check_goal(point)
-        if refused is not None:
-            return Outcome(refused.code, f'fly_to refused: {refused.message}')
-        if goal.planner_algorithm and goal.planner_algorithm not in ALGORITHMS:
-            return Outcome(Code.INVALID_INPUT, f"fly_to planner_algorithm "
-                                               f"'{goal.planner_algorithm}' is not one of "
-                                               f"{', '.join(ALGORITHMS)}")
-        if not (np.isfinite(goal.cruise_speed) and goal.cruise_speed >= 0.0):
-            return Outcome(Code.INVALID_INPUT, f'fly_to cruise_speed {goal.cruise_speed} must be '
-                                               ">= 0 (0: the controller's v_cruise)")
-        return None
-
-    async def _fly_goal(self, goal: FlyTo.Goal) -> GoalResponse:
-        """Accept or reject at once with the reason (log and planner_status); a cruise_speed is
-        set on the controller (its v_cruise, which checks it against v_max) before accepting."""
-        refused = self._refusal(goal)
-        if refused is None and goal.cruise_speed > 0.0:
-            refused = await self._set_cruise_speed(goal.cruise_speed)
-        if refused is not None:
-            self._status(refused)
-            return GoalResponse.REJECT
-        return GoalResponse.ACCEPT
-
-    async def _set_cruise_speed(self, speed: float) -> Optional[Outcome]:
-        name = self.params.values.controller
-        for _ in range(50):             # a controller that just started (or a loaded machine):
-            # discovered within 5 s
-            if self.cruise_client.service_is_ready():
-                break
-            await self._pause(0.1)
-        if not self.cruise_client.service_is_ready():
-            return Outcome(Code.INVALID_INPUT, f'fly_to cruise_speed: the controller {name} '
-                                               'does not answer (set_parameters)')
-        request = SetParameters.Request(
-            parameters=[Parameter('v_cruise', value=float(speed)).to_parameter_msg()])
-        answer = (await self.cruise_client.call_async(request)).results[0]
-        if not answer.successful:
-            return Outcome(Code.INVALID_INPUT, f'fly_to cruise_speed {speed} m/s refused by '
-                                               f'{name}: {answer.reason}')
-        return None
-
-    async def _pause(self, seconds: float) -> None:
-        """Wait without blocking the executor (a one-shot steady timer completes a Future)."""
-        done = Future()
-
-        def fire() -> None:
-            timer.cancel()
-            self.destroy_timer(timer)
-            done.set_result(True)
-        timer = self.create_timer(seconds, fire, callback_group=self.fly_group,
-                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
-        await done
-
-    def _fly_accepted(self, handle) -> None:
-        """A new goal preempts the running one, then goes to the planner like a goal_pose."""
-        if self.flight is not None and not self.flight.done:
-            self._finish(self.flight.end(Result.PREEMPTED, 'replaced by a newer fly_to goal',
-                                         self.replanner.position))
-        msg = handle.request.pose
-        goal = np.array([msg.pose.position.x, msg.pose.position.y, msg.pose.position.z])
-        self.flight = FlightTask(goal, handle.request.planner_algorithm)
-        self.flight_handle = handle
-        self.flight_futures[id(handle)] = Future()
+    def take_goal(self, stamp: int, goal: np.ndarray) -> None:
         self.own_goal = True
-        self.get_logger().info(f'fly_to {np.round(goal, 3).tolist()}')
-        handle.execute()
-        self._take_goal(stamp_ns(msg.header.stamp), goal)
+        self._take_goal(stamp, goal)
 
-    def _fly_cancel(self, handle) -> CancelResponse:
-        """Cancel: hold where the vehicle is (lockstep: at the next step processed)."""
-        if handle is not self.flight_handle or self.flight is None or self.flight.done:
-            return CancelResponse.REJECT
-        self.flight.cancel_requested = True
-        if not self.lockstep:
-            self._hold(None, Result.CANCELLED, 'cancelled')
-        return CancelResponse.ACCEPT
-
-    async def _fly_execute(self, handle) -> FlyTo.Result:
-        """Waits (without blocking the executor) for the goal's Ending."""
-        ending: Ending = await self.flight_futures[id(handle)]
-        del self.flight_futures[id(handle)]
-        if ending.code == Result.REACHED:
-            handle.succeed()
-        elif ending.code == Result.CANCELLED and handle.is_cancel_requested:
-            handle.canceled()
-        else:
-            handle.abort()
-        return FlyTo.Result(code=int(ending.code), message=ending.message,
-                            position_error=ending.position_error)
-
-    def _finish(self, ending: Optional[Ending]) -> None:
-        if ending is None or self.flight_handle is None:
-            return
-        self.get_logger().info(f'fly_to ended: {ending.code.name} ({ending.message}), '
-                               f'{ending.position_error:.2f} m from the goal')
-        future = self.flight_futures.get(id(self.flight_handle))
-        if future is not None and not future.done():
-            future.set_result(ending)
-
-    def _hold(self, stamp: Optional[int], code: Result, message: str) -> None:
-        """End the FlyTo goal with `code` and hover where the vehicle is (a path of that point:
-        the controller takes it up like any path, in lockstep at the next step)."""
+    def hold(self, stamp: Optional[int]) -> None:
+        """Hover where the vehicle is: a path of that point (taken up like any path)."""
         outcome = self.replanner.hold()
         if outcome is not None:
             self._publish_path(outcome, stamp)
             self._status(outcome, stamp)
-        self._finish(self.flight.end(code, message, self.replanner.position))
 
-    def _flight_outcome(self, outcome: Outcome, stamp: Optional[int]) -> None:
-        if self.flight is None or self.flight.done:
-            return
-        ending = self.flight.on_outcome(outcome.code, outcome.message, outcome.waypoints,
-                                        self.replanner.position)
-        if ending is not None:
-            self.flight.ending = None
-            self._hold(stamp, ending.code, ending.message)     # no path: hover, not the old one
+    def report(self, outcome: Outcome) -> None:
+        self._status(outcome)
 
-    def _on_mpc_status(self, msg: MpcStatus) -> None:
-        if self.flight is None or self.flight.done:
-            return
-        stamp = stamp_ns(msg.header.stamp)
-        position = self.positions.get(stamp, self.replanner.position)
-        ending = self.flight.on_controller(msg.status, msg.message, stamp, position)
-        if ending is None:
-            return
-        if ending.code == Result.FAILSAFE:
-            self.flight.ending = None
-            self._hold(None, ending.code, ending.message)
-        else:
-            self._finish(ending)
+    def _apply_goal(self, goal: np.ndarray, stamp: Optional[int]) -> bool:
+        """Hand a goal to the Replanner (with the FlyTo goal's algorithm if it is that one)."""
+        refused = self.replanner.set_goal(goal, self.fly_to.algorithm_for(goal))
+        if refused is not None:
+            self._status(refused, stamp)
+            self.fly_to.on_outcome(refused, stamp)
+        return refused is None
 
-    def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
-        """The controller's timed reference: the time remaining in the feedback."""
-        trajectory = trajectory_points(msg)
-        if trajectory is not None:
-            self.trajectory = trajectory
-
-    def _feedback(self) -> None:
-        if self.flight is None or self.flight.done or self.flight_handle is None:
-            return
-        position = self.replanner.position
-        progress = self.flight.progress(position, self.trajectory)
-        here = Point() if position is None else Point(x=float(position[0]),
-                                                      y=float(position[1]),
-                                                      z=float(position[2]))
-        self.flight_handle.publish_feedback(FlyTo.Feedback(
-            status=int(progress.phase), distance_remaining=progress.distance_remaining,
-            estimated_time_remaining=progress.time_remaining, position=here))
-
+    # --- compute_path_to_pose -----------------------------------------------------------------
     def _on_compute_path(self, request, response):
         """Plan on the current map without flying (Nav2's compute_path_to_pose)."""
         outcome = self._path_query(request)
@@ -691,24 +469,17 @@ class HltPlannerNode(ManagedNode):
     def _path_query(self, request) -> Outcome:
         if not self.active:
             return Outcome(Code.INVALID_INPUT, 'the planner is not active')
-        poses = [(request.goal, 'goal')] + ([(request.start, 'start')] if request.use_start
-                                            else [])
-        for pose, what in poses:
-            if pose.header.frame_id != self.frame_id:
-                return Outcome(Code.INVALID_INPUT, f"{what} in frame '{pose.header.frame_id}', "
-                                                   f"expected '{self.frame_id}'")
-        if request.planner_id and request.planner_id not in ALGORITHMS:
-            return Outcome(Code.INVALID_INPUT, f"planner_id '{request.planner_id}' is not one of "
-                                               f"{', '.join(ALGORITHMS)}")
+        goal, refused = goal_point(request.goal, self.frame_id, 'goal')
         start = self.replanner.position
-        if request.use_start:
-            p = request.start.pose.position
-            start = np.array([p.x, p.y, p.z])
+        if refused is None and request.use_start:
+            start, refused = goal_point(request.start, self.frame_id, 'start')
+        if refused is None:
+            refused = algorithm_refusal(request.planner_id, 'planner_id')
+        if refused is not None:
+            return refused
         if start is None:
             return Outcome(Code.START_INVALID, 'no odometry yet (set use_start)')
-        p = request.goal.pose.position
-        return self.replanner.plan_query(start, np.array([p.x, p.y, p.z]),
-                                         request.planner_id or None)
+        return self.replanner.plan_query(start, goal, request.planner_id or None)
 
 
 def main(args: Optional[list] = None) -> None:

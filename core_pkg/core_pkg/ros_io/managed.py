@@ -1,6 +1,9 @@
 """What our managed (lifecycle) nodes share: a configure that reports why it failed, the
-``autostart`` bring-up of a plain ``ros2 run``, and cleanup / shutdown undoing configure."""
+``autostart`` bring-up of a plain ``ros2 run``, cleanup / shutdown undoing configure, and the
+entities configure makes (``owned_*``), each destroyed the way it was made (``release_owned``)."""
 from __future__ import annotations
+
+from typing import Callable
 
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
@@ -10,6 +13,38 @@ class ManagedNode(LifecycleNode):
     ``_drop()`` (undoes configure; called by cleanup and shutdown)."""
 
     configure_error = ''
+    _owned: list = []          # (entity, destroy) made by configure, newest last
+
+    def own(self, entity, destroy: Callable[[], None]):
+        """Keep `entity` until ``release_owned`` calls `destroy` (e.g. an action server)."""
+        self._owned = self._owned + [(entity, destroy)]
+        return entity
+
+    def owned_publisher(self, *args, **kwargs):
+        pub = self.create_publisher(*args, **kwargs)
+        return self.own(pub, lambda: self.destroy_publisher(pub))
+
+    def owned_subscription(self, *args, **kwargs):
+        sub = self.create_subscription(*args, **kwargs)
+        return self.own(sub, lambda: self.destroy_subscription(sub))
+
+    def owned_timer(self, *args, **kwargs):
+        timer = self.create_timer(*args, **kwargs)
+        return self.own(timer, lambda: self.destroy_timer(timer))
+
+    def owned_service(self, *args, **kwargs):
+        service = self.create_service(*args, **kwargs)
+        return self.own(service, lambda: self.destroy_service(service))
+
+    def owned_client(self, *args, **kwargs):
+        client = self.create_client(*args, **kwargs)
+        return self.own(client, lambda: self.destroy_client(client))
+
+    def release_owned(self) -> None:
+        """Destroy what configure made, newest first."""
+        owned, self._owned = self._owned, []
+        for _entity, destroy in reversed(owned):
+            destroy()
 
     def autostart(self) -> None:
         """Configure and activate now, without a lifecycle manager. A configure that fails at
