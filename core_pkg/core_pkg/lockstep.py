@@ -186,12 +186,14 @@ class ControllerGate:
 
     A path-mode NMPC expects the planner's acks from the start (``expect_acks``), so step 0
     waits for the ack whatever arrives first; after a timeout that lacked the planner it stops
-    waiting for it until it acknowledges a step again. A restarted NMPC joins at the next
+    waiting for it until it acknowledges a step again. The imu sim_status names is waited for
+    by an NMPC that reads it (``uses_imu``). A restarted NMPC joins at the next
     announced step: the path the ack names is the latched planned_path (by stamp, not by count)
     and the named cloud is latched too."""
 
-    def __init__(self, expect_acks: bool, history: int = 50) -> None:
+    def __init__(self, expect_acks: bool, uses_imu: bool = False, history: int = 50) -> None:
         self.expect_acks = expect_acks
+        self.uses_imu = uses_imu                      # an NMPC that reads imu waits for it
         self._history = history
         self.step: Optional[Announcement] = None     # the newest announced step
         self.answered: Optional[int] = None          # stamp of the last step answered
@@ -266,7 +268,7 @@ class ControllerGate:
             out.append('obstacles cloud')
         if s.map is not None and self.map < s.map:
             out.append('map_cloud')
-        if s.imu is not None and self.imu < s.imu:
+        if self.uses_imu and s.imu is not None and self.imu < s.imu:
             out.append('imu')
         if self.expect_acks:
             a = self.ack

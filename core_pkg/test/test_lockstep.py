@@ -180,8 +180,14 @@ def test_nmpc_solves_a_step_once_all_six_inputs_are_in_in_any_order(order):
     assert gate.solved().stamp == 0
 
 
-def test_nmpc_waits_for_the_imu_only_when_it_is_published():
+def test_nmpc_waits_for_the_imu_only_when_it_is_published_and_read():
     gate = ControllerGate(expect_acks=False)
+    run_gate(gate, gate_events(0, acks=False, imu=0)[:2])
+    assert gate.missing() == []                     # an NMPC without an imu input
+    gate = ControllerGate(expect_acks=False, uses_imu=True)
+    run_gate(gate, gate_events(0, acks=False)[:2])
+    assert gate.missing() == []                     # none published
+    gate = ControllerGate(expect_acks=False, uses_imu=True)
     run_gate(gate, gate_events(0, acks=False, imu=0)[:2])
     assert gate.missing() == ['imu']
     gate.imu_received(0)

@@ -9,7 +9,7 @@ obstacle memory of ``tracking``, the NMPC, the safety layer); this node converts
 - real time (no use_sim_time): a timer every dt on the node clock, one solve per period on
   the latest odometry (a faster odometry does not run the reference faster);
 - use_sim_time with lockstep_sync (docs/lockstep.md; ``core_pkg.lockstep.ControllerGate``):
-  step k is solved once sim_status k, the odometry, cloud, map and imu it names and (path mode)
+  step k is solved once sim_status k, the odometry, cloud and map it names and (path mode)
   the planner's step_ack k and the path it names are in, and a path received is smoothed
   (from the odometry of the step it is flown from); bounded by sync_timeout (wall time); the
   command is stamped t_k. A re-announced step gets the same command again;
