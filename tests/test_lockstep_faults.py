@@ -3,7 +3,6 @@ replanned, at a paused step whose cloud was published steps before, joins the ne
 a single sync timeout; Ctrl-C at any moment ends every node without a traceback."""
 import signal
 
-import numpy as np
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -25,7 +24,8 @@ def test_restarted_controller_after_a_replan_joins_at_once(ros_node, procs):
     from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
     from nav_msgs.msg import Odometry
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from ros_processes import set_parameters, spin_until
+    from ros_processes import (NMPC_SIM_TIME, lockstep_stack, odom_position, set_parameters,
+                               spin_until)
     odom, mpc, sim_status, acks = [], [], [], []
     ros_node.create_subscription(Odometry, 'odom', odom.append, 5)
     ros_node.create_subscription(MpcStatus, 'mpc_status', mpc.append, 100)
@@ -35,17 +35,8 @@ def test_restarted_controller_after_a_replan_joins_at_once(ros_node, procs):
                                      depth=100, reliability=ReliabilityPolicy.RELIABLE,
                                      durability=DurabilityPolicy.TRANSIENT_LOCAL))
     goal_pub = ros_node.create_publisher(PoseStamped, 'goal_pose', 10)
-    sim = procs('sim_pkg', 'quadrotor_sim', params={'world': 'paper_obstacles',
-                                                    'clock_mode': 'lockstep'})
-    planner = procs('planner_pkg', 'hlt_planner', params={
-        'use_sim_time': True, 'use_goal_param': True, 'goal': FIRST_GOAL})
-    nmpc_params = {'use_sim_time': True}
-    first = procs('mpc_pkg', 'nmpc_controller', params=nmpc_params)
-
-    def x():
-        p = odom[-1].pose.pose.position
-        return np.array([p.x, p.y, p.z])
-    assert spin_until(ros_node, lambda: odom and x()[0] > 1.0, 120.0), \
+    sim, planner, first = lockstep_stack(procs, FIRST_GOAL)
+    assert spin_until(ros_node, lambda: odom and odom_position(odom[-1])[0] > 1.0, 120.0), \
         first.output() + planner.output()
     goal = PoseStamped()
     goal.header.frame_id = 'map'            # stamp 0: applied at the next step
@@ -68,7 +59,7 @@ def test_restarted_controller_after_a_replan_joins_at_once(ros_node, procs):
     held = pause_at_a_step_without_its_own_cloud()
     first.stop(signal.SIGKILL)
     assert acks[-1].path_count >= 2 and stamp_ns(acks[-1].path_stamp) > 0
-    second = procs('mpc_pkg', 'nmpc_controller', params=nmpc_params)
+    second = procs('mpc_pkg', 'nmpc_controller', params=NMPC_SIM_TIME)
     assert spin_until(ros_node, lambda: 'active: commanding' in second.output(), 120.0), \
         second.output()
     n = len(mpc)

@@ -14,22 +14,17 @@ GOAL = [20.0, 15.0, 6.0]
 def test_controller_killed_and_restarted_mid_flight_reaches_the_goal(ros_node, procs):
     from msgs_pkg.msg import MpcStatus, SimStatus
     from nav_msgs.msg import Odometry
-    from ros_processes import set_parameters, spin_until
+    from ros_processes import (NMPC_SIM_TIME, lockstep_stack, odom_position, set_parameters,
+                               spin_until)
     odom, mpc, sim_status = [], [], []
     # a short queue: the lockstep run may go far ahead of this reader, x() is its newest state
     ros_node.create_subscription(Odometry, 'odom', odom.append, 5)
     ros_node.create_subscription(MpcStatus, 'mpc_status', mpc.append, 100)
     ros_node.create_subscription(SimStatus, 'sim_status', sim_status.append, 100)
-    procs('sim_pkg', 'quadrotor_sim', params={'world': 'paper_obstacles',
-                                              'clock_mode': 'lockstep'})
-    planner = procs('planner_pkg', 'hlt_planner', params={
-        'use_sim_time': True, 'use_goal_param': True, 'goal': GOAL})
-    nmpc_params = {'use_sim_time': True}
-    first = procs('mpc_pkg', 'nmpc_controller', params=nmpc_params)
+    _sim, planner, first = lockstep_stack(procs, GOAL)
 
     def x():
-        p = odom[-1].pose.pose.position
-        return np.array([p.x, p.y, p.z])
+        return odom_position(odom[-1])
     assert spin_until(ros_node, lambda: odom and x()[0] > 2.0, 120.0), \
         first.output() + planner.output()
     # the simulator is held while the controller is killed, so the kill lands mid-flight however
@@ -40,7 +35,7 @@ def test_controller_killed_and_restarted_mid_flight_reaches_the_goal(ros_node, p
     spin_until(ros_node, lambda: False, 0.5)         # the held step's odometry
     killed_at = x()
     assert all(r.successful for r in set_parameters(ros_node, '/quadrotor_sim', {'paused': False}))
-    second = procs('mpc_pkg', 'nmpc_controller', params=nmpc_params)
+    second = procs('mpc_pkg', 'nmpc_controller', params=NMPC_SIM_TIME)
     n = len(mpc)
     assert spin_until(ros_node, lambda: any(m.status == MpcStatus.GOAL_REACHED
                                             for m in mpc[n:]), 180.0), \

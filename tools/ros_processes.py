@@ -172,3 +172,22 @@ def bring_up(node, targets: list[str], timeout: float = 600.0) -> None:
         for target in targets:
             if not change_state(node, target, transition, timeout):
                 raise RuntimeError(f'{target}: lifecycle {transition} failed')
+
+
+NMPC_SIM_TIME = {'use_sim_time': True}      # the NMPC's parameters in a lockstep stack
+
+
+def lockstep_stack(procs, goal, world: str = 'paper_obstacles') -> tuple:
+    """The simulator (lockstep, `world`), the planner (the goal parameter `goal` [m, map]) and
+    the NMPC on simulated time, started with the `procs` fixture: (sim, planner, nmpc)."""
+    sim = procs('sim_pkg', 'quadrotor_sim', params={'world': world, 'clock_mode': 'lockstep'})
+    planner = procs('planner_pkg', 'hlt_planner', params={
+        'use_sim_time': True, 'use_goal_param': True, 'goal': list(goal)})
+    return sim, planner, procs('mpc_pkg', 'nmpc_controller', params=NMPC_SIM_TIME)
+
+
+def odom_position(msg):
+    """The position [m, map] of a nav_msgs/Odometry, as an array."""
+    import numpy as np
+    p = msg.pose.pose.position
+    return np.array([p.x, p.y, p.z])

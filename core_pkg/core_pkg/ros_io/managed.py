@@ -20,25 +20,24 @@ class ManagedNode(LifecycleNode):
         self._owned = self._owned + [(entity, destroy)]
         return entity
 
+    def _made(self, create, destroy, *args, **kwargs):
+        entity = create(*args, **kwargs)
+        return self.own(entity, lambda: destroy(entity))
+
     def owned_publisher(self, *args, **kwargs):
-        pub = self.create_publisher(*args, **kwargs)
-        return self.own(pub, lambda: self.destroy_publisher(pub))
+        return self._made(self.create_publisher, self.destroy_publisher, *args, **kwargs)
 
     def owned_subscription(self, *args, **kwargs):
-        sub = self.create_subscription(*args, **kwargs)
-        return self.own(sub, lambda: self.destroy_subscription(sub))
+        return self._made(self.create_subscription, self.destroy_subscription, *args, **kwargs)
 
     def owned_timer(self, *args, **kwargs):
-        timer = self.create_timer(*args, **kwargs)
-        return self.own(timer, lambda: self.destroy_timer(timer))
+        return self._made(self.create_timer, self.destroy_timer, *args, **kwargs)
 
     def owned_service(self, *args, **kwargs):
-        service = self.create_service(*args, **kwargs)
-        return self.own(service, lambda: self.destroy_service(service))
+        return self._made(self.create_service, self.destroy_service, *args, **kwargs)
 
     def owned_client(self, *args, **kwargs):
-        client = self.create_client(*args, **kwargs)
-        return self.own(client, lambda: self.destroy_client(client))
+        return self._made(self.create_client, self.destroy_client, *args, **kwargs)
 
     def release_owned(self) -> None:
         """Destroy what configure made, newest first."""
