@@ -31,3 +31,26 @@ def test_release_owned_destroys_exactly_what_was_owned():
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_a_failed_configure_leaves_nothing_it_made():
+    from lifecycle_msgs.msg import State
+    from std_msgs.msg import String
+
+    from core_pkg.ros_io.managed import ManagedNode
+
+    class Broken(ManagedNode):
+        def _configure(self):
+            self.made = self.owned_publisher(String, 'half_made', 1)
+            raise OSError('no such file')
+
+    rclpy.init()
+    try:
+        node = Broken('test_broken')
+        node.trigger_configure()
+        assert node._state_machine.current_state[0] == State.PRIMARY_STATE_UNCONFIGURED
+        assert node.configure_error == 'no such file'
+        assert node.made not in node.publishers
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

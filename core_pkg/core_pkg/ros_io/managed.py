@@ -57,6 +57,7 @@ class ManagedNode(LifecycleNode):
         try:
             self._configure()
         except Exception as exc:  # noqa: BLE001 - reported, the transition fails
+            self.release_owned()             # what the failed configure made so far
             self.configure_error = str(exc)
             self.get_logger().error(f'configure failed: {exc}')
             return TransitionCallbackReturn.FAILURE
