@@ -1,6 +1,9 @@
 """What our managed (lifecycle) nodes share: a configure that reports why it failed, the
-``autostart`` bring-up of a plain ``ros2 run``, and cleanup / shutdown undoing configure."""
+``autostart`` bring-up of a plain ``ros2 run``, cleanup / shutdown undoing configure, and the
+entities configure makes (``owned_*``), each destroyed the way it was made (``release_owned``)."""
 from __future__ import annotations
+
+from typing import Callable
 
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
@@ -10,6 +13,37 @@ class ManagedNode(LifecycleNode):
     ``_drop()`` (undoes configure; called by cleanup and shutdown)."""
 
     configure_error = ''
+    _owned: list = []          # (entity, destroy) made by configure, newest last
+
+    def own(self, entity, destroy: Callable[[], None]):
+        """Keep `entity` until ``release_owned`` calls `destroy` (e.g. an action server)."""
+        self._owned = self._owned + [(entity, destroy)]
+        return entity
+
+    def _made(self, create, destroy, *args, **kwargs):
+        entity = create(*args, **kwargs)
+        return self.own(entity, lambda: destroy(entity))
+
+    def owned_publisher(self, *args, **kwargs):
+        return self._made(self.create_publisher, self.destroy_publisher, *args, **kwargs)
+
+    def owned_subscription(self, *args, **kwargs):
+        return self._made(self.create_subscription, self.destroy_subscription, *args, **kwargs)
+
+    def owned_timer(self, *args, **kwargs):
+        return self._made(self.create_timer, self.destroy_timer, *args, **kwargs)
+
+    def owned_service(self, *args, **kwargs):
+        return self._made(self.create_service, self.destroy_service, *args, **kwargs)
+
+    def owned_client(self, *args, **kwargs):
+        return self._made(self.create_client, self.destroy_client, *args, **kwargs)
+
+    def release_owned(self) -> None:
+        """Destroy what configure made, newest first."""
+        owned, self._owned = self._owned, []
+        for _entity, destroy in reversed(owned):
+            destroy()
 
     def autostart(self) -> None:
         """Configure and activate now, without a lifecycle manager. A configure that fails at
@@ -23,6 +57,7 @@ class ManagedNode(LifecycleNode):
         try:
             self._configure()
         except Exception as exc:  # noqa: BLE001 - reported, the transition fails
+            self.release_owned()             # what the failed configure made so far
             self.configure_error = str(exc)
             self.get_logger().error(f'configure failed: {exc}')
             return TransitionCallbackReturn.FAILURE
