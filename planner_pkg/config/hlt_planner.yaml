@@ -3,6 +3,13 @@
 # meanings, units and ranges in planner_pkg/README.md. Frame: map (REP-103 ENU), metres.
 /**/hlt_planner:
   ros__parameters:
+    map_update: points
+    prob_hit: 0.7
+    prob_miss: 0.4
+    prob_occupied: 0.6
+    prob_free: 0.45
+    clamp_min: 0.1192
+    clamp_max: 0.971
     algorithm: hlt_star
     resolution: 0.25
     d_safe: 1.0
@@ -19,9 +26,10 @@
     ground_is_obstacle: true
     min_altitude: 0.0
     plan_without_map: false
-    unknown_is_occupied: false
+    unknown_space: free
     r_det: 10.0
     replan_on_obstacles: true
+    shortcut_gain: 1.0
     use_goal_param: false
     goal: [0.0, 0.0, 0.0]
     frame_id: map

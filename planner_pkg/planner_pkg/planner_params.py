@@ -5,13 +5,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from core_pkg.geometry.map_params import MapUpdateParameters
 from planner_pkg.planner import ALGORITHMS
 from core_pkg.schema import param
 
+UNKNOWN_SPACE = ('free', 'occupied')
+
 
 @dataclass(frozen=True)
-class PlannerParameters:
-    """Parameters of the planner node and of `replanner.Replanner`."""
+class PlannerParameters(MapUpdateParameters):
+    """Parameters of the planner node and of `replanner.Replanner` (the map update's are
+    MapUpdateParameters', shared with the NMPC)."""
 
     algorithm: str = param('hlt_star', 'search algorithm; a change replans the active goal',
                            choices=ALGORITHMS, live=True)
@@ -48,12 +52,18 @@ class PlannerParameters:
                                 'ground_is_obstacle)', 'm', low=0.0)
     plan_without_map: bool = param(False, 'plan before a map_cloud arrived, on the sensed '
                                    'obstacles only (else WAITING_FOR_MAP)', live=True)
-    unknown_is_occupied: bool = param(False, 'never-sensed space is blocked (true) or free '
-                                      '(false); observed = within r_det of a sensing position')
-    r_det: float = param(10.0, 'sensor range: cells within it of the vehicle count as observed',
-                         'm', low=0.0)
+    unknown_space: str = param('free', 'never-observed space: free (plan optimistically through '
+                               'it, replan as it is seen) or occupied (plan only through '
+                               'observed space); observed = map_update points: within r_det of '
+                               'a sensing position, rays: touched by a ray',
+                               choices=UNKNOWN_SPACE)
+    r_det: float = param(10.0, 'sensor range: cells within it of the vehicle count as observed '
+                         '(map_update points)', 'm', low=0.0)
     replan_on_obstacles: bool = param(True, 'replan when newly sensed obstacles block the '
                                       'remaining path', live=True)
+    shortcut_gain: float = param(1.0, 'map_update rays: when cleared voxels may open a shorter '
+                                 'route, a replan is flown if it is shorter than the rest of '
+                                 'the current path by more than this', 'm', low=0.0, live=True)
     use_goal_param: bool = param(False, "plan to the 'goal' parameter once odometry is known")
     goal: tuple = param((0.0, 0.0, 0.0), 'scripted goal in map', 'm', size=3)
     frame_id: str = param('map', 'the map frame (ENU) of inputs and outputs')
@@ -76,4 +86,4 @@ class PlannerParameters:
                        'axis (or equal to it: automatic bounds)')
         if values['max_extent'] / values['resolution'] >= 1_000_000:
             out.append('max_extent / resolution must be below 1e6 cells')
-        return out
+        return out + MapUpdateParameters.map_errors(values)

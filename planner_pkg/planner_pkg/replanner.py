@@ -9,7 +9,10 @@ happened as ``Outcome``s (a new path to publish and/or a result code), in this o
   arrives (an empty map_cloud is a map: empty space);
 - a new goal (or a live change of d_safe / algorithm with a goal active): plan from the
   position; every result is validated against the current inflated map before it is returned;
-- sensed obstacles that block the rest of the path: PATH_BLOCKED, then a replan.
+- sensed obstacles that block the rest of the path: PATH_BLOCKED, then a replan;
+- ``map_update: rays``: voxels cleared since the last plan may open a shorter route: every
+  ``SHORTCUT_SCANS`` scans (if any voxel was cleared meanwhile) a plan is made, and flown when it is shorter than the
+  rest of the current path by more than ``shortcut_gain``.
 
 The map: obstacle points are kept once per voxel (a lattice anchored at the map origin, so the
 voxels do not depend on the bounds); the dense grid (``ObstacleMap``) is built when a plan or a
@@ -19,6 +22,11 @@ lies outside; the result therefore does not depend on the order in which map, od
 arrived. Points with a coordinate beyond ``max_extent`` are dropped; the grid never has more than
 ``max_cells`` cells (the box shrinks towards start and goal; points outside are not used).
 Frame: map (ENU), metres.
+
+With ``map_update: rays`` the sensed clouds are not points but rays from their sensor origin:
+the map is a ``ClearingMap`` over a ``LogOddsGrid`` that the Replanner keeps across maps (a
+box that grows copies it into the larger one; a d_safe change re-inflates the same log-odds).
+map_cloud voxels (if any) enter it at the upper clamp. The box grows to hold the returns too.
 
 For a one-off plan (benchmarks, the NMPC benchmark's paper_obstacles flight) use
 ``plan_on_cloud(points, start, goal)``: exactly the node's map and plan with its defaults.
@@ -32,14 +40,19 @@ from typing import Callable, Optional
 import numpy as np
 
 from core_pkg.geometry import errors
+from core_pkg.geometry.clearing_map import ClearingMap
+from core_pkg.geometry.log_odds import LogOddsGrid
 from planner_pkg.cloud_voxels import KeySet, VoxelBatch, decode, points_batch
 from planner_pkg.connectivity import factor_for
-from core_pkg.geometry.grid import OccupancyGrid
+from core_pkg.geometry.grid import OccupancyGrid, _shape_from_bounds
 from core_pkg.geometry.occupancy_map import ObstacleMap, auto_bounds
 from planner_pkg.planner import PlanResult, plan
 from planner_pkg.planner_params import PlannerParameters
 from core_pkg.geometry.segment_check import nearest_segment
 from core_pkg import schema
+
+
+SHORTCUT_SCANS = 5     # scans between two shortcut plans (a plan costs milliseconds)
 
 
 class Code(enum.IntEnum):
@@ -111,6 +124,13 @@ class Replanner:
         self._plan_pending = False
         self._map_dirty = False
         self._waiting_reported = False
+        # map_update rays: the log-odds (kept across maps), the box of the returns, clearings
+        self._log_odds: Optional[LogOddsGrid] = None
+        self._log_odds_box: Optional[np.ndarray] = None         # (2, 3) m the map_cloud went in
+        self._sensed_box: Optional[np.ndarray] = None          # (2, 3) m: min, max
+        self._scans = 0                  # scans since the last plan (or shortcut check)
+        self._cleared = False            # and whether they cleared any voxel
+        self.ray_cells = 0               # ray voxels walked so far
 
     # --- inputs ------------------------------------------------------------------------------
     def add_map_points(self, points: np.ndarray) -> int:
@@ -126,9 +146,19 @@ class Replanner:
 
     def add_sensed_points(self, points: np.ndarray,
                           origin: Optional[np.ndarray] = None) -> int:
-        """Obstacle points sensed from `origin` (the vehicle position) [m]; returns the number
-        of new obstacle voxels (a check of the remaining path follows at the next step)."""
+        """Obstacle points sensed from `origin` (map_update points: the vehicle position; rays:
+        the cloud's sensor origin) [m]; returns the number of new obstacle voxels (a check of
+        the remaining path follows at the next step)."""
+        if self.rays:
+            o = _point(origin) if origin is not None else None
+            if o is not None:
+                return self._integrate(np.asarray(points, dtype=float).reshape(-1, 3), o)
         return self._add(self.voxels(points), origin)
+
+    @property
+    def rays(self) -> bool:
+        """Sensed clouds update a log-odds map along their rays (map_update: rays)."""
+        return self.params.map_update == 'rays'
 
     def voxels(self, points: np.ndarray) -> VoxelBatch:
         """The voxel keys of points (N, 3) m at the current resolution and max_extent."""
@@ -195,8 +225,9 @@ class Replanner:
             return self._plan()
         finally:
             self.position, self.goal, self.goal_algorithm, self.path = saved[:4]
-            if self.map is not saved[4] and saved[4] is not None:
+            if self.map is not saved[4] and saved[4] is not None and not self.rays:
                 self.map = saved[4]          # a box grown for the query: the flight keeps its own
+                # (with rays the grown box carries the log-odds on: it stays)
 
     def set_params(self, params: PlannerParameters) -> None:
         """Apply new parameter values; d_safe, algorithm and the map limits replan an active
@@ -205,6 +236,8 @@ class Replanner:
         if (old.d_safe, old.ground_is_obstacle, old.min_altitude) != (
                 params.d_safe, params.ground_is_obstacle, params.min_altitude):
             self.map = None                 # re-inflated (and the floor moved) on next use
+        if self._log_odds is not None and params.sensor_model() != old.sensor_model():
+            self._log_odds.set_model(params.sensor_model())
         if self.goal is not None and (old.d_safe != params.d_safe
                                       or old.algorithm != params.algorithm):
             self._plan_pending = True
@@ -230,12 +263,46 @@ class Replanner:
                 blocked = Outcome(Code.PATH_BLOCKED,
                                   'newly sensed obstacles block the path; replanning')
                 return [blocked, self._plan()]
+        if (self._cleared and self._scans >= SHORTCUT_SCANS and self.path is not None
+                and self.params.replan_on_obstacles):
+            return self._shortcut()
         return []
+
+    def _shortcut(self) -> list[Outcome]:
+        """Cleared voxels may open a shorter route: plan, and fly it only if it is shorter than
+        the rest of the current path by more than shortcut_gain."""
+        self._scans, self._cleared = 0, False
+        current = self.path
+        rest = _remaining(current, self.position)
+        out = self._plan()
+        if not out.ok:
+            self.path = current
+            return []
+        length = float(np.linalg.norm(np.diff(out.waypoints, axis=0), axis=1).sum())
+        if length >= rest - self.params.shortcut_gain:
+            self.path = current
+            return []
+        return [Outcome(out.code, f'cleared space opens a shorter route ({length:.2f} m < '
+                                  f'{rest:.2f} m left): {out.message}', out.waypoints,
+                        out.result, out.grid)]
 
     @property
     def occupied_voxels(self) -> int:
-        """Obstacle voxels in the map so far (map_cloud and sensed clouds), for diagnostics."""
+        """Obstacle voxels in the map (map_cloud and sensed clouds), for diagnostics."""
+        if self.rays and self._log_odds is not None:
+            return int(np.count_nonzero(self._log_odds.occupied()))
         return len(self._keys)
+
+    @property
+    def map_bytes(self) -> int:
+        """Bytes of the map's dense arrays (0 before the first map)."""
+        if isinstance(self.map, ClearingMap):
+            return self.map.nbytes
+        if self.map is None:
+            return 0
+        inflated = self.map._inflated
+        return int(self.map._occupied.nbytes + (0 if inflated is None
+                                                else inflated.occupied.nbytes))
 
     def inflated(self) -> OccupancyGrid:
         """The inflated grid over the current box (built / grown as needed)."""
@@ -243,10 +310,15 @@ class Replanner:
 
     # --- map upkeep --------------------------------------------------------------------------
     def _add(self, batch: VoxelBatch, origin: Optional[np.ndarray]) -> int:
+        if self.rays and self.map is None and self._log_odds is not None:
+            try:            # the log-odds exist: map_cloud voxels must go into them now
+                self._ensure_map()
+            except errors.PlanningError:
+                pass
         if batch.far:
             self._dropped(batch.far, f'obstacle points farther than max_extent '
                                      f'{self.params.max_extent} m from the map origin')
-        if origin is not None and self.params.unknown_is_occupied:
+        if origin is not None and self.params.unknown_space == 'occupied' and not self.rays:
             o = _point(origin)
             last = self._origins[-1] if self._origins else None
             if o is not None and (last is None
@@ -267,6 +339,34 @@ class Replanner:
                 self.map.add_points(centres[inside])
         self._map_dirty = True
         return int(len(new))
+
+    def _integrate(self, points: np.ndarray, origin: np.ndarray) -> int:
+        """map_update rays: one scan's rays from `origin` into the log-odds map."""
+        finite = np.all(np.isfinite(points), axis=1)
+        near = finite & np.all(np.abs(points) <= self.params.max_extent, axis=1)
+        if np.count_nonzero(finite & ~near):
+            self._dropped(int(np.count_nonzero(finite & ~near)),
+                          f'obstacle points farther than max_extent {self.params.max_extent} m '
+                          'from the map origin')
+        pts = points[near]
+        if np.any(np.abs(origin) > self.params.max_extent):
+            return 0
+        both = np.vstack([pts, origin[None]])
+        lo, hi = both.min(axis=0), both.max(axis=0)
+        box = self._sensed_box
+        self._sensed_box = (np.stack([lo, hi]) if box is None
+                            else np.stack([np.minimum(box[0], lo), np.maximum(box[1], hi)]))
+        try:
+            obstacle_map = self._ensure_map()
+        except errors.PlanningError:
+            return 0
+        became, cleared, walked = obstacle_map.integrate(origin, pts)
+        self.ray_cells += walked
+        if became:
+            self._map_dirty = True
+        self._scans += 1
+        self._cleared = self._cleared or bool(cleared)
+        return became
 
     def _dropped(self, count: int, what: str) -> None:
         """Count dropped points; log when the total first passes each power of two (a throttle
@@ -302,6 +402,8 @@ class Replanner:
         anchors = self._anchors()
         box = self._keys.box(p.resolution)   # the points' box is all the bounds need
         points = np.zeros((0, 3)) if box is None else box
+        if self._sensed_box is not None:     # map_update rays: the returns' box
+            points = np.vstack([points, self._sensed_box])
         if not len(anchors):                # no start or goal yet: the box of the points
             if not len(points):
                 raise errors.EmptyMapError('nothing known yet: no points, start or goal')
@@ -340,9 +442,17 @@ class Replanner:
             if self.map is not None and np.all(self.map.bounds_min <= lo + 1e-9) and np.all(
                     self.map.bounds_max >= hi - 1e-9):
                 return self.map
-        self.map = ObstacleMap(lo, hi, p.resolution, p.d_safe,
-                               unknown_is_occupied=p.unknown_is_occupied, floor=self._floor())
+        unknown_occupied = p.unknown_space == 'occupied'
         centres = decode(self._keys.keys(), p.resolution)
+        if self.rays:
+            self.map = self._clearing_map(lo, hi, unknown_occupied)
+            old = self._log_odds_box
+            if old is not None:              # those already in the log-odds stay as they are
+                centres = centres[~np.all((centres >= old[0]) & (centres <= old[1]), axis=1)]
+            self._log_odds_box = np.stack([self.map.bounds_min, self.map.bounds_max])
+        else:
+            self.map = ObstacleMap(lo, hi, p.resolution, p.d_safe,
+                                   unknown_is_occupied=unknown_occupied, floor=self._floor())
         inside = self.map.contains_points(centres)
         if not np.all(inside):
             self._dropped(int((~inside).sum()), f'obstacle voxels outside the largest map that '
@@ -353,6 +463,21 @@ class Replanner:
         self._log(f'map bounds {np.round(lo, 2).tolist()} .. {np.round(hi, 2).tolist()} at '
                   f'{p.resolution} m ({self.map.cell_count} cells)')
         return self.map
+
+    def _clearing_map(self, lo: np.ndarray, hi: np.ndarray,
+                      unknown_occupied: bool) -> ClearingMap:
+        """A ClearingMap over lo..hi whose log-odds carry over those of the previous box."""
+        p = self.params
+        old = self._log_odds
+        if old is None or not (np.allclose(old.origin, lo) and np.allclose(
+                old.origin + np.array(old.shape) * old.resolution, hi)):
+            grown = LogOddsGrid(lo, _shape_from_bounds(lo, hi, p.resolution)[1], p.resolution,
+                                p.sensor_model())
+            if old is not None:
+                old.copy_into(grown)
+            self._log_odds = grown
+        return ClearingMap(self._log_odds, p.d_safe, unknown_is_occupied=unknown_occupied,
+                           floor=self._floor())
 
     def _remaining_path_free(self) -> bool:
         """The path from the point nearest the vehicle on is free on the current map (a map
@@ -392,6 +517,7 @@ class Replanner:
             return Outcome(Code.NO_PATH, 'planned path fails the exact segment check on the '
                                          'current map; not published')
         self.path = waypoints
+        self._scans, self._cleared = 0, False
         snapped = [w for w, s in (('start', result.start_snapped),
                                   ('goal', result.goal_snapped)) if s]
         text = (f'{len(waypoints)} waypoints, {result.length:.2f} m, '
@@ -401,6 +527,14 @@ class Replanner:
             text += ' (snapped ' + ' and '.join(snapped) + ')'
         code = Code.SUCCESS_SNAPPED if snapped else Code.SUCCESS
         return Outcome(code, text, waypoints, result, grid)
+
+
+def _remaining(path: np.ndarray, position: Optional[np.ndarray]) -> float:
+    """Length [m] of `path` from the point nearest `position` on."""
+    if position is not None and len(path) > 1:
+        k, foot = nearest_segment(position, path)
+        path = np.vstack([foot, path[k + 1:]])
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
 
 
 def plan_on_cloud(points: np.ndarray, start: np.ndarray, goal: np.ndarray,

@@ -1,0 +1,125 @@
+"""The Replanner with map_update rays: synthetic first-surface scans (exact ray-box hits,
+computed here) make the map clear a stray return and an obstacle that moved, and the planner
+replans through the freed space."""
+from dataclasses import replace
+
+import numpy as np
+
+from planner_pkg.planner_params import PlannerParameters
+from planner_pkg.replanner import SHORTCUT_SCANS, Code, Replanner
+
+RAYS = replace(PlannerParameters(), map_update='rays', plan_without_map=True)
+
+
+def first_hits(origin, boxes, r_max=20.0, n_az=180, n_el=31):
+    """Returns of a scanner at `origin`: for rays over azimuth 360 deg x elevation -45..45 deg,
+    the nearest intersection with the axis-aligned boxes (lo, hi) and the ground z = 0 within
+    r_max (slab test)."""
+    az = np.linspace(0, 2 * np.pi, n_az, endpoint=False)
+    el = np.radians(np.linspace(-45, 45, n_el))
+    az, el = np.meshgrid(az, el)
+    d = np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], -1).reshape(-1, 3)
+    t = np.full(len(d), np.inf)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        down = d[:, 2] < 0
+        t[down] = -origin[2] / d[down, 2]
+        for lo, hi in boxes:
+            t0, t1 = (np.asarray(lo) - origin) / d, (np.asarray(hi) - origin) / d
+            near = np.nanmax(np.minimum(t0, t1), axis=1)
+            far = np.nanmin(np.maximum(t0, t1), axis=1)
+            hit = (near <= far) & (near > 0)
+            t = np.where(hit & (near < t), near, t)
+    keep = t <= r_max
+    return origin + t[keep, None] * d[keep]
+
+
+def length(path):
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
+def test_a_stray_return_blocks_then_clears_and_the_straight_route_comes_back():
+    r = Replanner(replace(RAYS, shortcut_gain=0.05))     # the detour is only 0.1 m longer
+    start, goal = np.array([2.0, 10.0, 3.0]), np.array([18.0, 10.0, 3.0])
+    wall = ([21.0, 0.0, 0.0], [22.0, 20.0, 8.0])
+    r.set_position(start)
+    r.add_sensed_points(first_hits(start, [wall]), start)
+    r.set_goal(goal)
+    out = r.step()
+    assert out[0].ok and len(out[0].waypoints) == 2               # straight: nothing between
+    stray = np.array([[10.0, 10.0, 3.0]])
+    r.add_sensed_points(stray, start)                             # one outlier on the path
+    out = r.step()
+    assert [o.code for o in out] == [Code.PATH_BLOCKED, Code.SUCCESS]
+    assert len(out[1].waypoints) > 2 and length(out[1].waypoints) > 16.05   # around it
+    # the next scans see through it: cleared after two, and the straight route is flown again
+    flown = None
+    for k in range(2 * SHORTCUT_SCANS):
+        r.add_sensed_points(first_hits(start, [wall]), start)
+        for o in r.step():
+            flown = o if o.waypoints is not None else flown
+        if flown is not None:
+            break
+    assert not r.obstacle_map().log_odds.occupied()[
+        tuple(np.floor((stray[0] - r.obstacle_map().origin) / 0.25).astype(int))]
+    assert flown is not None and flown.ok and 'shorter route' in flown.message
+    assert len(flown.waypoints) == 2 and length(flown.waypoints) == 16.0
+
+
+def test_an_obstacle_that_moved_is_cleared_and_the_freed_space_used():
+    r = Replanner(RAYS)
+    start, goal = np.array([2.0, 10.0, 3.0]), np.array([18.0, 10.0, 3.0])
+    box = ([8.0, 6.0, 0.0], [10.0, 14.0, 8.0])               # across the straight line
+    back = ([21.0, 0.0, 0.0], [22.0, 20.0, 8.0])
+    r.set_position(start)
+    for _ in range(10):                                        # saturated at the upper clamp
+        r.add_sensed_points(first_hits(start, [box, back]), start)
+    r.set_goal(goal)
+    first = r.step()[0]
+    assert first.ok and length(first.waypoints) > 17.0        # around the box
+    moved = ([8.0, 26.0, 0.0], [10.0, 34.0, 8.0])             # teleported 20 m aside
+    flown, scans = None, 0
+    while flown is None and scans < 40:
+        r.add_sensed_points(first_hits(start, [moved, back], n_az=720, n_el=121), start)
+        scans += 1
+        flown = next((o for o in r.step() if o.waypoints is not None), None)
+    m = r.obstacle_map()
+    lo = np.floor((np.array(box[0]) - m.origin) / 0.25).astype(int)
+    hi = np.floor((np.array(box[1]) - m.origin) / 0.25).astype(int) - 1
+    # the face the sensor saw through (x = 8; rays within r_max 20 m of the back wall reach
+    # |dy|, |dz| < 1.25 m there) is gone; 8 scans clear a saturated voxel (the clamps)
+    face = m.log_odds.occupied()[lo[0], lo[1]:hi[1], 1:hi[2]]
+    assert face.any()                                          # the rest of the old face stays
+    c = np.floor((np.array([8.0, 10.0, 3.0]) - m.origin) / 0.25).astype(int)
+    assert not m.log_odds.occupied()[c[0], c[1] - 5:c[1] + 6, c[2] - 5:c[2] + 6].any()
+    assert 8 <= scans <= 8 + SHORTCUT_SCANS
+    assert flown.ok and len(flown.waypoints) == 2 and length(flown.waypoints) == 16.0
+    assert r.occupied_voxels > 0 and r.map_bytes > 0
+
+
+def test_a_new_obstacle_on_the_path_replans_around_it():
+    r = Replanner(RAYS)
+    start, goal = np.array([2.0, 10.0, 3.0]), np.array([18.0, 10.0, 3.0])
+    back = ([21.0, 0.0, 0.0], [22.0, 20.0, 8.0])
+    r.set_position(start)
+    r.add_sensed_points(first_hits(start, [back]), start)
+    r.set_goal(goal)
+    assert len(r.step()[0].waypoints) == 2
+    box = ([9.0, 9.0, 0.0], [10.0, 11.0, 5.0])
+    r.add_sensed_points(first_hits(start, [box, back]), start)
+    out = r.step()
+    assert [o.code for o in out] == [Code.PATH_BLOCKED, Code.SUCCESS]
+    assert r.obstacle_map().path_free(out[1].waypoints)
+
+
+def test_unknown_space_occupied_plans_only_through_what_rays_saw():
+    r = Replanner(replace(RAYS, unknown_space='occupied', ground_is_obstacle=False))
+    start, goal = np.array([2.0, 10.0, 3.0]), np.array([12.0, 10.0, 3.0])
+    r.set_position(start)
+    r.set_goal(goal)
+    r.add_sensed_points(np.array([[2.0, 10.0, 2.9]]), start)   # seen: a tiny patch only
+    assert not r.step()[0].ok
+    # a scan whose rays pass through the corridor to a wall behind the goal
+    r.add_sensed_points(first_hits(start, [([15.0, 0.0, 0.0], [16.0, 20.0, 8.0])], n_az=720,
+                                   n_el=121), start)
+    r.set_goal(goal)
+    assert r.step()[0].ok
