@@ -41,3 +41,10 @@
     sync_timeout: 3.0                # [s]
     frame_id: 'map'
     autostart: true
+    map_update: 'points'             # rays: log-odds obstacle memory from the clouds' rays
+    prob_hit: 0.7
+    prob_miss: 0.4
+    prob_occupied: 0.6
+    prob_free: 0.45
+    clamp_min: 0.1192
+    clamp_max: 0.971

@@ -83,6 +83,9 @@ class NmpcNode(ManagedNode):
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and v.lockstep_sync
         self.last_status: Optional[MpcStatus] = None
         self.gate = ControllerGate(expect_acks=v.mode == 'path')
+        # map_update rays, lockstep: a cloud waits for the sim_status that names its origin
+        self.pending_cloud: Optional[tuple] = None       # (stamp ns, points (N, 3))
+        self.named_cloud: Optional[tuple] = None         # (stamp ns, sensor origin (3,) m)
         self._setup_health(v, Clock(clock_type=ClockType.STEADY_TIME))
         if v.autostart:
             self.autostart()
@@ -146,6 +149,9 @@ class NmpcNode(ManagedNode):
         # lockstep: what the announced step names and what is in; path mode expects the
         # planner's acks from the start, so step 0 waits for one whatever arrives first
         self.gate = ControllerGate(expect_acks=v.mode == 'path')
+        # map_update rays, lockstep: a cloud waits for the sim_status that names its origin
+        self.pending_cloud: Optional[tuple] = None       # (stamp ns, points (N, 3))
+        self.named_cloud: Optional[tuple] = None         # (stamp ns, sensor origin (3,) m)
         self.inactive_path: Optional[PreparedPath] = None   # taken up while inactive
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -189,9 +195,26 @@ class NmpcNode(ManagedNode):
         self._heard('obstacles', msg.header.stamp)
         pts = read_cloud(msg, self.frame_id, 'obstacles', self.get_logger())
         if pts is not None:
-            self.loop.obstacles.add_sensed(pts)
-            self.gate.obstacles(stamp_ns(msg.header.stamp))
+            stamp = stamp_ns(msg.header.stamp)
+            if self.loop.obstacles.map is None:
+                self.loop.obstacles.add_sensed(pts)
+            elif not self.lockstep:             # rays from where the vehicle is now
+                self.loop.obstacles.add_sensed(pts, None if self.odom is None
+                                               else self.odom.position)
+            else:                               # rays from the origin sim_status names
+                self.pending_cloud = (stamp, pts)
+                self._take_cloud()
+            self.gate.obstacles(stamp)
             self._try_lockstep()
+
+    def _take_cloud(self) -> None:
+        """map_update rays, lockstep: integrate the cloud once the sim_status naming it (and
+        its sensor_origin) is there, whichever of the two came first."""
+        named = self.named_cloud
+        if self.pending_cloud is not None and named is not None \
+                and self.pending_cloud[0] == named[0]:
+            self.loop.obstacles.add_sensed(self.pending_cloud[1], named[1])
+            self.pending_cloud = None
 
     def _on_map_cloud(self, msg: PointCloud2) -> None:
         pts = read_cloud(msg, self.frame_id, 'map_cloud', self.get_logger())
@@ -307,7 +330,11 @@ class NmpcNode(ManagedNode):
 
     def _on_sim_status(self, msg: SimStatus) -> None:
         self._heard('sim_status', msg.header.stamp)
-        if self.gate.announce(announcement(msg)):
+        step = announcement(msg)
+        if step.obstacles is not None and step.sensor_origin is not None:
+            self.named_cloud = (step.obstacles, np.asarray(step.sensor_origin, dtype=float))
+            self._take_cloud()
+        if self.gate.announce(step):
             if self.commanding:
                 # a re-announced step (a paused or waiting simulator): the same answer again,
                 # so a subscriber that joined late (a recorder) has the step too

@@ -12,6 +12,7 @@ from dataclasses import dataclass, replace
 
 from mpc_pkg.nmpc_config import MAX_OBSTACLES, NmpcConfig
 from mpc_pkg.reference import SpeedLimits
+from core_pkg.geometry.map_params import MapUpdateParameters
 from core_pkg.schema import ModelParameters, param
 
 _CFG = NmpcConfig()
@@ -24,9 +25,9 @@ HORIZON_HIGH = 200         # [-] stages: the QP grows linearly, beyond this a st
 
 
 @dataclass(frozen=True)
-class NmpcParameters(ModelParameters):
-    """Every parameter of nmpc_controller: Table 1 (inherited), the OCP, the reference, the
-    node's inputs and the safety layer."""
+class NmpcParameters(MapUpdateParameters, ModelParameters):
+    """Every parameter of nmpc_controller: Table 1 and the obstacle memory's map update
+    (inherited), the OCP, the reference, the node's inputs and the safety layer."""
 
     mode: str = param('path', 'path: track planned_path; spiral: fly the helix of Section 4.1, '
                       'no planner', choices=MODES)
@@ -109,7 +110,7 @@ class NmpcParameters(ModelParameters):
                        'cannot pull')
         if not math.isfinite(values['horizon'] * values['dt']):
             out.append('horizon * dt must be finite')
-        return out
+        return out + MapUpdateParameters.map_errors(values)
 
     def nmpc_config(self) -> NmpcConfig:
         """The NMPC core's settings (the solver internals keep NmpcConfig's defaults)."""

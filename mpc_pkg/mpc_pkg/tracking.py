@@ -5,7 +5,10 @@ Everything in map (ENU) [m]; the controller's model frame (NED/FRD) is reached t
 
 - ``ObstacleMemory``: the latest sensed cloud (thinned) whose k points nearest to the predicted
   trajectory enter the OCP, and every point ever sensed or mapped, on which the smoothed corners
-  are checked (the planner-style inflated map, exact segment test).
+  are checked (the planner-style inflated map, exact segment test). With a sensor model
+  (map_update rays) the clouds update a log-odds map along their rays instead (``MemoryMap``),
+  and both the OCP's points and the smoothing check use only the voxels occupied now: what the
+  sensor has seen through since is gone.
 - ``ReferenceManager``: the reference of each control step: the smoothed planned path
   (join_from + smooth_waypoints + TimedPath + PathFollower), the spiral of Section 4.1, or a
   hold at a fixed point when there is no path; and the GOAL_REACHED test. Taking up a path is
@@ -23,6 +26,7 @@ import numpy as np
 from mpc_pkg.bezier import SmoothPath, join_from, smooth_waypoints
 from mpc_pkg.nmpc_config import NmpcStatus
 from mpc_pkg.reference import PathFollower, SpeedLimits, TimedPath, helix
+from core_pkg.geometry.log_odds import LogOddsGrid, SensorModel
 from core_pkg.geometry.occupancy_map import ObstacleMap
 from core_pkg.geometry.segment_check import segment_free
 
@@ -37,21 +41,79 @@ def thin(points: np.ndarray, spacing: float) -> np.ndarray:
     return points[np.sort(first)]
 
 
+class MemoryMap:
+    """A log-odds map over a box that grows (by whole voxels of a lattice anchored at the map
+    origin, plus MARGIN) to hold every scan: the NMPC's own, so it needs no planner."""
+
+    MARGIN = 4.0            # [m] added around a scan when the box must grow
+
+    def __init__(self, resolution: float, model: SensorModel) -> None:
+        self.resolution, self.model = resolution, model
+        self.grid: Optional[LogOddsGrid] = None
+
+    def hold(self, lo: np.ndarray, hi: np.ndarray) -> LogOddsGrid:
+        g, res = self.grid, self.resolution
+        if g is not None:
+            top = g.origin + np.array(g.shape) * res
+            if np.all(lo >= g.origin) and np.all(hi <= top):
+                return g
+            lo, hi = np.minimum(lo, g.origin), np.maximum(hi, top)
+        a = np.floor((lo - self.MARGIN) / res)
+        b = np.ceil((hi + self.MARGIN) / res)
+        grown = LogOddsGrid(a * res, tuple(int(n) for n in b - a), res, self.model)
+        if g is not None:
+            g.copy_into(grown)
+        self.grid = grown
+        return grown
+
+    def integrate(self, origin: np.ndarray, points: np.ndarray) -> None:
+        both = np.vstack([points, origin[None]])
+        self.hold(both.min(axis=0), both.max(axis=0)).integrate(origin, points)
+
+    def occupied_within(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Centres (N, 3) [m] of the occupied voxels in the box lo..hi [m]."""
+        g = self.grid
+        if g is None:
+            return np.zeros((0, 3))
+        a = np.clip(np.floor((lo - g.origin) / g.resolution).astype(int), 0, g.shape)
+        b = np.clip(np.floor((hi - g.origin) / g.resolution).astype(int) + 1, 0, g.shape)
+        block = g.log_odds[a[0]:b[0], a[1]:b[1], a[2]:b[2]]
+        cells = np.argwhere(block >= np.float32(self.model.l_occ)) + a
+        return g.origin + (cells + 0.5) * g.resolution
+
+
 class ObstacleMemory:
     """The sensed cloud for the OCP and all known points for the smoothing check (map, m)."""
 
-    def __init__(self, spacing: float, resolution: float) -> None:
+    def __init__(self, spacing: float, resolution: float,
+                 model: Optional[SensorModel] = None) -> None:
         self.spacing = spacing              # thinning of the sensed cloud [m]
         self.resolution = resolution        # voxel of the smoothing map [m]
         self.sensed = np.zeros((0, 3))      # latest obstacles cloud, thinned
         self.known = np.zeros((0, 3))       # every point ever received, at resolution / 2
+        # map_update rays: the log-odds map (None: points)
+        self.map = None if model is None else MemoryMap(resolution, model)
 
-    def add_sensed(self, points: np.ndarray) -> None:
-        self.sensed = thin(points, self.spacing)
-        self.add_known(points)
+    def add_sensed(self, points: np.ndarray, origin: Optional[np.ndarray] = None) -> None:
+        """An obstacles cloud; with a log-odds map and the cloud's sensor `origin` [m, map],
+        its rays update the map and `sensed` becomes the voxels occupied now within the
+        cloud's reach of the origin (thinned)."""
+        if self.map is None or origin is None:
+            self.sensed = thin(points, self.spacing)
+            self.add_known(points)
+            return
+        origin = np.asarray(origin, dtype=float).reshape(3)
+        points = points[np.all(np.isfinite(points), axis=1)]
+        self.map.integrate(origin, points)
+        reach = (float(np.max(np.linalg.norm(points - origin, axis=1))) if len(points)
+                 else 0.0)
+        near = self.map.occupied_within(origin - reach, origin + reach)
+        near = near[np.linalg.norm(near - origin, axis=1) <= reach + self.resolution]
+        self.sensed = thin(near, self.spacing)
 
     def add_known(self, points: np.ndarray) -> None:
-        """Replaces the array (never modifies it): a worker may hold the old one."""
+        """Points for good (a map_cloud; with map_update points every sensed cloud too).
+        Replaces the array (never modifies it): a worker may hold the old one."""
         self.known = thin(np.vstack([self.known, points]), 0.5 * self.resolution)
 
     def nearest(self, along: np.ndarray, k: int) -> np.ndarray:
@@ -72,11 +134,12 @@ class ObstacleMemory:
                      corner_distance: float) -> SegmentTest:
         """Exact segment test on the planner-style map (inflated by d_safe) of all known points
         around the waypoints, so the smoothed corners stay free; None when nothing is known."""
-        known = self.known
-        if len(known) == 0:
-            return None
         margin = d_safe + 2.0 * corner_distance
         lo, hi = waypoints.min(axis=0) - margin, waypoints.max(axis=0) + margin
+        known = self.known if self.map is None else np.vstack(
+            [self.known, self.map.occupied_within(lo, hi)])
+        if len(known) == 0:
+            return None
         obstacle_map = ObstacleMap(lo, hi, self.resolution, d_safe)
         obstacle_map.add_points(known)
         grid = obstacle_map.inflated()
