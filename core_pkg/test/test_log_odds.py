@@ -71,12 +71,12 @@ def test_log_odds_after_hits_and_misses_follow_the_formula_and_clamp():
     g = LogOddsGrid([0, 0, 0], SHAPE, 1.0, m)
     origin, wall = [0.5, 0.5, 0.5], [[5.5, 0.5, 0.5]]
     l_hit, l_miss = math.log(0.7 / 0.3), math.log(0.4 / 0.6)
-    l_max, l_min = math.log(0.971 / 0.029), math.log(0.1192 / 0.8808)
+    l_max, l_min = math.log(0.9 / 0.1), math.log(0.1192 / 0.8808)
     for n in range(1, 8):
         g.integrate(origin, wall)
         assert g.log_odds[5, 0, 0] == pytest.approx(min(n * l_hit, l_max), abs=1e-5)
         assert g.log_odds[2, 0, 0] == pytest.approx(max(n * l_miss, l_min), abs=1e-5)
-    assert g.log_odds[5, 0, 0] == pytest.approx(l_max, abs=1e-5)      # clamped after 5 hits
+    assert g.log_odds[5, 0, 0] == pytest.approx(l_max, abs=1e-5)      # clamped after 3 hits
     assert g.log_odds[2, 0, 0] == pytest.approx(l_min, abs=1e-5)      # clamped after 6 misses
     assert g.log_odds[6, 0, 0] == 0.0 and not g.known()[6, 0, 0]       # behind the hit: unseen
     # many returns in one voxel in one scan are one update (OctoMap's per-scan discretisation)
@@ -102,8 +102,8 @@ def test_a_saturated_obstacle_clears_after_the_number_of_scans_the_clamps_give()
     g = LogOddsGrid([0, 0, 0], SHAPE, 1.0, m)
     for _ in range(10):
         g.integrate([0.5, 0.5, 0.5], [[3.5, 0.5, 0.5]])
-    expected = math.ceil((m.l_max - m.l_occ) / -m.l_miss + 1e-9)   # (3.476 - 0.405) / 0.405
-    assert expected == 8
+    expected = math.ceil((m.l_max - m.l_occ) / -m.l_miss + 1e-9)   # (2.197 - 0.405) / 0.405
+    assert expected == 5
     for k in range(1, 20):
         _, cleared, _ = g.integrate([0.5, 0.5, 0.5], [[7.5, 0.5, 0.5]])
         if len(cleared):

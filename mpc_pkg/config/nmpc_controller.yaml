@@ -47,4 +47,4 @@
     prob_occupied: 0.6
     prob_free: 0.45
     clamp_min: 0.1192
-    clamp_max: 0.971
+    clamp_max: 0.9

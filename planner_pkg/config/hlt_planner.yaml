@@ -9,7 +9,7 @@
     prob_occupied: 0.6
     prob_free: 0.45
     clamp_min: 0.1192
-    clamp_max: 0.971
+    clamp_max: 0.9
     algorithm: hlt_star
     resolution: 0.25
     d_safe: 1.0

@@ -86,12 +86,12 @@ def test_an_obstacle_that_moved_is_cleared_and_the_freed_space_used():
     lo = np.floor((np.array(box[0]) - m.origin) / 0.25).astype(int)
     hi = np.floor((np.array(box[1]) - m.origin) / 0.25).astype(int) - 1
     # the face the sensor saw through (x = 8; rays within r_max 20 m of the back wall reach
-    # |dy|, |dz| < 1.25 m there) is gone; 8 scans clear a saturated voxel (the clamps)
+    # |dy|, |dz| < 1.25 m there) is gone; 5 scans clear a saturated voxel (the clamps)
     face = m.log_odds.occupied()[lo[0], lo[1]:hi[1], 1:hi[2]]
     assert face.any()                                          # the rest of the old face stays
     c = np.floor((np.array([8.0, 10.0, 3.0]) - m.origin) / 0.25).astype(int)
     assert not m.log_odds.occupied()[c[0], c[1] - 5:c[1] + 6, c[2] - 5:c[2] + 6].any()
-    assert 8 <= scans <= 8 + SHORTCUT_SCANS
+    assert 5 <= scans <= 5 + SHORTCUT_SCANS
     assert flown.ok and len(flown.waypoints) == 2 and length(flown.waypoints) == 16.0
     assert r.occupied_voxels > 0 and r.map_bytes > 0
 

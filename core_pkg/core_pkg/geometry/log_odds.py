@@ -35,16 +35,18 @@ def logit(p: float) -> float:
 
 @dataclass(frozen=True)
 class SensorModel:
-    """OctoMap's defaults (hit 0.7, miss 0.4, occupied at 0.5, clamps 0.1192 / 0.971), except
-    the thresholds: occupied from p >= 0.6 so a single stray hit followed by two misses is no
-    obstacle, free from p <= 0.45."""
+    """OctoMap's hit 0.7, miss 0.4 and lower clamp 0.1192, except: occupied from p >= 0.6
+    (OctoMap 0.5) so a single stray hit is no obstacle after two rays through it; free up to
+    p <= 0.45; upper clamp 0.9 (OctoMap 0.971) so a saturated voxel is cleared by 5 scans that
+    see through it ((l_max - l_occ) / -l_miss = 4.4): within 1 s at the simulator's 5 Hz clouds
+    (0.971 would take 8 scans)."""
 
     prob_hit: float = 0.7
     prob_miss: float = 0.4
     prob_occupied: float = 0.6
     prob_free: float = 0.45
     clamp_min: float = 0.1192
-    clamp_max: float = 0.971
+    clamp_max: float = 0.9
 
     def __post_init__(self) -> None:
         for name in ('prob_hit', 'prob_miss', 'prob_occupied', 'prob_free', 'clamp_min',
