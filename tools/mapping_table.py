@@ -25,7 +25,8 @@ RUNS = (('known map', {'known_map': True}), ('lidar', {'sensor': 'lidar'}),
 
 
 def row(world: str, label: str, f, baseline) -> str:
-    ratio = f.flown_length / baseline.flown_length if baseline and baseline.reached else float('nan')
+    known = baseline is not None and baseline.reached
+    ratio = f.flown_length / baseline.flown_length if known else float('nan')
     return (f'| {world} | {label} | {"reached" if f.reached else "NOT reached"}'
             f'{", COLLIDED" if f.collided else ""} | {f.flight_time:.1f} | {f.flown_length:.1f} '
             f'({ratio:.2f}) | {f.min_clearance:.2f} | {f.map_cells / 1e6:.2f} M | '

@@ -11,8 +11,8 @@ happened as ``Outcome``s (a new path to publish and/or a result code), in this o
   position; every result is validated against the current inflated map before it is returned;
 - sensed obstacles that block the rest of the path: PATH_BLOCKED, then a replan;
 - ``map_update: rays``: voxels cleared since the last plan may open a shorter route: every
-  ``SHORTCUT_SCANS`` scans (if any voxel was cleared meanwhile) a plan is made, and flown when it is shorter than the
-  rest of the current path by more than ``shortcut_gain``.
+  ``SHORTCUT_SCANS`` scans (if any voxel was cleared meanwhile) a plan is made, and flown
+  when it is shorter than the rest of the current path by more than ``shortcut_gain``.
 
 The map: obstacle points are kept once per voxel (a lattice anchored at the map origin, so the
 voxels do not depend on the bounds); the dense grid (``ObstacleMap``) is built when a plan or a
