@@ -133,3 +133,16 @@ def test_copy_into_a_larger_box_keeps_the_voxels_in_place():
     a.copy_into(b)
     assert np.array_equal(b.log_odds[2:6], a.log_odds)
     assert np.count_nonzero(b.log_odds) == np.count_nonzero(a.log_odds)
+
+
+def test_isolated_returns_are_found_by_their_neighbours():
+    from core_pkg.geometry.log_odds import isolated
+    wall = np.array([[5.0, y, z] for y in np.arange(0, 2, 0.1) for z in np.arange(0, 1, 0.1)])
+    stray = np.array([[1.0, 1.0, 1.0], [1.6, 1.0, 1.0], [3.0, 3.0, 3.0]])   # 0.6 m apart: 2 cells
+    pts = np.vstack([wall, stray])
+    out = isolated(pts, 0.25, 1)
+    assert not out[:len(wall)].any() and out[len(wall):].all()
+    pair = np.array([[1.0, 1.0, 1.0], [1.3, 1.0, 1.0]])       # neighbouring cells: kept
+    assert not isolated(pair, 0.25, 1).any()
+    assert isolated(pair, 0.25, 2).all()
+    assert not isolated(stray, 0.25, 0).any()

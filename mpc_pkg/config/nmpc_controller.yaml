@@ -48,3 +48,4 @@
     prob_free: 0.45
     clamp_min: 0.1192
     clamp_max: 0.9
+    min_neighbours: 1

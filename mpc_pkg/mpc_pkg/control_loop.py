@@ -95,7 +95,8 @@ class ControlLoop:
         self.reference = ReferenceManager(values)
         self.obstacles = ObstacleMemory(
             values.obstacle_spacing, values.smoothing_resolution,
-            values.sensor_model() if values.map_update == 'rays' else None)
+            values.sensor_model() if values.map_update == 'rays' else None,
+            values.min_neighbours)
         self.failsafe = HoverHold(self.params)
         self.hover = np.full(4, self.params.hover_thrust)
         self.yaw_enu: Optional[float] = None            # heading held along the flight

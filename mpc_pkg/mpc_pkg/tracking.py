@@ -26,7 +26,7 @@ import numpy as np
 from mpc_pkg.bezier import SmoothPath, join_from, smooth_waypoints
 from mpc_pkg.nmpc_config import NmpcStatus
 from mpc_pkg.reference import PathFollower, SpeedLimits, TimedPath, helix
-from core_pkg.geometry.log_odds import LogOddsGrid, SensorModel
+from core_pkg.geometry.log_odds import LogOddsGrid, SensorModel, isolated
 from core_pkg.geometry.occupancy_map import ObstacleMap
 from core_pkg.geometry.segment_check import segment_free
 
@@ -86,13 +86,14 @@ class ObstacleMemory:
     """The sensed cloud for the OCP and all known points for the smoothing check (map, m)."""
 
     def __init__(self, spacing: float, resolution: float,
-                 model: Optional[SensorModel] = None) -> None:
+                 model: Optional[SensorModel] = None, min_neighbours: int = 0) -> None:
         self.spacing = spacing              # thinning of the sensed cloud [m]
         self.resolution = resolution        # voxel of the smoothing map [m]
         self.sensed = np.zeros((0, 3))      # latest obstacles cloud, thinned
         self.known = np.zeros((0, 3))       # every point ever received, at resolution / 2
         # map_update rays: the log-odds map (None: points)
         self.map = None if model is None else MemoryMap(resolution, model)
+        self.min_neighbours = min_neighbours      # rays: radius outlier removal
 
     def add_sensed(self, points: np.ndarray, origin: Optional[np.ndarray] = None) -> None:
         """An obstacles cloud; with a log-odds map and the cloud's sensor `origin` [m, map],
@@ -104,6 +105,7 @@ class ObstacleMemory:
             return
         origin = np.asarray(origin, dtype=float).reshape(3)
         points = points[np.all(np.isfinite(points), axis=1)]
+        points = points[~isolated(points, self.resolution, self.min_neighbours)]
         self.map.integrate(origin, points)
         reach = (float(np.max(np.linalg.norm(points - origin, axis=1))) if len(points)
                  else 0.0)

@@ -10,6 +10,7 @@
     prob_free: 0.45
     clamp_min: 0.1192
     clamp_max: 0.9
+    min_neighbours: 1
     algorithm: hlt_star
     resolution: 0.25
     d_safe: 1.0

@@ -41,7 +41,7 @@ import numpy as np
 
 from core_pkg.geometry import errors
 from core_pkg.geometry.clearing_map import ClearingMap
-from core_pkg.geometry.log_odds import LogOddsGrid
+from core_pkg.geometry.log_odds import LogOddsGrid, isolated
 from planner_pkg.cloud_voxels import KeySet, VoxelBatch, decode, points_batch
 from planner_pkg.connectivity import factor_for
 from core_pkg.geometry.grid import OccupancyGrid, _shape_from_bounds
@@ -349,6 +349,7 @@ class Replanner:
                           f'obstacle points farther than max_extent {self.params.max_extent} m '
                           'from the map origin')
         pts = points[near]
+        pts = pts[~isolated(pts, self.params.resolution, self.params.min_neighbours)]
         if np.any(np.abs(origin) > self.params.max_extent):
             return 0
         both = np.vstack([pts, origin[None]])

@@ -37,8 +37,21 @@ def length(path):
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
 
 
+def test_a_lone_return_is_dropped_by_the_outlier_filter():
+    r = Replanner(RAYS)                                   # min_neighbours 1
+    start = np.array([2.0, 10.0, 3.0])
+    r.set_position(start)
+    r.set_goal(np.array([18.0, 10.0, 3.0]))
+    assert len(r.step()[0].waypoints) == 2
+    r.add_sensed_points(np.array([[10.0, 10.0, 3.0]]), start)
+    assert r.step() == [] and r.occupied_voxels == 0
+    r.add_sensed_points(np.array([[10.0, 10.0, 3.0], [10.1, 10.2, 3.0]]), start)   # two: kept
+    assert [o.code for o in r.step()][0] == Code.PATH_BLOCKED
+
+
 def test_a_stray_return_blocks_then_clears_and_the_straight_route_comes_back():
-    r = Replanner(replace(RAYS, shortcut_gain=0.05))     # the detour is only 0.1 m longer
+    # no outlier filter (it would drop the lone return); the detour is only 0.1 m longer
+    r = Replanner(replace(RAYS, shortcut_gain=0.05, min_neighbours=0))
     start, goal = np.array([2.0, 10.0, 3.0]), np.array([18.0, 10.0, 3.0])
     wall = ([21.0, 0.0, 0.0], [22.0, 20.0, 8.0])
     r.set_position(start)

@@ -173,6 +173,30 @@ def cast_rays(origin: np.ndarray, points: np.ndarray, grid_origin: np.ndarray, s
     return Rays(free, hits)
 
 
+def isolated(points: np.ndarray, cell: float, min_neighbours: int) -> np.ndarray:
+    """Radius outlier removal (as PCL's RadiusOutlierRemoval, on a lattice): True for the
+    points (N, 3) [m] with fewer than `min_neighbours` other points of the same cloud in their
+    `cell`-sized voxel or the 26 around it. A surface seen by a scan returns many close points;
+    a stray return (a sensor outlier) is alone, and its ray would both clear what it crosses and
+    leave a false obstacle."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if min_neighbours <= 0 or not len(pts):
+        return np.zeros(len(pts), dtype=bool)
+    k = np.floor(pts / cell).astype(np.int64)
+    k -= k.min(axis=0) - 1                            # >= 1: the neighbours stay >= 0
+    span = k.max(axis=0) + 2
+    key = (k[:, 0] * span[1] + k[:, 1]) * span[2] + k[:, 2]
+    uniq, counts = np.unique(key, return_counts=True)
+    total = np.zeros(len(pts), dtype=np.int64)
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for dz in (-1, 0, 1):
+                q = key + (dx * span[1] + dy) * span[2] + dz
+                i = np.minimum(np.searchsorted(uniq, q), len(uniq) - 1)
+                total += np.where(uniq[i] == q, counts[i], 0)
+    return total - 1 < min_neighbours
+
+
 class LogOddsGrid:
     """Dense log-odds (float32, 4 bytes per voxel) over a fixed box (module docstring)."""
 

@@ -38,6 +38,10 @@ class MapUpdateParameters:
                              'fast an obstacle that moved is cleared)', low=0.0, low_open=True,
                              high=1.0)
 
+    min_neighbours: int = param(1, 'rays: a return is used only with at least this many other '
+                                'returns of its cloud in its voxel or the 26 around it (radius '
+                                'outlier removal); 0 = every return', low=0)
+
     def sensor_model(self) -> SensorModel:
         return SensorModel(self.prob_hit, self.prob_miss, self.prob_occupied, self.prob_free,
                            self.clamp_min, self.clamp_max)
