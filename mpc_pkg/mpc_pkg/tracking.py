@@ -97,8 +97,9 @@ class ObstacleMemory:
 
     def add_sensed(self, points: np.ndarray, origin: Optional[np.ndarray] = None) -> None:
         """An obstacles cloud; with a log-odds map and the cloud's sensor `origin` [m, map],
-        its rays update the map and `sensed` becomes the voxels occupied now within the
-        cloud's reach of the origin (thinned)."""
+        its rays update the map, and `sensed` becomes the cloud's returns (exact surface points)
+        and the centres of the voxels occupied now within its reach that hold none of them
+        (what is out of view, e.g. beside a depth camera), thinned."""
         if self.map is None or origin is None:
             self.sensed = thin(points, self.spacing)
             self.add_known(points)
@@ -107,10 +108,18 @@ class ObstacleMemory:
         points = points[np.all(np.isfinite(points), axis=1)]
         points = points[~isolated(points, self.resolution, self.min_neighbours)]
         self.map.integrate(origin, points)
+        g = self.map.grid
         reach = (float(np.max(np.linalg.norm(points - origin, axis=1))) if len(points)
                  else 0.0)
         near = self.map.occupied_within(origin - reach, origin + reach)
         near = near[np.linalg.norm(near - origin, axis=1) <= reach + self.resolution]
+        # the grid holds the whole scan (MemoryMap.hold): every return has a voxel
+        flat = np.ravel_multi_index(np.floor((points - g.origin) / g.resolution).astype(
+            np.int64).T, g.shape)
+        now = g.log_odds.reshape(-1)[flat] >= np.float32(self.map.model.l_occ)
+        voxels = np.ravel_multi_index(np.floor((near - g.origin) / g.resolution).astype(
+            np.int64).T, g.shape)
+        near = np.vstack([points[now], near[~np.isin(voxels, flat[now])]])
         self.sensed = thin(near, self.spacing)
 
     def add_known(self, points: np.ndarray) -> None:
