@@ -43,7 +43,7 @@ def main() -> None:
     print('| world | sensor | result | flight time [s] | flown length [m] (÷ known map) | '
           'min clearance [m] | map cells | map memory | paths | wall [s] |')
     print('|---|---|---|---|---|---|---|---|---|---|')
-    for name in args.worlds.split(','):
+    for name in [w for w in args.worlds.split(',') if w]:
         baseline = None
         for label, kwargs in RUNS:
             f = fly(load_world(name), duration=150.0, **kwargs)
