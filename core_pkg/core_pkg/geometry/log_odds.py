@@ -58,30 +58,11 @@ class SensorModel:
             raise InvalidInputError('need prob_miss < 0.5 < prob_hit')
         if not (self.clamp_min <= self.prob_free < self.prob_occupied <= self.clamp_max):
             raise InvalidInputError('need clamp_min <= prob_free < prob_occupied <= clamp_max')
-
-    @property
-    def l_hit(self) -> float:
-        return logit(self.prob_hit)
-
-    @property
-    def l_miss(self) -> float:
-        return logit(self.prob_miss)
-
-    @property
-    def l_occ(self) -> float:
-        return logit(self.prob_occupied)
-
-    @property
-    def l_free(self) -> float:
-        return logit(self.prob_free)
-
-    @property
-    def l_min(self) -> float:
-        return logit(self.clamp_min)
-
-    @property
-    def l_max(self) -> float:
-        return logit(self.clamp_max)
+        # the log-odds of each: l_hit, l_miss, l_occ, l_free, l_min, l_max (not fields)
+        for name, p in (('l_hit', self.prob_hit), ('l_miss', self.prob_miss),
+                        ('l_occ', self.prob_occupied), ('l_free', self.prob_free),
+                        ('l_min', self.clamp_min), ('l_max', self.clamp_max)):
+            object.__setattr__(self, name, logit(p))
 
 
 @dataclass(frozen=True)
