@@ -119,7 +119,8 @@ class HltPlannerNode(ManagedNode):
         self.owned_service(ComputePathToPose, 'compute_path_to_pose', self._on_compute_path)
         self.get_logger().info(
             f'{p.algorithm} at {p.resolution} m, d_safe {p.d_safe} m; map from map_cloud/'
-            f"obstacles; {'lockstep (sim_status steps)' if self.lockstep else 'real time'}; "
+            f'obstacles (map_update {p.map_update}, unknown space {p.unknown_space}); '
+            f"{'lockstep (sim_status steps)' if self.lockstep else 'real time'}; "
             f'line of sight: {LOS_BACKEND}')
 
     def on_activate(self, state) -> TransitionCallbackReturn:
