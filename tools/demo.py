@@ -280,6 +280,8 @@ def main() -> int:
     # Table 1 for the simulator and the NMPC, after each node's own file (a file that brings the
     # wildcard /** before a node's own section would override the -p values below)
     table1 = _config('core_pkg', 'quadrotor_model')
+    # a ray-cast sensor sees first surfaces: the planner's and the NMPC's maps clear along rays
+    map_update = 'points' if args.sensor == 'surface' else 'rays'
     try:
         # The recorder first, then the simulator, paused: nothing steps (in lockstep it
         # re-announces step 0) until every node is up and the recorder has subscribed to every
@@ -305,13 +307,15 @@ def main() -> int:
                             params_file=_config('planner_pkg', 'hlt_planner'),
                             params={'use_sim_time': sim_time, 'use_goal_param': not args.fly_to,
                                     'goal': goal.tolist(), 'autostart': False,
-                                    'plan_without_map': args.no_map})
+                                    'plan_without_map': args.no_map,
+                                    'map_update': map_update})
             managed.append(('hlt_planner', planner))
         nmpc = start('mpc_pkg', 'nmpc_controller',
                      params_file=[_config('mpc_pkg', 'nmpc_controller'), table1],
                      params={'use_sim_time': sim_time, 'compiled': not args.uncompiled,
                              'mode': 'spiral' if args.spiral else 'path',
-                             'spiral_duration': args.duration, 'autostart': False})
+                             'spiral_duration': args.duration, 'autostart': False,
+                             'map_update': map_update})
         managed.append(('nmpc_controller', nmpc))
         try:
             bring_up(node, [f'{prefix or "/"}{name}' for name, _p in managed], timeout=600.0)
