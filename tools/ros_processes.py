@@ -166,12 +166,13 @@ def get_state(node, target: str, timeout: float = 10.0) -> str:
 
 
 def bring_up(node, targets: list[str], timeout: float = 600.0) -> None:
-    """What Nav2's lifecycle manager does: configure every node of `targets` in order, then
-    activate them in order; a RuntimeError names the node whose transition failed."""
-    for transition in ('configure', 'activate'):
-        for target in targets:
-            if not change_state(node, target, transition, timeout):
-                raise RuntimeError(f'{target}: lifecycle {transition} failed')
+    """What Nav2's lifecycle manager does (core_pkg.lifecycle.bring_up_order): configure every
+    node of `targets` in order, then activate them in order; a RuntimeError names the node whose
+    transition failed."""
+    from core_pkg.lifecycle import bring_up_order
+    for target, transition in bring_up_order(targets):
+        if not change_state(node, target, transition, timeout):
+            raise RuntimeError(f'{target}: lifecycle {transition} failed')
 
 
 NMPC_SIM_TIME = {'use_sim_time': True}      # the NMPC's parameters in a lockstep stack

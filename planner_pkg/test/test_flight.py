@@ -1,5 +1,5 @@
 """FlyTo's state machine (flight.FlightTask), the Replanner's hold and one-off query, the
-lifecycle manager's order and schema: the cores behind the fly_to action, compute_path_to_pose
+lifecycle manager's schema: the cores behind the fly_to action, compute_path_to_pose
 and the lifecycle bring-up; their constants mirror msgs_pkg's FlyTo.action and MpcStatus.msg."""
 import re
 from pathlib import Path
@@ -9,7 +9,7 @@ import pytest
 
 from planner_pkg import flight
 from planner_pkg.flight import FlightTask, Phase, Result
-from planner_pkg.lifecycle_params import LifecycleManagerParameters, bring_up_order
+from planner_pkg.lifecycle_params import LifecycleManagerParameters
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Code, Replanner
 from core_pkg import schema
@@ -129,9 +129,7 @@ def test_plan_query_leaves_the_flight_untouched():
     assert r.plan_query(np.zeros(3), np.array([5000.0, 0, 0])).code == Code.GOAL_INVALID
 
 
-def test_lifecycle_manager_order_and_readme_table():
-    assert bring_up_order(['a', 'b']) == [('a', 'configure'), ('b', 'configure'),
-                                          ('a', 'activate'), ('b', 'activate')]
+def test_lifecycle_manager_readme_table():
     text = (PKG / 'README.md').read_text()
     assert schema.readme_differences(LifecycleManagerParameters, text,
                                      'lifecycle_manager') == []
