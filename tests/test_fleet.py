@@ -221,23 +221,13 @@ def test_launch_file_takes_a_fleet_file(monkeypatch):
     from core_pkg import schema
     from sim_pkg.sim.fleet import read_fleet_file
     from sim_pkg.sim.sim_params import SimParameters
-    from test_launch_file import _resolve, load_description
+    from test_launch_file import interpret, load_description
     fleet_file = Path(get_package_share_directory('sim_pkg')) / 'config' / 'fleet_crossing3.yaml'
-    description = load_description(monkeypatch)
-    entities = description.args[0]
-    group = next(e for e in entities if type(e).__name__ == 'GroupAction')
-    opaque = next(e for e in entities if type(e).__name__ == 'OpaqueFunction')
-    args = {e.args[0]: e.kwargs['default_value'] for e in entities
-            if type(e).__name__ == 'DeclareLaunchArgument'}
-
-    def describe(fleet):
-        context = type('Context', (), {'launch_configurations': {**args, 'fleet': fleet}})()
-        single = _resolve(group.kwargs['condition'].args[0], {**args, 'fleet': fleet})
-        return single == 'True', opaque.kwargs['function'](context)
-
-    assert describe('') == (True, [])
-    single, nodes = describe(str(fleet_file))
-    assert not single
+    _, single, _ = interpret(load_description(monkeypatch), {})
+    assert [(n[1], n[4]) for n in single] == [
+        ('quadrotor_sim', ''), ('hlt_planner', ''), ('nmpc_controller', ''),
+        ('lifecycle_manager', '')]
+    _, nodes, _ = interpret(load_description(monkeypatch), {'fleet': str(fleet_file)})
     vehicles = read_fleet_file(fleet_file)
     names = [v['name'] for v in vehicles]
     assert names == list(NAMES)
@@ -246,23 +236,22 @@ def test_launch_file_takes_a_fleet_file(monkeypatch):
         assert mine['name'] == theirs['name']
         assert np.allclose(mine['start'], theirs['start']) and np.allclose(mine['goal'],
                                                                            theirs['goal'])
-    found = [(n.kwargs['executable'], n.kwargs.get('namespace', '')) for n in nodes]
+    found = [(n[1], n[4]) for n in nodes]
     assert found == [('quadrotor_sim', '')] + [
-        (exe, n) for n in names for exe in ('hlt_planner', 'nmpc_controller', 'lifecycle_manager')]
+        (exe, f'/{n}') for n in names
+        for exe in ('hlt_planner', 'nmpc_controller', 'lifecycle_manager')]
     schemas = {'quadrotor_sim': SimParameters, 'hlt_planner': PlannerParameters,
                'nmpc_controller': NmpcParameters, 'lifecycle_manager': LifecycleManagerParameters}
-    for n in nodes:
-        params = {k: v for item in n.kwargs['parameters'] if isinstance(item, dict)
-                  for k, v in item.items() if k != 'use_sim_time'}
-        assert schema.errors(schemas[n.kwargs['executable']], params) == [], params
-        if n.kwargs['executable'] in ('hlt_planner', 'nmpc_controller'):
+    for _package, exe, _files, all_params, ns, remaps in nodes:
+        params = {k: v for k, v in all_params.items() if k != 'use_sim_time'}
+        assert schema.errors(schemas[exe], params) == [], params
+        if exe in ('hlt_planner', 'nmpc_controller'):
             assert params['autostart'] is False         # brought up by the drone's manager
-        if n.kwargs['executable'] == 'lifecycle_manager':
+        if exe == 'lifecycle_manager':
             assert params['node_names'] == ['hlt_planner', 'nmpc_controller']
-        if n.kwargs['executable'] == 'hlt_planner':
-            assert n.kwargs['remappings'] == [('obstacles', 'static_obstacles')]
-            goal = next(v['goal'] for v in vehicles if v['name'] == n.kwargs['namespace'])
+        if exe == 'hlt_planner':
+            assert remaps == [('obstacles', 'static_obstacles')]
+            goal = next(v['goal'] for v in vehicles if f"/{v['name']}" == ns)
             assert params['goal'] == goal
-    sim = {k: v for item in nodes[0].kwargs['parameters'] if isinstance(item, dict)
-           for k, v in item.items()}
+    sim = nodes[0][3]
     assert sim['vehicles'] == names and len(sim['vehicle_starts']) == 4 * len(names)

@@ -20,25 +20,14 @@ import yaml
 pytestmark = pytest.mark.ros
 
 
-class _Sub:
-    """A substitution: resolved against the launch arguments."""
+class LaunchConfiguration:
+    """A substitution: the launch argument of that name."""
 
-    def __init__(self, fn):
-        self.resolve = fn
-
-
-class LaunchConfiguration(_Sub):
     def __init__(self, name):
-        super().__init__(lambda args: args[name])
+        self.name = name
 
-
-class PythonExpression(_Sub):
-    def __init__(self, parts):
-        super().__init__(lambda args: str(eval(''.join(_resolve(p, args) for p in parts))))
-
-
-def _resolve(value, args):
-    return value.resolve(args) if isinstance(value, _Sub) else value
+    def resolve(self, args):
+        return args[self.name]
 
 
 class _Recorded:
@@ -51,13 +40,11 @@ def _stand_in_modules():
     classes = {
         'launch': {'LaunchDescription': type('LaunchDescription', (_Recorded,), {})},
         'launch.actions': {n: type(n, (_Recorded,), {}) for n in
-                           ('DeclareLaunchArgument', 'ExecuteProcess', 'GroupAction',
-                            'OpaqueFunction')},
+                           ('DeclareLaunchArgument', 'ExecuteProcess', 'OpaqueFunction')},
         'launch.conditions': {'IfCondition': type('IfCondition', (_Recorded,), {})},
-        'launch.substitutions': {'LaunchConfiguration': LaunchConfiguration,
-                                 'PythonExpression': PythonExpression},
+        'launch.substitutions': {'LaunchConfiguration': LaunchConfiguration},
         'launch_ros': {},
-        'launch_ros.actions': {n: type(n, (_Recorded,), {}) for n in ('Node', 'PushRosNamespace')},
+        'launch_ros.actions': {'Node': type('Node', (_Recorded,), {})},
     }
     mods = {}
     for name, members in classes.items():
@@ -82,37 +69,32 @@ def load_description(monkeypatch):
 
 
 def interpret(description, overrides):
-    """(launch arguments, [(package, executable, params_files, params, namespace)], processes)."""
+    """(launch arguments, [(package, executable, params_files, params, namespace, remaps)],
+    [(ExecuteProcess command, enabled)]): the launch file's OpaqueFunction called with a
+    context holding the launch arguments, as launch does."""
     entities = description.args[0]
-    args = {}
-    for e in entities:
-        if type(e).__name__ == 'DeclareLaunchArgument':
-            args[e.args[0]] = e.kwargs['default_value']
+    args = {e.args[0]: e.kwargs['default_value'] for e in entities
+            if type(e).__name__ == 'DeclareLaunchArgument'}
     unknown = set(overrides) - set(args)
     assert not unknown, f'not launch arguments: {unknown}'
     args.update(overrides)
+    context = type('Context', (), {'launch_configurations': args})()
     nodes, processes = [], []
     for e in entities:
-        if type(e).__name__ == 'GroupAction':
-            namespace = ''
-            for action in e.args[0]:
-                kind = type(action).__name__
-                if kind == 'PushRosNamespace':
-                    namespace = _resolve(action.args[0], args)
-                elif kind == 'Node':
-                    files, params = [], {}
-                    for item in action.kwargs.get('parameters', []):
-                        if isinstance(item, dict):
-                            params.update({k: yaml.safe_load(_resolve(v, args))
-                                           if isinstance(v, _Sub) else v
-                                           for k, v in item.items()})
-                        else:
-                            files.append(Path(item))
-                    nodes.append((action.kwargs['package'], action.kwargs['executable'],
-                                  files, params, namespace))
+        if type(e).__name__ == 'OpaqueFunction':
+            for action in e.kwargs['function'](context):
+                files, params = [], {}
+                for item in action.kwargs.get('parameters', []):
+                    if isinstance(item, dict):
+                        params.update(item)
+                    else:
+                        files.append(Path(item))
+                nodes.append((action.kwargs['package'], action.kwargs['executable'], files,
+                              params, action.kwargs.get('namespace') or '',
+                              action.kwargs.get('remappings', [])))
         elif type(e).__name__ == 'ExecuteProcess':
             condition = e.kwargs.get('condition')
-            enabled = condition is None or yaml.safe_load(_resolve(condition.args[0], args))
+            enabled = condition is None or yaml.safe_load(condition.args[0].resolve(args))
             processes.append((e.kwargs['cmd'], enabled))
     return args, nodes, processes
 
@@ -124,7 +106,7 @@ def test_launch_file_is_installed_and_describes_the_stack(monkeypatch):
                                             ('planner_pkg', 'hlt_planner'),
                                             ('mpc_pkg', 'nmpc_controller'),
                                             ('planner_pkg', 'lifecycle_manager')]
-    for package, name, files, params, _ns in nodes:
+    for package, name, files, params, _ns, _remaps in nodes:
         executable(package, name)                           # what `ros2 run` would start
         if name == 'lifecycle_manager':                     # no parameter file of its own
             continue
@@ -146,23 +128,44 @@ def test_launch_file_is_installed_and_describes_the_stack(monkeypatch):
     assert processes_rt[0][1] is True
 
 
-def test_launch_file_overrides_are_declared_parameters(monkeypatch):
+@pytest.mark.parametrize('overrides', [
+    {}, {'clock_mode': 'real_time', 'namespace': '/drone1'},
+    {'sim_params': '{obstacles_rate: 10.0, world_resolution: 0.5}'},
+    {'fleet': 'fleet_crossing3.yaml'}])
+def test_launch_file_overrides_are_declared_parameters(monkeypatch, overrides):
     """Every override the launch file sets is a parameter of its node's schema (a typo would be
-    silently ignored by rclpy), with a value the schema accepts."""
+    silently ignored by rclpy), with a value the schema accepts; the nodes are sim_pkg.stack's
+    for the same arguments (the demo's description)."""
     from mpc_pkg.nmpc_params import NmpcParameters
     from planner_pkg.lifecycle_params import LifecycleManagerParameters
     from planner_pkg.planner_params import PlannerParameters
     from core_pkg import schema
+    from sim_pkg.sim.fleet import read_fleet_file
     from sim_pkg.sim.sim_params import SimParameters
-    _, nodes, _ = interpret(load_description(monkeypatch), {})
+    from sim_pkg.stack import config, stack
+    if 'fleet' in overrides:
+        overrides = {'fleet': str(config('sim_pkg', 'fleet_crossing3'))}
+    args, nodes, _ = interpret(load_description(monkeypatch), overrides)
     schemas = {'quadrotor_sim': SimParameters, 'hlt_planner': PlannerParameters,
                'nmpc_controller': NmpcParameters, 'lifecycle_manager': LifecycleManagerParameters}
-    for _package, name, _files, params, _ns in nodes:
+    for _package, name, _files, params, _ns, _remaps in nodes:
         names = {n for n, _default, _spec in schema.specs(schemas[name])}
         for key in params:
             assert key == 'use_sim_time' or key in names, f'{name}: {key} is not declared'
         values = {k: v for k, v in params.items() if k != 'use_sim_time'}
         assert schema.errors(schemas[name], values) == [], (name, values)
+    specs = stack(args['world'], yaml.safe_load(args['goal']), args['clock_mode'],
+                  read_fleet_file(args['fleet']) if args['fleet'] else None, args['namespace'],
+                  {'quadrotor_sim': yaml.safe_load(args['sim_params'])})
+    assert nodes == [(s.package, s.executable, list(s.params_files), dict(s.params),
+                      s.namespace, list(s.remaps)) for s in specs]
+    if 'sim_params' in overrides:
+        assert nodes[0][3]['obstacles_rate'] == 10.0 and nodes[0][3]['world_resolution'] == 0.5
+
+
+def test_launch_file_refuses_sim_params_that_are_no_mapping(monkeypatch):
+    with pytest.raises(ValueError, match='YAML mapping'):
+        interpret(load_description(monkeypatch), {'sim_params': '[1, 2]'})
 
 
 def test_launched_stack_flies_under_a_namespace(monkeypatch, ros_node, procs):
@@ -184,7 +187,7 @@ def test_launched_stack_flies_under_a_namespace(monkeypatch, ros_node, procs):
     ros_node.create_subscription(Clock, '/clock', clock.append, 10)
     started = [procs(package, name, params_file=files, params=params,
                      ros_args=['-r', f'__ns:={namespace}'])
-               for package, name, files, params, namespace in nodes]
+               for package, name, files, params, namespace, _remaps in nodes]
     logs = lambda: '\n'.join(p.output() for p in started)  # noqa: E731
     # GOAL_REACHED needs the follower at the end of the path and the vehicle at the goal: the
     # launched stack has flown there (about 9 s of simulated time)

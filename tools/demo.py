@@ -26,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
-from ament_index_python.packages import get_package_share_directory
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry, Path as PathMsg
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -34,13 +33,15 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from diagnostic_msgs.msg import DiagnosticStatus
 from mpc_pkg.nmpc_params import NmpcParameters
 from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
-from ros_processes import RosProcess, bring_up, executable, set_parameters, spin_until
+from ros_processes import RosProcess, bring_up, executable, launch, set_parameters, spin_until
 from sim_pkg.bag.ros import recorder_ready
 from core_pkg.model.quadrotor_model import QuadrotorParams
 from sim_pkg.sim.disturbance_params import profile_names
-from sim_pkg.sim.fleet import fleet_start_values, read_fleet_file
+from sim_pkg.sim.fleet import read_fleet_file
 from sim_pkg.sim.sensors.range_sensor import SENSOR_MODELS
 from sim_pkg.sim.worlds import load_world
+from sim_pkg.stack import (MANAGER, NMPC as NMPC_NODE, PLANNER, SIM, NodeSpec, SetParameter,
+                           managed_nodes, overrides, stack)
 
 REPO = Path(__file__).resolve().parent.parent
 MODEL = QuadrotorParams()                     # Table 1 (core_pkg/model/quadrotor_model.yaml)
@@ -59,10 +60,6 @@ RESULTS = (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED, PlannerStatus.N
 # the NMPC's bounds of Table 1, as its parameter schema has them
 LIMITS = {'du': MODEL.du_max, 'v': NMPC.v_max, 'omega': NMPC.omega_max,
           'err': NMPC.tracking_error_max}
-
-
-def _config(package: str, name: str) -> Path:
-    return Path(get_package_share_directory(package)) / 'config' / f'{name}.yaml'
 
 
 def _t(header) -> float:
@@ -124,6 +121,8 @@ class Flight:
 CROSSINGS = {'paper_obstacles': ((24.0, 12.0, 4.0), 4.0), 'empty': ((0.0, 0.0, 4.0), 5.0)}
 FLEET_CLOUD_RATE = 5.0     # [Hz] of simulated time: the simulator's default obstacles_rate
 FLEET_LOOKAHEAD = 1.0      # [s] the other drones also where they will be (vehicle_lookahead)
+# the demo's own values on top of sim_pkg.stack's: a paused simulator that obeys our NMPC only
+DEMO_SIM = {'paused': True, 'command_source': 'nmpc_controller'}
 CROSSING_STAGGER = 1.0     # [m] see fleet_layout
 LANE_SPACING = 3.0          # [m] between lanes (along y), each lane LANE_LENGTH m along x
 LANE_LENGTH = 8.0
@@ -175,6 +174,12 @@ class FlyToClient:
               f'(position error {r.position_error:.2f} m)')
 
 
+def with_flags(demo: dict, args) -> dict:
+    """The demo's node parameters, then those of the SetParameter flags (sim_pkg.stack)."""
+    flags = overrides(args)
+    return {n: {**demo.get(n, {}), **flags.get(n, {})} for n in {**demo, **flags}}
+
+
 def fleet_layout(layout: str, n: int, world: str) -> list[dict]:
     """The vehicles of `--drones n` as a fleet file has them: name, start, goal [m, map]."""
     if world not in CROSSINGS:
@@ -204,14 +209,15 @@ def main() -> int:
     ap.add_argument('--goal', type=float, nargs=3, metavar=('X', 'Y', 'Z'),
                     help="goal in map (ENU) [m]; default: the world's goal")
     ap.add_argument('--clock', choices=('lockstep', 'real_time'), default='lockstep')
-    ap.add_argument('--disturbance', default='calm', choices=profile_names(),
-                    help='disturbance profile of the simulator (sim_pkg/config/'
-                    'disturbance_profiles.yaml)')
+    ap.add_argument('--disturbance', action=SetParameter, dest=f'{SIM}.disturbance',
+                    choices=profile_names(), help='disturbance profile of the simulator '
+                    '(sim_pkg/config/disturbance_profiles.yaml; default calm)')
     ap.add_argument('--duration', type=float, default=60.0, help='simulated seconds at most')
     ap.add_argument('--namespace', default='', help='e.g. /drone1 (every node is remapped)')
     ap.add_argument('--out', type=Path, help='bag folder (default bags/runs/<world>_<time>)')
     ap.add_argument('--no-figures', action='store_true')
-    ap.add_argument('--uncompiled', action='store_true', help='NMPC without the compiled solver')
+    ap.add_argument('--uncompiled', action=SetParameter, nargs=0, const={NMPC_NODE: {
+        'compiled': False}}, help='NMPC without the compiled solver')
     ap.add_argument('--spiral', action='store_true',
                     help="the paper's Section 4.1: helix reference in 'empty', no planner")
     ap.add_argument('--netns', action='append', default=[], metavar='NODE=NAMESPACE',
@@ -253,18 +259,35 @@ def main() -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     logs = out.parent / f'{out.name}_logs'
     logs.mkdir(parents=True, exist_ok=True)
-    ns = ['-r', f'__ns:={args.namespace}'] if args.namespace else []
     prefix = args.namespace.rstrip('/') + '/' if args.namespace else ''
     sim_time = args.clock == 'lockstep'
+    # the goal as the planner's parameter: planned from the state of step 0, the same in every
+    # run (a goal_pose message would arrive at a time that depends on the machine); with
+    # --fly-to it comes as a FlyTo action goal once the simulator runs
+    origin = world.start if world.start is not None else np.array([0.0, 0.0, 1.0])
+    facing = ({'initial_yaw': float(np.arctan2(goal[1] - origin[1], goal[0] - origin[0]))}
+              if args.sensor == 'depth_camera' else {})
+    # a ray-cast sensor sees first surfaces: the planner's and the NMPC's maps clear along rays
+    map_update = 'points' if args.sensor == 'surface' else 'rays'
+    demo = {SIM: {**DEMO_SIM, 'sensor_model': args.sensor, 'publish_map': not args.no_map,
+                  **facing},
+            NMPC_NODE: {'spiral_duration': args.duration, 'map_update': map_update,
+                        'mode': 'spiral' if args.spiral else 'path'}}
+    if not args.spiral:
+        demo[PLANNER] = {'use_goal_param': not args.fly_to, 'plan_without_map': args.no_map,
+                         'map_update': map_update}
+    specs = {s.name: s for s in stack(args.world, goal.tolist(), args.clock,
+                                      namespace=args.namespace, planner=not args.spiral,
+                                      overrides=with_flags(demo, args))}
 
     rclpy.init()
     node = rclpy.create_node('demo_monitor')
     flight = Flight(node, prefix, dt=DT, sim_time=sim_time)
     procs: list[RosProcess] = []
 
-    def start(package, name, **kw):
-        prefix = ['ip', 'netns', 'exec', hosts[name]] if name in hosts else None
-        p = RosProcess(package, name, logs, ros_args=ns, prefix=prefix, **kw)
+    def start(spec: NodeSpec, **kw):
+        prefix = ['ip', 'netns', 'exec', hosts[spec.name]] if spec.name in hosts else None
+        p = launch(spec, logs, prefix=prefix, **kw)
         procs.append(p)
         return p
 
@@ -274,54 +297,25 @@ def main() -> int:
                 or not condition():
             raise RuntimeError(f'{what}:\n' + proc.output())
 
-    origin = world.start if world.start is not None else np.array([0.0, 0.0, 1.0])
-    facing = ({'initial_yaw': float(np.arctan2(goal[1] - origin[1], goal[0] - origin[0]))}
-              if args.sensor == 'depth_camera' else {})
-    # Table 1 for the simulator and the NMPC, after each node's own file (a file that brings the
-    # wildcard /** before a node's own section would override the -p values below)
-    table1 = _config('core_pkg', 'quadrotor_model')
-    # a ray-cast sensor sees first surfaces: the planner's and the NMPC's maps clear along rays
-    map_update = 'points' if args.sensor == 'surface' else 'rays'
     try:
         # The recorder first, then the simulator, paused: nothing steps (in lockstep it
         # re-announces step 0) until every node is up and the recorder has subscribed to every
         # topic, so the bag holds the flight from step 0.
-        recorder = start('sim_pkg', 'bag_record', args=[out],
-                         params={'use_sim_time': sim_time, 'compression': 'zstd'})
+        recorder = start(NodeSpec('sim_pkg', 'bag_record', params={
+            'use_sim_time': sim_time, 'compression': 'zstd'}, namespace=args.namespace),
+                         args=[out])
         wait('the recorder did not start', lambda: flight.recorder, recorder, 20.0)
-        sim = start('sim_pkg', 'quadrotor_sim',
-                    params_file=[_config('sim_pkg', 'quadrotor_sim'), table1],
-                    params={'world': args.world, 'clock_mode': args.clock, 'paused': True,
-                            'command_source': 'nmpc_controller',
-                            'disturbance': args.disturbance, 'sensor_model': args.sensor,
-                            'publish_map': not args.no_map, **facing})
+        sim = start(specs[SIM])
         wait('the simulator did not start', lambda: flight.odom, sim, 30.0)
-        # planner and NMPC are managed nodes: started unconfigured, then brought up in order
-        # (configure all, activate all), as Nav2's lifecycle manager does
-        managed = []
-        if not args.spiral:
-            # the goal as the planner's parameter: planned from the state of step 0, the same in
-            # every run (a goal_pose message would arrive at a time that depends on the machine);
-            # with --fly-to it comes as a FlyTo action goal once the simulator runs
-            planner = start('planner_pkg', 'hlt_planner',
-                            params_file=_config('planner_pkg', 'hlt_planner'),
-                            params={'use_sim_time': sim_time, 'use_goal_param': not args.fly_to,
-                                    'goal': goal.tolist(), 'autostart': False,
-                                    'plan_without_map': args.no_map,
-                                    'map_update': map_update})
-            managed.append(('hlt_planner', planner))
-        nmpc = start('mpc_pkg', 'nmpc_controller',
-                     params_file=[_config('mpc_pkg', 'nmpc_controller'), table1],
-                     params={'use_sim_time': sim_time, 'compiled': not args.uncompiled,
-                             'mode': 'spiral' if args.spiral else 'path',
-                             'spiral_duration': args.duration, 'autostart': False,
-                             'map_update': map_update})
-        managed.append(('nmpc_controller', nmpc))
+        # planner and NMPC are managed nodes: started unconfigured, then brought up in the
+        # stack's order (its lifecycle manager's; the demo does what that manager does)
+        managed = [start(specs[n]) for n in (PLANNER, NMPC_NODE) if n in specs]
+        planner, nmpc = managed[0], managed[-1]
         try:
-            bring_up(node, [f'{prefix or "/"}{name}' for name, _p in managed], timeout=600.0)
+            bring_up(node, managed_nodes(list(specs.values()), args.namespace), timeout=600.0)
         except (RuntimeError, TimeoutError) as exc:
             raise RuntimeError(f'lifecycle bring-up: {exc}:\n' +
-                               ''.join(p.output() for _n, p in managed)) from exc
+                               ''.join(p.output() for p in managed)) from exc
         if not args.spiral and not args.fly_to:
             wait('the planner did not plan', lambda: flight.results(), planner, 60.0)
             result = flight.results()[-1]
@@ -409,7 +403,11 @@ def fly_fleet(args) -> int:
         return 2
     names = [v['name'] for v in fleet]
     goals = {v['name']: np.array(v['goal'], dtype=float) for v in fleet}
-    starts = fleet_start_values(fleet)
+    # the planner maps the static world only (static_obstacles: its map keeps every voxel it
+    # senses, moving drones would leave walls); the NMPC's obstacles hold the other drones
+    specs = stack(args.world, fleet=fleet, lookahead=args.lookahead, overrides=with_flags({
+        SIM: {**DEMO_SIM, 'obstacles_rate': args.cloud_rate},
+        NMPC_NODE: {'mode': 'path'}}, args))
     out = args.out or REPO / 'bags' / 'runs' / f'fleet{len(fleet)}_{datetime.now():%Y%m%d_%H%M%S}'
     out.parent.mkdir(parents=True, exist_ok=True)
     logs = out.parent / f'{out.name}_logs'
@@ -424,9 +422,9 @@ def fly_fleet(args) -> int:
                                         durability=DurabilityPolicy.TRANSIENT_LOCAL))
     procs: list[tuple[str, RosProcess]] = []
 
-    def start(label, package, name, **kw):
-        p = RosProcess(package, name, logs, **kw)
-        procs.append((label, p))
+    def start(spec: NodeSpec, **kw):
+        p = launch(spec, logs, **kw)
+        procs.append((spec.fqn.lstrip('/'), p))
         return p
 
     def wait(what, condition, proc, timeout):
@@ -434,29 +432,23 @@ def fly_fleet(args) -> int:
                 or not condition():
             raise RuntimeError(f'{what}:\n' + proc.output())
 
-    table1 = _config('core_pkg', 'quadrotor_model')
     try:
         if not args.no_bag:
-            recorder = start('bag_record', 'sim_pkg', 'bag_record', args=[out],
-                             params={'use_sim_time': True, 'compression': 'zstd'})
+            recorder = start(NodeSpec('sim_pkg', 'bag_record', params={
+                'use_sim_time': True, 'compression': 'zstd'}), args=[out])
             wait('the recorder did not start', lambda: recording, recorder, 20.0)
-        sim = start('quadrotor_sim', 'sim_pkg', 'quadrotor_sim',
-                    params_file=[_config('sim_pkg', 'quadrotor_sim'), table1],
-                    params={'world': args.world, 'clock_mode': 'lockstep', 'paused': True,
-                            'command_source': 'nmpc_controller', 'vehicles': names,
-                            'vehicle_starts': starts, 'obstacles_rate': args.cloud_rate,
-                            'vehicle_lookahead': args.lookahead,
-                            'disturbance': args.disturbance})
+        sim = start(specs[0])
         wait('the simulator did not start', lambda: all(f.odom for f in flights.values()), sim,
              30.0)
-        # the planner maps the static world only (its map keeps every voxel it senses: moving
-        # drones would leave walls); the NMPC's obstacles hold the other drones
-        planners = {n: start(f'{n}/hlt_planner', 'planner_pkg', 'hlt_planner',
-                             params_file=_config('planner_pkg', 'hlt_planner'),
-                             params={'use_sim_time': True, 'use_goal_param': True,
-                                     'goal': goals[n].tolist()},
-                             ros_args=['-r', f'__ns:=/{n}', '-r', 'obstacles:=static_obstacles'])
-                    for n in names}
+        # the demo brings the managed nodes up itself, in their managers' order
+        started = {(s.namespace, s.name): start(s) for s in specs[1:] if s.name != MANAGER}
+        planners = {n: started[f'/{n}', PLANNER] for n in names}
+        nmpcs = {n: started[f'/{n}', NMPC_NODE] for n in names}
+        try:       # the first NMPC's configure builds the compiled solver if need be
+            bring_up(node, [m for n in names for m in managed_nodes(specs, f'/{n}')], 600.0)
+        except (RuntimeError, TimeoutError) as exc:
+            raise RuntimeError(f'lifecycle bring-up: {exc}:\n' +
+                               ''.join(p.output() for p in started.values())) from exc
         for n in names:
             wait(f'the planner of {n} did not plan', lambda: flights[n].results(), planners[n],
                  60.0)
@@ -467,15 +459,8 @@ def fly_fleet(args) -> int:
                   f'{len(flights[n].paths[-1].poses) if flights[n].paths else 0} waypoints')
             if result.result not in (PlannerStatus.SUCCESS, PlannerStatus.SUCCESS_SNAPPED):
                 raise RuntimeError(f'no path to fly for {n}:\n' + planners[n].output())
-        for k, n in enumerate(names):       # the first one builds the compiled NMPC if need be
-            nmpc = start(f'{n}/nmpc_controller', 'mpc_pkg', 'nmpc_controller',
-                         params_file=[_config('mpc_pkg', 'nmpc_controller'), table1],
-                         params={'use_sim_time': True, 'compiled': not args.uncompiled,
-                                 'mode': 'path'}, ros_args=['-r', f'__ns:=/{n}'])
-            if k == 0:
-                wait('the NMPC did not start', lambda: flights[n].mpc, nmpc, 600.0)
-        for n, (_label, p) in zip(names, procs[-len(names):]):
-            wait(f'the NMPC of {n} did not start', lambda: flights[n].mpc, p, 120.0)
+        for n in names:
+            wait(f'the NMPC of {n} did not start', lambda: flights[n].mpc, nmpcs[n], 120.0)
         if not args.no_bag:
             needed = ['/clock'] + [f'/{n}/{t}' for n in names for t in STEP_TOPICS]
             wait('the recorder did not subscribe to every topic of the fleet',

@@ -69,6 +69,13 @@ class RosProcess:
         return code
 
 
+def launch(spec, log_dir: Path, args=(), prefix: list[str] | None = None) -> RosProcess:
+    """Start the node of a sim_pkg.stack.NodeSpec (its files, parameters, remaps and namespace)
+    as `ros2 run` would; `args` go before --ros-args (bag_record's folder)."""
+    return RosProcess(spec.package, spec.executable, log_dir, args=args, params=dict(spec.params),
+                      params_file=list(spec.params_files), ros_args=spec.ros_args(), prefix=prefix)
+
+
 def _param_text(value) -> str:
     if isinstance(value, bool):
         return 'true' if value else 'false'

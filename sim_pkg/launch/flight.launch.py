@@ -3,73 +3,45 @@
     ros2 launch sim_pkg flight.launch.py world:=paper_obstacles goal:='[20.0, 15.0, 6.0]'
     ros2 launch sim_pkg flight.launch.py namespace:=/drone1 record:=true
     ros2 launch sim_pkg flight.launch.py fleet:=<share/sim_pkg>/config/fleet_crossing3.yaml
+    ros2 launch sim_pkg flight.launch.py sim_params:='{obstacles_rate: 10.0}'
 
-Same nodes and YAML parameter files as ./demo.sh. With clock_mode:=lockstep (default) the
-simulator publishes /clock and the other nodes run on simulated time. The planner and the NMPC
-are managed (lifecycle) nodes started unconfigured; planner_pkg's lifecycle_manager brings them
-up in order (configure both, then activate both), as Nav2's lifecycle manager does.
-simulator publishes /clock and the other nodes run on simulated time. With a fleet file
-(``fleet:=FILE``: names, starts, goals; ``sim_pkg.sim.fleet.read_fleet_file``) one simulator
-flies every vehicle and each drone gets a planner and an NMPC under ``/<name>`` (the planner
-on ``static_obstacles``: the cloud without the other drones), as ``./demo.sh --fleet FILE``.
+The nodes are sim_pkg.stack's, as ./demo.sh starts them: the same executables, YAML parameter
+files, overrides, remaps and namespaces. With clock_mode:=lockstep (default) the simulator
+publishes /clock and the other nodes run on simulated time. The planner and the NMPC are managed
+(lifecycle) nodes started unconfigured; planner_pkg's lifecycle_manager brings them up in order
+(configure both, then activate both) and, on Ctrl-C, takes them down in reverse order, as Nav2's
+lifecycle manager does. With a fleet file (``fleet:=FILE``: names, starts, goals;
+``sim_pkg.sim.fleet.read_fleet_file``) one simulator flies every vehicle and each drone gets a
+planner, an NMPC and a lifecycle manager under ``/<name>``. ``sim_params`` (a YAML mapping)
+overrides simulator parameters.
 """
-import os
-
-from ament_index_python.packages import get_package_share_directory
+import yaml
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, ExecuteProcess, GroupAction, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
 from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration, PythonExpression
-from launch_ros.actions import Node, PushRosNamespace
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
 
 
-def _config(package, name):
-    return os.path.join(get_package_share_directory(package), 'config', f'{name}.yaml')
-
-
-def fleet_nodes(context):
-    """The fleet of the launch argument ``fleet`` (none without one): the simulator with
-    ``vehicles`` / ``vehicle_starts``, per drone a planner and an NMPC in its namespace."""
-    from sim_pkg.sim.fleet import fleet_start_values, read_fleet_file
-    path = context.launch_configurations.get('fleet', '')
-    if not path:
-        return []
-    vehicles = read_fleet_file(path)
-    clock_mode = context.launch_configurations['clock_mode']
-    sim_time = clock_mode == 'lockstep'
-    table1 = _config('core_pkg', 'quadrotor_model')
-    nodes = [Node(package='sim_pkg', executable='quadrotor_sim', output='screen',
-                  parameters=[_config('sim_pkg', 'quadrotor_sim'), table1,
-                              {'world': context.launch_configurations['world'],
-                               'clock_mode': clock_mode,
-                               'vehicles': [str(v['name']) for v in vehicles],
-                               'vehicle_starts': fleet_start_values(vehicles),
-                               'vehicle_lookahead': 1.0}])]
-    for v in vehicles:
-        nodes += [
-            Node(package='planner_pkg', executable='hlt_planner', output='screen',
-                 namespace=str(v['name']), remappings=[('obstacles', 'static_obstacles')],
-                 parameters=[_config('planner_pkg', 'hlt_planner'),
-                             {'use_sim_time': sim_time, 'use_goal_param': True,
-                              'goal': [float(x) for x in v['goal']], 'autostart': False}]),
-            Node(package='mpc_pkg', executable='nmpc_controller', output='screen',
-                 namespace=str(v['name']),
-                 parameters=[_config('mpc_pkg', 'nmpc_controller'), table1,
-                             {'use_sim_time': sim_time, 'autostart': False}]),
-            Node(package='planner_pkg', executable='lifecycle_manager', output='screen',
-                 namespace=str(v['name']),
-                 parameters=[{'node_names': ['hlt_planner', 'nmpc_controller']}])]
-    return nodes
+def stack_nodes(context):
+    """The launch_ros Nodes of sim_pkg.stack.stack for the launch arguments."""
+    from sim_pkg.sim.fleet import read_fleet_file
+    from sim_pkg.stack import SIM, stack
+    args = context.launch_configurations
+    sim_params = yaml.safe_load(args['sim_params']) or {}
+    if not isinstance(sim_params, dict):
+        raise ValueError(f"sim_params must be a YAML mapping, not {args['sim_params']!r}")
+    specs = stack(world=args['world'], goal=yaml.safe_load(args['goal']),
+                  clock=args['clock_mode'], namespace=args['namespace'],
+                  fleet=read_fleet_file(args['fleet']) if args['fleet'] else None,
+                  overrides={SIM: sim_params})
+    return [Node(package=s.package, executable=s.executable, output='screen',
+                 namespace=s.namespace or None, remappings=list(s.remaps),
+                 parameters=[str(f) for f in s.params_files] + [dict(s.params)])
+            for s in specs]
 
 
 def generate_launch_description():
-    world = LaunchConfiguration('world')
-    goal = LaunchConfiguration('goal')
-    clock_mode = LaunchConfiguration('clock_mode')
-    sim_time = PythonExpression(["'", clock_mode, "' == 'lockstep'"])
-    # Table 1, shared by simulator and NMPC; after each node's own file (a file that brings the
-    # wildcard /** before a node's own section would override the overrides given later)
-    table1 = _config('core_pkg', 'quadrotor_model')
     return LaunchDescription([
         DeclareLaunchArgument('world', default_value='paper_obstacles'),
         DeclareLaunchArgument('goal', default_value='[20.0, 15.0, 6.0]',
@@ -82,23 +54,10 @@ def generate_launch_description():
         DeclareLaunchArgument('fleet', default_value='',
                               description='fleet file (names, starts, goals): one simulator, a '
                                           'planner and an NMPC per drone; empty = one stack'),
-        GroupAction([
-            PushRosNamespace(LaunchConfiguration('namespace')),
-            Node(package='sim_pkg', executable='quadrotor_sim', output='screen',
-                 parameters=[_config('sim_pkg', 'quadrotor_sim'), table1,
-                             {'world': world, 'clock_mode': clock_mode}]),
-            Node(package='planner_pkg', executable='hlt_planner', output='screen',
-                 parameters=[_config('planner_pkg', 'hlt_planner'),
-                             {'use_sim_time': sim_time, 'use_goal_param': True, 'goal': goal,
-                              'autostart': False}]),
-            Node(package='mpc_pkg', executable='nmpc_controller', output='screen',
-                 parameters=[_config('mpc_pkg', 'nmpc_controller'), table1,
-                             {'use_sim_time': sim_time, 'autostart': False}]),
-            Node(package='planner_pkg', executable='lifecycle_manager', output='screen',
-                 parameters=[{'node_names': ['hlt_planner', 'nmpc_controller']}]),
-        ], condition=IfCondition(PythonExpression(["'", LaunchConfiguration('fleet'),
-                                                   "' == ''"]))),
-        OpaqueFunction(function=fleet_nodes),
+        DeclareLaunchArgument('sim_params', default_value='{}',
+                              description='simulator parameters (YAML mapping), e.g. '
+                                          "'{obstacles_rate: 10.0}'"),
+        OpaqueFunction(function=stack_nodes),
         ExecuteProcess(cmd=['ros2', 'bag', 'record', '-s', 'mcap', '-a'], output='screen',
                        condition=IfCondition(LaunchConfiguration('record'))),
     ])
