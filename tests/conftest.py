@@ -47,13 +47,3 @@ def pytest_runtest_makereport(item, call):
     setattr(item, 'rep_' + rep.when, rep)
     return rep
 
-
-@pytest.fixture(scope='session')
-def warframe_dir():
-    """The Moving AI Warframe maps (../shared/benchmarks/warframe beside the repository)."""
-    from pathlib import Path
-    path = Path(os.environ.get('WARFRAME_DIR', Path(__file__).resolve().parents[2] /
-                               'shared' / 'benchmarks' / 'warframe'))
-    if not (path / 'Simple.3dmap').is_file():
-        pytest.skip(f'Warframe benchmark maps not found at {path} (set WARFRAME_DIR)')
-    return path

@@ -16,9 +16,9 @@ from planner_pkg.warframe import load_scenarios, sample_scenarios
 SAMPLES = {'Simple': (30.0, 8), 'Complex': (30.0, 8), 'DA1': (45.0, 6), 'BC1': (45.0, 6)}
 
 
-def short_sample(warframe, name, seed=7):
+def short_sample(warframe_dir, name, seed=7):
     max_len, n = SAMPLES[name]
-    scen = load_scenarios(warframe / f'{name}.3dmap.3dscen')
+    scen = load_scenarios(warframe_dir / f'{name}.3dmap.3dscen')
     pool = [s for s in scen if s.length <= max_len]
     return sample_scenarios(pool, n, seed)
 
@@ -28,9 +28,9 @@ def centres(grid, sc):
 
 
 @pytest.mark.parametrize('name', list(SAMPLES))
-def test_a_star_reproduces_optimal_lengths(warframe, load_map, name):
+def test_a_star_reproduces_optimal_lengths(warframe_dir, load_map, name):
     grid = load_map(name)
-    for sc in short_sample(warframe, name):
+    for sc in short_sample(warframe_dir, name):
         s, g = centres(grid, sc)
         r = plan(grid, s, g, 'a_star')
         assert abs(r.length - sc.length) < 1e-6, (name, sc)
@@ -38,9 +38,9 @@ def test_a_star_reproduces_optimal_lengths(warframe, load_map, name):
 
 @pytest.mark.parametrize('name', list(SAMPLES))
 @pytest.mark.parametrize('alg', ['lazy_theta_star', 'hlt_star'])
-def test_any_angle_paths_valid_and_short(warframe, load_map, name, alg):
+def test_any_angle_paths_valid_and_short(warframe_dir, load_map, name, alg):
     grid = load_map(name)
-    for sc in short_sample(warframe, name)[:4]:
+    for sc in short_sample(warframe_dir, name)[:4]:
         s, g = centres(grid, sc)
         r = plan(grid, s, g, alg)
         cells = [tuple(c) for c in r.cells.tolist()]

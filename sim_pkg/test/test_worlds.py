@@ -4,8 +4,6 @@ Expected values are computed by hand or by brute force independent of the module
 """
 import itertools
 import math
-import os
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,8 +12,6 @@ from sim_pkg.sim.worlds import (
     Box, Cylinder, Sphere, VoxelSet, World, WorldFormatError, builtin_world_names, load_world,
 )
 
-WARFRAME = Path(os.environ.get(
-    'WARFRAME_DIR', Path(__file__).resolve().parents[3] / 'shared' / 'benchmarks' / 'warframe'))
 SQ2 = math.sqrt(2.0)
 
 
@@ -327,10 +323,8 @@ def test_voxel_points_within_reports_a_voxel_just_in_range():
     assert np.any(np.all(np.isclose(pts, [20, 10.9, 10.9]), axis=1))
 
 
-def test_simple_benchmark_map():
-    path = WARFRAME / 'Simple.3dmap'
-    if not path.exists():
-        pytest.skip(f'{path} not available')
+def test_simple_benchmark_map(warframe_dir):
+    path = warframe_dir / 'Simple.3dmap'
     world = load_world(str(path), resolution=1.0)
     (vox,) = world.obstacles
     assert vox.count == 512 and vox.occupancy.shape == (105, 132, 105)
