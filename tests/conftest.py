@@ -10,35 +10,77 @@ def pytest_configure(config):
     os.environ.setdefault('ROS_DOMAIN_ID', str(10 + os.getpid() % 90))
 
 
+def _test_node(name: str):
+    """A node in rclpy's default context, and whether this call initialised the context (a
+    module's stack fixture may hold it already)."""
+    import rclpy
+    owner = not rclpy.ok()
+    if owner:
+        rclpy.init()
+    return rclpy.create_node('test_' + name.replace('[', '_').replace(']', '')[:40]), owner
+
+
+def _drop_node(node, owner: bool) -> None:
+    import rclpy
+    node.destroy_node()
+    if owner:
+        rclpy.try_shutdown()
+
+
 @pytest.fixture
 def ros_node(request):
-    import rclpy
-    rclpy.init()
-    node = rclpy.create_node('test_' + request.node.name.replace('[', '_').replace(']', '')[:40])
+    node, owner = _test_node(request.node.name)
     yield node
-    node.destroy_node()
-    rclpy.try_shutdown()
+    _drop_node(node, owner)
+
+
+@pytest.fixture(scope='module')
+def module_ros_node(request):
+    """A test node for the whole module: for a stack fixture several tests share."""
+    node, owner = _test_node(request.module.__name__)
+    yield node
+    _drop_node(node, owner)
+
+
+class _Processes:
+    """Starts RosProcesses logging into `log_dir`; stop() ends them all (SIGINT)."""
+
+    def __init__(self, log_dir):
+        self.log_dir, self.started = log_dir, []
+
+    def __call__(self, *args, **kwargs):
+        from ros_processes import RosProcess
+        p = RosProcess(*args, log_dir=self.log_dir, **kwargs)
+        self.started.append(p)
+        return p
+
+    def stop(self) -> None:
+        for p in self.started:
+            if p.proc.poll() is None:
+                p.stop()
+
+    def logs(self) -> str:
+        return ''.join(f'----- {p.log_path.name} -----\n{p.output()}' for p in self.started)
+
+
+@pytest.fixture(scope='module')
+def module_procs(tmp_path_factory):
+    """`procs` for a module: the processes of a stack several tests share, stopped (SIGINT)
+    after the module's last test."""
+    started = _Processes(tmp_path_factory.mktemp('module_procs'))
+    yield started
+    started.stop()
 
 
 @pytest.fixture
 def procs(tmp_path, request):
     """Processes started through this fixture are stopped (SIGINT) at the end of the test."""
-    from ros_processes import RosProcess
-    started = []
-
-    def start(*args, **kwargs):
-        p = RosProcess(*args, log_dir=tmp_path, **kwargs)
-        started.append(p)
-        return p
-
-    yield start
-    for p in started:
-        if p.proc.poll() is None:
-            p.stop()
+    started = _Processes(tmp_path)
+    yield started
+    started.stop()
     failed = getattr(request.node, 'rep_call', None)
     if failed is not None and failed.failed:
-        for p in started:
-            print(f'----- {p.log_path.name} -----\n{p.output()}')
+        print(started.logs())
 
 
 @pytest.hookimpl(wrapper=True, tryfirst=True)
