@@ -53,73 +53,109 @@ def position(msg):
     return (p.x, p.y, p.z)
 
 
-def test_record_sim_run_and_decode_with_independent_readers(ros_node, procs, bag_procs, tmp_path):
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
+@pytest.fixture(scope='module')
+def recorded_run(module_ros_node, module_procs, tmp_path_factory):
+    """A real-time simulator run recorded by bag_record, which was started first (the
+    simulator's topics are found by its periodic rescan), stopped with SIGINT: (bag folder,
+    odometry received live {stamp: position}, the latched maps received live, /odom's type
+    hash, the recorder's exit code, seconds it took to stop, its output)."""
     from nav_msgs.msg import Odometry
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from ros_processes import spin_until
-    from rosbags.highlevel import AnyReader
     from sensor_msgs.msg import PointCloud2
-
-    bag = tmp_path / 'run'
-    rec = bag_procs('bag_record', [bag])
-    status = recorder_status(ros_node)
-    assert spin_until(ros_node, lambda: recording(status), 20.0), rec.output()
-    # started after the recorder: its topics are found by the periodic rescan
-    sim = procs('sim_pkg', 'quadrotor_sim', params=SIM_PARAMS)
+    node = module_ros_node
+    bag = tmp_path_factory.mktemp('recorded') / 'run'
+    rec = module_procs('sim_pkg', 'bag_record', args=[bag])
+    status = recorder_status(node)
+    assert spin_until(node, lambda: recording(status), 20.0), rec.output()
+    sim = module_procs('sim_pkg', 'quadrotor_sim', params=SIM_PARAMS)
     live, maps = {}, []
-    ros_node.create_subscription(Odometry, 'odom',
-                                 lambda m: live.setdefault(stamp_ns(m.header), position(m)), 50)
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    ros_node.create_subscription(PointCloud2, 'map_cloud', maps.append, latched)
-    assert spin_until(ros_node, lambda: recording(status, '/odom'), 30.0), \
+    subs = [node.create_subscription(Odometry, 'odom', lambda m: live.setdefault(
+        stamp_ns(m.header), position(m)), 50),
+            node.create_subscription(PointCloud2, 'map_cloud', maps.append, QoSProfile(
+                depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL))]
+    assert spin_until(node, lambda: recording(status, '/odom'), 30.0), \
         rec.output() + sim.output()
     n0 = len(live)
-    assert spin_until(ros_node, lambda: len(live) >= n0 + 40 and maps, 30.0), sim.output()
-    odom_hash = str(ros_node.get_publishers_info_by_topic('/odom')[0].topic_type_hash)
+    assert spin_until(node, lambda: len(live) >= n0 + 40 and maps, 30.0), sim.output()
+    odom_hash = str(node.get_publishers_info_by_topic('/odom')[0].topic_type_hash)
     code, seconds = rec.stop()
-    assert code == 0 and seconds < 5.0, rec.output()
-    assert 'recording stopped' in rec.output()
-    assert sorted(p.name for p in bag.iterdir()) == ['metadata.yaml', 'run_0.mcap']
+    sim.stop()
+    for sub in subs:
+        node.destroy_subscription(sub)
+    return bag, live, maps, odom_hash, code, seconds, rec.output()
 
-    # rosbags: the bag folder (metadata.yaml) and the bare .mcap; every message decodes
-    for path in (bag, bag / 'run_0.mcap'):
-        with AnyReader([path]) as reader:
-            decoded = {}
-            for conn, t, raw in reader.messages():
-                msg = reader.deserialize(raw, conn.msgtype)
-                decoded.setdefault(conn.topic, []).append((t, msg))
-            qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
-        assert {'/odom', '/map_cloud', '/obstacles', '/sim_status', '/rosout'} <= set(decoded)
-        assert '/bag_record/recording' not in decoded          # its own status is not recorded
-        odom = {stamp_ns(m.header): position(m) for _, m in decoded['/odom']}
-        common = set(odom) & set(live)
-        assert len(common) >= 30
-        assert all(odom[s] == live[s] for s in common)          # bit-identical values
-        (_, bag_map), = decoded['/map_cloud']                  # latched: recorded once
-        assert (bag_map.width, bytes(bag_map.data)) == (maps[0].width, bytes(maps[0].data))
-        assert qos['/map_cloud'][0].durability.name == 'TRANSIENT_LOCAL'
-        assert qos['/odom'][0].reliability.name == 'RELIABLE'
-        assert len(decoded['/obstacles']) >= 3
 
-    # mcap-ros2-support decodes from the embedded schemas alone
-    with open(bag / 'run_0.mcap', 'rb') as f:
+def rosbags_decoded(path: Path) -> tuple[dict, dict]:
+    """({topic: [(log time, message)]}, {topic: offered QoS profiles}) read by rosbags."""
+    from rosbags.highlevel import AnyReader
+    with AnyReader([path]) as reader:
+        decoded = {}
+        for conn, t, raw in reader.messages():
+            decoded.setdefault(conn.topic, []).append((t, reader.deserialize(raw, conn.msgtype)))
+        return decoded, {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
+
+
+def mcap_decoded(path: Path):
+    """({topic: [(mcap Message, decoded message)]}, summary, header) read by mcap-ros2-support
+    from the schemas embedded in the file alone."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    with open(path, 'rb') as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         by_topic = {}
         for _, channel, message, msg in reader.iter_decoded_messages():
             by_topic.setdefault(channel.topic, []).append((message, msg))
-            assert message.log_time >= message.publish_time > 0   # receive after send
-        summary = reader.get_summary()
-        assert reader.get_header().profile == 'ros2'
-    odom2 = {stamp_ns(m.header): (m.pose.pose.position.x, m.pose.pose.position.y,
-                                  m.pose.pose.position.z) for _, m in by_topic['/odom']}
-    assert odom2 == odom
+        return by_topic, reader.get_summary(), reader.get_header()
+
+
+def test_sigint_stops_the_recorder_within_5_s_with_metadata_and_one_mcap(recorded_run):
+    bag, *_rest, code, seconds, output = recorded_run
+    assert code == 0 and seconds < 5.0, output
+    assert 'recording stopped' in output
+    assert sorted(p.name for p in bag.iterdir()) == ['metadata.yaml', 'run_0.mcap']
+
+
+@pytest.mark.parametrize('bare', [False, True], ids=['folder', 'bare_mcap'])
+def test_rosbags_decodes_every_message_bit_identical_to_the_live_ones(recorded_run, bare):
+    bag, live = recorded_run[:2]
+    decoded, _qos = rosbags_decoded(bag / 'run_0.mcap' if bare else bag)
+    assert {'/odom', '/map_cloud', '/obstacles', '/sim_status', '/rosout'} <= set(decoded)
+    assert '/bag_record/recording' not in decoded          # its own status is not recorded
+    assert len(decoded['/obstacles']) >= 3
+    odom = {stamp_ns(m.header): position(m) for _, m in decoded['/odom']}
+    common = set(odom) & set(live)
+    assert len(common) >= 30
+    assert all(odom[s] == live[s] for s in common)          # bit-identical values
+
+
+def test_the_latched_map_is_recorded_once_with_the_offered_qos(recorded_run):
+    bag, _live, maps = recorded_run[:3]
+    decoded, qos = rosbags_decoded(bag)
+    (_, bag_map), = decoded['/map_cloud']
+    assert (bag_map.width, bytes(bag_map.data)) == (maps[0].width, bytes(maps[0].data))
+    assert qos['/map_cloud'][0].durability.name == 'TRANSIENT_LOCAL'
+    assert qos['/odom'][0].reliability.name == 'RELIABLE'
+
+
+def test_mcap_ros2_decodes_from_the_embedded_schemas_alone(recorded_run):
+    bag, _live, _maps, odom_hash = recorded_run[:4]
+    by_topic, summary, header = mcap_decoded(bag / 'run_0.mcap')
+    assert header.profile == 'ros2'
+    assert all(message.log_time >= message.publish_time > 0      # receive after send
+               for messages in by_topic.values() for message, _ in messages)
+    decoded, _qos = rosbags_decoded(bag)
+    assert {stamp_ns(m.header): position(m) for _, m in by_topic['/odom']} == \
+        {stamp_ns(m.header): position(m) for _, m in decoded['/odom']}
     channels = {c.topic: c for c in summary.channels.values()}
     assert channels['/odom'].metadata['topic_type_hash'] == odom_hash
 
+
+def test_metadata_yaml_counts_what_the_mcap_holds(recorded_run):
     import yaml
+    bag = recorded_run[0]
+    _by_topic, summary, _header = mcap_decoded(bag / 'run_0.mcap')
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['version'] == 9 and meta['storage_identifier'] == 'mcap'
     counts = {t['topic_metadata']['name']: t['message_count']
@@ -395,7 +431,7 @@ LOCKSTEP_SIM = {'world': 'empty', 'clock_mode': 'lockstep', 'obstacles_rate': 0.
 STEP_NS = 50_000_000     # the simulator's dt
 
 
-def fly_lockstep(ros_node, procs, bag_procs, out: Path, steps: int) -> tuple[str, int]:
+def fly_lockstep(ros_node, procs, out: Path, steps: int) -> tuple[str, int]:
     """One lockstep flight recorded from step 0: the recorder first, the simulator waiting for
     its first command, hover commands stamped with the odometry they answer; the first command
     only once the recorder receives /clock, odom and sim_status and has rotor_thrusts.
@@ -428,8 +464,8 @@ def fly_lockstep(ros_node, procs, bag_procs, out: Path, steps: int) -> tuple[str
             cmd_pub.publish(cmd)
     odom_sub = ros_node.create_subscription(Odometry, 'odom', answer, 1000)
 
-    rec = bag_procs('bag_record', [out, 'odom', 'sim_status', 'rotor_thrusts', '/clock'],
-                    params={'use_sim_time': True})
+    rec = procs('sim_pkg', 'bag_record', args=[out, 'odom', 'sim_status', 'rotor_thrusts',
+                                               '/clock'], params={'use_sim_time': True})
     sim = procs('sim_pkg', 'quadrotor_sim', params=LOCKSTEP_SIM)
 
     def ready() -> bool:          # what the demo waits for before unpausing the simulator
@@ -461,10 +497,11 @@ def fly_lockstep(ros_node, procs, bag_procs, out: Path, steps: int) -> tuple[str
     return rec.output(), max(answered) // STEP_NS
 
 
-def test_lockstep_flights_under_cpu_load_are_recorded_from_step_0_without_gaps(
-        ros_node, procs, bag_procs, tmp_path):
-    """Issue items 15 and 16: with use_sim_time the recording starts at sim time 0 (not at the
-    first non-zero /clock), and no step of any per-step topic is lost, with a CPU hog beside."""
+@pytest.fixture(scope='module')
+def loaded_flights(module_ros_node, module_procs, tmp_path_factory):
+    """Three lockstep flights of 200 steps recorded beside a CPU hog: per flight (what
+    BagReader reads: {topic: set of stamps [ns]}, the bag's custom data, its start time, the
+    recorder's output, the last commanded step)."""
     import subprocess
     import sys
 
@@ -474,15 +511,15 @@ def test_lockstep_flights_under_cpu_load_are_recorded_from_step_0_without_gaps(
     from sim_pkg.bag.ros import import_message_type
     hog = subprocess.Popen([sys.executable, '-c', 'while 1: pass'])
     try:
-        results = []
+        runs = []
         for run in range(3):
-            out = tmp_path / f'flight{run}'
-            results.append((out, *fly_lockstep(ros_node, procs, bag_procs, out, steps=200)))
+            out = tmp_path_factory.mktemp('loaded') / f'flight{run}'
+            runs.append((out, *fly_lockstep(module_ros_node, module_procs, out, steps=200)))
     finally:
         hog.kill()
         hog.wait()
-    for out, log, last_cmd in results:
-        assert 'gaps in the recording' not in log, log
+    flights = []
+    for out, log, last_cmd in runs:
         with BagReader(out) as reader:
             types = {t.name: t.type for t in reader.topics()}
             stamps = {t: set() for t in types}
@@ -490,7 +527,21 @@ def test_lockstep_flights_under_cpu_load_are_recorded_from_step_0_without_gaps(
                 msg = deserialize_message(m.data, import_message_type(types[m.topic]))
                 stamp = msg.clock if m.topic == '/clock' else msg.header.stamp
                 stamps[m.topic].add(stamp.sec * 1_000_000_000 + stamp.nanosec)
-            custom = reader.bag_metadata.custom_data
+            flights.append((stamps, reader.bag_metadata.custom_data, reader.start_time, log,
+                            last_cmd))
+    return flights
+
+
+def test_loaded_lockstep_recordings_start_at_sim_time_0(loaded_flights):
+    """Issue item 15: with use_sim_time the log time starts at sim time 0 (was 1.75 s / 0.45 s,
+    the first non-zero /clock)."""
+    assert [f[2] for f in loaded_flights] == [0, 0, 0]
+
+
+def test_loaded_lockstep_recordings_miss_no_step_of_any_topic(loaded_flights):
+    """Issue item 16: every step of every per-step topic is in the bag, a CPU hog beside."""
+    for stamps, _custom, _start, log, _last in loaded_flights:
+        assert 'gaps in the recording' not in log, log
         assert set(stamps) == {'/clock', '/odom', '/sim_status', '/rotor_thrusts'}
         for topic, got in stamps.items():
             assert all(s % STEP_NS == 0 for s in got), topic
@@ -498,10 +549,16 @@ def test_lockstep_flights_under_cpu_load_are_recorded_from_step_0_without_gaps(
             missing = sorted(set(range(last + 1)) - {s // STEP_NS for s in got})
             assert missing == [], (topic, missing[:20], log)
             assert last >= (199 if topic == '/rotor_thrusts' else 200), (topic, last)
+
+
+def test_loaded_lockstep_recordings_count_what_they_received(loaded_flights):
+    """The recorder's own bookkeeping in the bag: no missing step, at least one message per
+    step received; the test's 200 commands all answered."""
+    for stamps, custom, _start, _log, last_cmd in loaded_flights:
+        for topic, got in stamps.items():
             assert custom[f'bag_record.missing_steps.{topic}'] == '0'
-            assert int(custom[f'bag_record.received.{topic}']) >= last + 1
+            assert int(custom[f'bag_record.received.{topic}']) >= max(got) // STEP_NS + 1
         assert last_cmd == 199
-        assert reader.start_time == 0          # log time from sim time 0 (was 1.75 s / 0.45 s)
 
 
 def test_sigint_right_after_a_burst_keeps_every_message(ros_node, bag_procs, tmp_path):
@@ -596,8 +653,13 @@ def test_parameters_cannot_change_while_recording(ros_node, bag_procs, tmp_path)
     request = SetParameters.Request(parameters=[ParameterMsg(
         name='chunk_size', value=ParameterValue(type=ParameterType.PARAMETER_INTEGER,
                                                 integer_value=0))])
-    future = client.call_async(request)
-    assert spin_until(ros_node, future.done, 30.0)
+    # a request sent before the service has matched the client's response reader is answered
+    # into the void under load (Fast DDS: "failed to send response"): ask again
+    for _attempt in range(3):
+        future = client.call_async(request)
+        if spin_until(ros_node, future.done, 10.0):
+            break
+    assert future.done(), rec.output()
     (result,) = future.result().results
     assert not result.successful and 'chunk_size' in result.reason, result.reason
     code, _ = rec.stop()
