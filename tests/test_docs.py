@@ -11,9 +11,9 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 README_MAX_LINES = 300
 SUBJECT_MAX = 72
-# the rule holds for the commits after this one (the layer move, issue 19): older subjects are
-# history
-SUBJECTS_FROM = '8eebe24'
+# the rule holds for the commits after this one (main on 2026-12-24 12:10 UTC, when issue 19
+# made it a rule): older subjects are history
+SUBJECTS_FROM = 'b303584'
 LINK = re.compile(r'!?\[[^\]]*\]\(([^)\s]+)(?:\s+"[^"]*")?\)')
 FENCE = re.compile(r'^```.*?^```', re.S | re.M)
 

@@ -1,7 +1,8 @@
 """quadrotor_sim's inputs and outputs as a real process over DDS, one real-time simulator in
 paper_obstacles that the module's tests share (each checks one behaviour): the latched map for
 a late subscriber, the obstacle cloud within r_det, bad commands counted and never applied,
-and what sim_status names (cloud, odometry, sensor origin, imu). Expectations from the world's exact geometry and Table 1."""
+and what sim_status names (cloud, odometry, sensor origin, imu). Expectations from the world's
+exact geometry and Table 1."""
 import numpy as np
 import pytest
 
