@@ -11,9 +11,10 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 README_MAX_LINES = 300
 SUBJECT_MAX = 72
-# the rule holds for the commits after this one (main on 2026-12-24 12:10 UTC, when issue 19
-# made it a rule): older subjects are history
-SUBJECTS_FROM = 'b303584'
+# the rule holds for commits authored from this time on (issue 19 made it a rule that morning;
+# older subjects, on main or on branches still to merge, are history). Author time: a rebase or
+# merge keeps it.
+SUBJECTS_FROM = '2026-12-24T12:15:00+00:00'
 LINK = re.compile(r'!?\[[^\]]*\]\(([^)\s]+)(?:\s+"[^"]*")?\)')
 FENCE = re.compile(r'^```.*?^```', re.S | re.M)
 
@@ -77,11 +78,15 @@ def test_every_measurement_section_is_dated_and_names_its_command():
 
 
 def test_commit_subjects_are_at_most_72_characters():
-    """Every commit after SUBJECTS_FROM (older subjects were paragraphs; the evidence belongs
-    in the body)."""
-    run = subprocess.run(['git', 'log', '--format=%h %s', f'{SUBJECTS_FROM}..HEAD'], cwd=REPO,
+    """Every commit authored from SUBJECTS_FROM on (older subjects were paragraphs; the evidence
+    belongs in the body)."""
+    from datetime import datetime
+    since = datetime.fromisoformat(SUBJECTS_FROM).timestamp()
+    run = subprocess.run(['git', 'log', '--format=%h%x00%at%x00%s', 'HEAD'], cwd=REPO,
                          capture_output=True, text=True)
     if run.returncode != 0:
-        pytest.skip(f'no git history with {SUBJECTS_FROM} here: {run.stderr.strip()}')
-    long = [line for line in run.stdout.splitlines() if len(line.split(' ', 1)[1]) > SUBJECT_MAX]
+        pytest.skip(f'no git history here: {run.stderr.strip()}')
+    commits = [line.split('\0') for line in run.stdout.splitlines()]
+    long = [f'{h} {subject}' for h, at, subject in commits
+            if int(at) >= since and len(subject) > SUBJECT_MAX]
     assert not long, '\n'.join(long)
