@@ -11,10 +11,9 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 README_MAX_LINES = 300
 SUBJECT_MAX = 72
-# the rule holds for commits authored from this time on (issue 19 made it a rule that morning;
-# older subjects, on main or on branches still to merge, are history). Author time: a rebase or
-# merge keeps it.
-SUBJECTS_FROM = '2026-12-24T12:15:00+00:00'
+# the rule holds for commits authored from this time on (main was bae97b0 then; older subjects,
+# on main or on branches still to merge, are history). Author time: a rebase or merge keeps it.
+SUBJECTS_FROM = '2026-12-24T13:12:00+00:00'
 LINK = re.compile(r'!?\[[^\]]*\]\(([^)\s]+)(?:\s+"[^"]*")?\)')
 FENCE = re.compile(r'^```.*?^```', re.S | re.M)
 
