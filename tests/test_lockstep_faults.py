@@ -41,9 +41,11 @@ def test_restarted_controller_after_a_replan_joins_at_once(ros_node, procs):
     goal = PoseStamped()
     goal.header.frame_id = 'map'            # stamp 0: applied at the next step
     goal.pose.position.x, goal.pose.position.y, goal.pose.position.z = SECOND_GOAL
-    goal_pub.publish(goal)
-    assert spin_until(ros_node, lambda: acks and acks[-1].path_count >= 2, 60.0), \
-        planner.output()
+    for _ in range(60):         # a goal published before the planner's side matched is lost
+        goal_pub.publish(goal)
+        if spin_until(ros_node, lambda: acks and acks[-1].path_count >= 2, 1.0):
+            break
+    assert acks and acks[-1].path_count >= 2, planner.output()
 
     def pause_at_a_step_without_its_own_cloud():
         for _ in range(20):
