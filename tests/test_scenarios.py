@@ -127,8 +127,8 @@ def recorded_steps(bag, topics):
 
 
 def test_replay_into_a_fresh_controller_reproduces_the_thrusts(paper_flight, ros_node, procs):
-    """Play the recorded inputs of the NMPC (/clock, map_cloud, obstacles, odom, sim_status, the
-    planner's planned_path and planner_status) step by step into a new nmpc_controller on
+    """Play the recorded inputs of the NMPC (/clock, map_cloud, obstacles, odom, imu, sim_status,
+    the planner's planned_path and planner_status) step by step into a new nmpc_controller on
     simulated time: in lockstep its commands depend only on those inputs, so it must command the
     recorded rotor_thrusts of every step exactly (1e-9 N), however the machine schedules it."""
     from builtin_interfaces.msg import Time
@@ -138,7 +138,8 @@ def test_replay_into_a_fresh_controller_reproduces_the_thrusts(paper_flight, ros
     from rosgraph_msgs.msg import Clock
 
     _, _, bag = paper_flight
-    per_step = ('/obstacles', '/planned_path', '/planner_status', '/odom', '/sim_status')
+    per_step = ('/obstacles', '/planned_path', '/planner_status', '/odom', '/imu',
+                '/sim_status')
     data = recorded_steps(bag, per_step + ('/map_cloud', '/rotor_thrusts'))
     expected = {}
     for k, _raw, msg in data['/rotor_thrusts']:

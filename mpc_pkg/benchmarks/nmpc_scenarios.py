@@ -246,15 +246,22 @@ def estimate(x: np.ndarray, offset_enu=(0.0, 0.0, 0.0)) -> tuple:
 
 def run_control_loop(loop: ControlLoop, sim: QuadrotorSimulator, steps: int,
                      offset: Optional[Callable[[int], tuple]] = None,
-                     before_step: Optional[Callable[[int], None]] = None) -> LoopLog:
+                     before_step: Optional[Callable[[int], None]] = None,
+                     control: Optional[Callable[[int], object]] = None,
+                     after_step: Optional[Callable[[int, object], None]] = None) -> LoopLog:
     """The node's step in closed loop with the simulator: each step the estimate (true state
-    plus offset(k), map [m]) goes to loop.step, its thrust to the simulator for dt."""
+    plus offset(k), map [m]) goes to loop.step, its thrust to the simulator for dt.
+    control(k): the step's StepOutput instead (a loop fed by sensors); after_step(k, out):
+    called once the simulator has stepped."""
     xs, thrust, status, p_ref, events = [sim.state.copy()], [], [], [], []
     for k in range(steps):
         if before_step is not None:
             before_step(k)
-        shift = (0.0, 0.0, 0.0) if offset is None else offset(k)
-        out = loop.step(*estimate(sim.state, shift))
+        if control is not None:
+            out = control(k)
+        else:
+            shift = (0.0, 0.0, 0.0) if offset is None else offset(k)
+            out = loop.step(*estimate(sim.state, shift))
         if out.event:
             events.append((k, out.event))
         sim.set_command(out.thrust)
@@ -263,6 +270,8 @@ def run_control_loop(loop: ControlLoop, sim: QuadrotorSimulator, steps: int,
         thrust.append(out.thrust)
         status.append(out.status)
         p_ref.append(out.reference_position)
+        if after_step is not None:
+            after_step(k, out)
     return LoopLog(np.array(xs), np.array(thrust), np.array(status), np.array(p_ref), events)
 
 

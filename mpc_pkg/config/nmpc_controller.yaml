@@ -37,6 +37,7 @@
     spiral_center_from_start: true
     jump_distance: 1.0               # [m]
     failsafe_after: 3
+    disturbance_estimation: true
     lockstep_sync: true
     sync_timeout: 3.0                # [s]
     frame_id: 'map'

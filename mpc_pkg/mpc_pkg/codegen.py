@@ -54,22 +54,34 @@ def load_or_build(name: str, key: str, cache_dir: Path, build: Callable[[], ca.F
                   flags: tuple = ('-O2',)) -> tuple[ca.Function, bool]:
     """The compiled CasADi function `name` for `key`: loaded from the cache, or built with
     `build()`, generated, compiled and stored. Returns (function, built_now)."""
-    so_path = Path(cache_dir) / f'{name}_{key}.so'
+    functions, built = load_or_build_many(name, [name], key, cache_dir, lambda: [build()],
+                                          flags)
+    return functions[name], built
+
+
+def load_or_build_many(library: str, names: list[str], key: str, cache_dir: Path,
+                       build: Callable[[], list[ca.Function]],
+                       flags: tuple = ('-O2',)) -> tuple[dict[str, ca.Function], bool]:
+    """The compiled CasADi functions `names` for `key`, all in one shared object (one gcc
+    run) <cache_dir>/<library>_<key>.so: loaded, or built with `build()` (the functions of
+    those names), generated, compiled and stored. Returns ({name: function}, built_now)."""
+    so_path = Path(cache_dir) / f'{library}_{key}.so'
     if so_path.is_file():
         try:
-            return ca.external(name, str(so_path)), False
+            return {n: ca.external(n, str(so_path)) for n in names}, False
         except RuntimeError as exc:   # e.g. truncated file: rebuild it
             _log.warning('cached %s unusable (%s); rebuilding', so_path, exc)
 
     def generate(tmp: str) -> Path:
-        c_file = Path(tmp) / f'{name}.c'
+        c_file = Path(tmp) / f'{library}.c'
         gen = ca.CodeGenerator(c_file.name, {'with_header': False})
-        gen.add(build())
+        for function in build():
+            gen.add(function)
         gen.generate(tmp + os.sep)
         return c_file
 
     _compile(so_path, generate, flags, ())
-    return ca.external(name, str(so_path)), True
+    return {n: ca.external(n, str(so_path)) for n in names}, True
 
 
 def load_or_build_library(name: str, key: str, cache_dir: Path, source: Path,

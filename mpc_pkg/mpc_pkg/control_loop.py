@@ -12,18 +12,31 @@ The node (and the tests and the benchmark, with sim_pkg's simulator as the plant
   (``HoverHold``) flies and reports FAILSAFE, and the NMPC is cold-started every step until it
   solves again;
 - nothing non-finite leaves: a non-finite command becomes hover thrust, a non-finite
-  prediction is not returned.
+  prediction is not returned;
+- disturbance estimation (offset-free NMPC): every step the ``DisturbanceEstimator`` (an EKF on
+  Eq. (5) with an external force and torque) is propagated with the thrusts commanded at the
+  last step and corrected with the odometry; with ``disturbance_estimation`` its estimate is
+  the NMPC's prediction-model parameter. Reset at an odometry jump (state re-initialised, the
+  disturbance kept: the jump is not learned) and when the failsafe takes over (zeroed);
+- odometry loss (``step_lost``, the node calls it while the odometry is stale): the estimator
+  dead-reckons the state with the model from the commanded thrusts, corrected by the IMU's
+  attitude, rates and specific force, and ``HoverHold`` levels the vehicle and holds the
+  position and altitude of the last odometry (STALE_INPUT); when the odometry returns
+  the path is re-joined from there, through the ODOM_JUMP hold when the estimate drifted
+  further than a jump.
 
 Frames: inputs and outputs in map (ENU) except the model state x (NED/FRD).
 """
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Callable, Optional
 
 import numpy as np
 
+from mpc_pkg.disturbance_estimator import DisturbanceEstimator, ImuSample, equilibrium_tilt
 from mpc_pkg.nmpc import NmpcController, NmpcResult
 from mpc_pkg.nmpc_config import NmpcStatus
 from mpc_pkg.reference import model_reference
@@ -48,8 +61,10 @@ class HoverHold:
         self.tilt_max = tilt_max          # [rad]
         self.mixer_inv = np.linalg.inv(params.mixer())
 
-    def thrust(self, x: np.ndarray, target_ned: np.ndarray, psi_target: float) -> np.ndarray:
-        """Rotor thrusts F1..F4 [N] holding `target_ned` [m] and heading psi_target [rad]."""
+    def thrust(self, x: np.ndarray, target_ned: np.ndarray, psi_target: float,
+               force: Optional[np.ndarray] = None) -> np.ndarray:
+        """Rotor thrusts F1..F4 [N] holding `target_ned` [m] and heading psi_target [rad];
+        `force`: an estimated external force (world NED [N]) the thrust compensates."""
         prm = self.params
         hover = np.full(4, prm.hover_thrust)
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(target_ned))):
@@ -59,6 +74,8 @@ class HoverHold:
         v_world = r_bw.T @ x[VELOCITY]
         acc = self.kp * (target_ned - x[POSITION]) - self.kd * v_world    # wanted, NED
         acc = np.clip(acc, -3.0, 3.0)
+        if force is not None and np.all(np.isfinite(force)):
+            acc = acc - np.asarray(force, dtype=float) / prm.mass     # what the thrust adds
         forward = acc[0] * math.cos(psi) + acc[1] * math.sin(psi)
         right = -acc[0] * math.sin(psi) + acc[1] * math.cos(psi)
         theta_d = float(np.clip(-forward / prm.gravity, -self.tilt_max, self.tilt_max))
@@ -68,6 +85,10 @@ class HoverHold:
         err = np.array([phi_d - phi, theta_d - theta, yaw_err])
         j = np.array([prm.jx, prm.jy, prm.jz])
         tau = j * (self.kp_att * err - self.kd_att * x[RATES])
+        # the yaw authority is small (gamma = 2.17 mm): a yaw torque of gamma du_max already
+        # moves every rotor by du_max / 4, so more would saturate the rotors and take the roll
+        # and pitch authority (measured: a 0.05 rad heading error in turbulence flipped it)
+        tau[2] = float(np.clip(tau[2], -prm.gamma * prm.du_max, prm.gamma * prm.du_max))
         f = self.mixer_inv @ np.concatenate([[-total], tau])
         return np.clip(f, prm.hover_thrust - prm.du_max, prm.hover_thrust + prm.du_max)
 
@@ -107,10 +128,23 @@ class ControlLoop:
         # rejoin(waypoints, position, velocity): takes the re-joining of a path after a jump
         # off the control step (the node's smoothing worker, then adopt()); None: done here
         self.rejoin: Optional[Callable[[np.ndarray, np.ndarray, np.ndarray], None]] = None
+        cfg = nmpc.config
+        self.estimator = DisturbanceEstimator(
+            self.params, values.dt, cache_dir=cfg.cache_path if nmpc.compiled else None,
+            flags=cfg.compiler_flags)
+        self.thrust_applied: Optional[np.ndarray] = None   # commanded at the last step [N]
+        self.lost_target: Optional[np.ndarray] = None   # held while the odometry is lost (map)
+        self.lost_psi = 0.0                             # heading held then (model psi) [rad]
+        self.lost_steps = 0                             # steps without odometry so far
+        self.measured_position: Optional[np.ndarray] = None   # of the last odometry (map)
+        self.state_time: Optional[float] = None         # time of the estimator's state [s]
+        self.estimator_ms = 0.0                         # the estimator's share of a step [ms]
 
     def set_values(self, values) -> None:
         """Live parameters (already validated by the schema)."""
         old, self.values = self.values, values
+        if values.disturbance_estimation != old.disturbance_estimation:
+            self.nmpc.reset()          # the warm start was planned with the other model
         if (old.v_max, old.d_safe) != (values.v_max, values.d_safe):
             self.nmpc.set_bounds(v_max=values.v_max, d_safe=max(values.d_safe, 1e-6))
         self.reference.set_values(values)
@@ -128,21 +162,77 @@ class ControlLoop:
         bound = self.values.jump_distance + self.values.v_max * self.values.dt
         return offset if float(np.linalg.norm(offset)) > bound else None
 
+    def _drifted(self, position: np.ndarray,
+                 interval: Optional[float]) -> Optional[np.ndarray]:
+        """After an odometry loss: the offset of the returned odometry from the dead-reckoned
+        estimate when it is beyond a jump (jump_distance + v_max dt), else None."""
+        predicted = self.estimator.predicted_position(self.thrust_applied, interval)
+        if predicted is None:
+            return None
+        offset = position - frames.ned_to_enu(predicted)
+        bound = self.values.jump_distance + self.values.v_max * self.values.dt
+        return offset if float(np.linalg.norm(offset)) > bound else None
+
+    def disturbance(self) -> Optional[np.ndarray]:
+        """The NMPC's disturbance parameters (6: force NED [N], torque FRD [N m]), None when
+        disturbance_estimation is off (exactly Eq. (5), today's controller)."""
+        if not self.values.disturbance_estimation:
+            return None
+        return self.estimator.disturbance
+
+    def _interval(self, stamp: Optional[float]) -> Optional[float]:
+        """Seconds from the estimator's state to `stamp` (None: one dt, the control period),
+        and `stamp` becomes the state's time."""
+        if stamp is None:
+            return None
+        last, self.state_time = self.state_time, stamp
+        return None if last is None else stamp - last
+
     def step(self, x: np.ndarray, position: np.ndarray, velocity: np.ndarray,
-             yaw: float) -> StepOutput:
+             yaw: float, new_measurement: bool = True,
+             stamp: Optional[float] = None) -> StepOutput:
         """One control step from the estimate: x (12, NED/FRD) and its position, velocity
-        (map, ENU) and heading (about map z) [m, m/s, rad]."""
+        (map, ENU) and heading (about map z) [m, m/s, rad]. new_measurement False: the same
+        odometry as at the last step (a slower odometry, or lost but not yet for
+        odom_timeout), which the estimator does not take again: it predicts, and the step runs
+        from its prediction (the model from the thrusts commanded since), not from the old
+        odometry (no jump test on it either). stamp: the time of x [s] (the measurement's
+        stamp; the step's time when new_measurement is False), so the estimator propagates over
+        the real interval (a real-time loop's period varies); None: one dt."""
         if self.yaw_enu is None:
             self.yaw_enu = yaw
         event = ''
-        offset = self._jumped(position)
+        t0 = time.perf_counter()
+        returned = self.lost_target is not None and new_measurement
+        offset = None
+        interval = self._interval(stamp)
+        if not new_measurement:
+            self.estimator.predict(self.thrust_applied, interval)
+            if self.estimator.started:
+                x, position, velocity = self._estimated()
+        else:
+            offset = (self._drifted(position, interval) if returned
+                      else self._jumped(position))
+            if offset is not None:
+                self.estimator.reset(x, keep_disturbance=True)   # not learned from the jump
+            else:
+                self.estimator.update_odometry(x, self.thrust_applied, interval)
+            self.measured_position = np.asarray(position, dtype=float).copy()
+        self.estimator_ms = 1e3 * (time.perf_counter() - t0)
+        if returned:
+            lost, self.lost_target, self.lost_steps = self.lost_steps, None, 0
+            if offset is None:
+                self._resume(position, velocity)
+                event = (f'odometry back after {lost} steps: re-joining the path from the '
+                         'estimate')
         if offset is not None:
             self.jump_hold = SETTLE_STEPS
             self.reference.hold(position)
             self.reference.shift_spiral(offset)
             self.nmpc.reset()
             event = (f'odometry jumped {np.linalg.norm(offset):.2f} m ({offset[0]:+.2f}, '
-                     f'{offset[1]:+.2f}, {offset[2]:+.2f}) from the prediction: ODOM_JUMP, '
+                     f'{offset[1]:+.2f}, {offset[2]:+.2f}) from the prediction'
+                     f"{' (after an odometry loss)' if returned else ''}: ODOM_JUMP, "
                      'holding position at the new estimate')
         elif self.jump_hold > 0:
             self.jump_hold -= 1
@@ -153,10 +243,13 @@ class ControlLoop:
         status, message = ref.status, ref.message
         if self.jump_hold > 0:
             status, message = NmpcStatus.ODOM_JUMP, 'odometry jump: holding position'
-        x_ref = model_reference(ref.positions[1:], ref.velocities[1:], self.yaw_enu)
+        disturbance = self.disturbance()
+        x_ref = model_reference(ref.positions[1:], ref.velocities[1:], self.yaw_enu,
+                                self._tilt(disturbance))
         near = self.obstacles.nearest(position[None] if self.predicted is None
                                       else self.predicted, self.nmpc.config.n_obstacles)
-        result = self.nmpc.solve(x, x_ref, frames.enu_to_ned(near) if len(near) else None)
+        result = self.nmpc.solve(x, x_ref, frames.enu_to_ned(near) if len(near) else None,
+                                 disturbance)
         thrust = result.thrust
         if result.status == NmpcStatus.SOLVER_FAILED_FALLBACK:
             self.failures += 1
@@ -167,8 +260,9 @@ class ControlLoop:
                 # hold where the failsafe took over (not below the ground plane)
                 self.failsafe_target = np.array([position[0], position[1],
                                                  max(position[2], 0.0)])
+                self.estimator.reset(x)     # it may be what made the NMPC fail
             target = frames.enu_to_ned(self.failsafe_target)
-            thrust = self.failsafe.thrust(x, target, x_ref[0, PSI])
+            thrust = self.failsafe.thrust(x, target, x_ref[0, PSI], self._force())
             self.nmpc.reset()                           # cold start at the next step
             if self.failures == self.values.failsafe_after:
                 event = f'{self.failures} solver failures in a row: FAILSAFE (hover hold)'
@@ -184,8 +278,70 @@ class ControlLoop:
         self.predicted = predicted if np.all(np.isfinite(predicted)) else None
         if result.status == NmpcStatus.SOLVER_FAILED_FALLBACK:
             self.predicted = None       # a fallback plan says nothing about the next odometry
-        return StepOutput(np.asarray(thrust, dtype=float), int(status), message,
+        self.thrust_applied = np.asarray(thrust, dtype=float)
+        return StepOutput(self.thrust_applied, int(status), message,
                           ref.positions[0], self.predicted, result, event)
+
+    def _tilt(self, disturbance: Optional[np.ndarray]) -> tuple[float, float]:
+        """The reference attitude: level, or with estimation the equilibrium tilt against the
+        estimated force (the offset-free target: the NMPC's attitude and body-velocity costs
+        then do not pull against the tilt the force needs)."""
+        if disturbance is None:
+            return 0.0, 0.0
+        psi = model_reference(np.zeros((1, 3)), np.zeros((1, 3)), self.yaw_enu)[0, PSI]
+        return equilibrium_tilt(disturbance[:3], psi, self.params)
+
+    def _estimated(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The estimator's state (NED/FRD) and its position and velocity in map (ENU)."""
+        x = self.estimator.state
+        position, quaternion, linear, _ = frames.model_state_to_ros(x)
+        return x, position, frames.quaternion_to_matrix(quaternion) @ linear
+
+    def _force(self) -> Optional[np.ndarray]:
+        d = self.disturbance()
+        return None if d is None else d[:3]
+
+    def step_lost(self, imu: Optional[ImuSample], age: float,
+                  stamp: Optional[float] = None) -> StepOutput:
+        """A control step without new odometry (the last one is `age` s old, beyond
+        odom_timeout): the failsafe mode of the module docstring. STALE_INPUT; the NMPC does
+        not run (result None). Before any odometry: hover thrust. stamp: the step's time [s]
+        (None: one dt after the last step)."""
+        est = self.estimator
+        if not est.started:
+            return StepOutput(self.hover.copy(), int(NmpcStatus.STALE_INPUT),
+                              'no odometry yet: hover thrust', np.zeros(3), None, None)
+        event = ''
+        interval = self._interval(stamp)
+        if self.thrust_applied is not None:
+            est.predict(self.thrust_applied, interval)
+        if imu is not None:
+            est.update_imu(imu)
+        x = est.state
+        if self.lost_target is None:
+            # hold where the odometry was lost (its last position), not below the ground
+            p = (self.measured_position if self.measured_position is not None
+                 else frames.ned_to_enu(x[POSITION]))
+            self.lost_target = np.array([p[0], p[1], max(p[2], 0.0)])
+            self.lost_psi = float(x[PSI])
+            self.reference.hold(self.lost_target)     # the path is re-joined on its return
+            self.nmpc.reset()
+            self.jump_hold = 0
+            event = (f'odometry lost ({age:.2f} s): STALE_INPUT, holding level at '
+                     f'{self.lost_target[2]:.2f} m on the model and the '
+                     f"{'IMU' if imu is not None else 'commanded thrusts alone (no IMU)'}")
+        self.lost_steps += 1
+        thrust = self.failsafe.thrust(x, frames.enu_to_ned(self.lost_target), self.lost_psi,
+                                      self._force())
+        if thrust.shape != (4,) or not np.all(np.isfinite(thrust)):
+            thrust = self.hover.copy()
+        self.thrust_applied = thrust
+        self.predicted = None
+        source = 'model + IMU' if imu is not None else 'model only, no IMU'
+        return StepOutput(thrust, int(NmpcStatus.STALE_INPUT),
+                          f'odometry lost for {age:.1f} s: holding level at the altitude '
+                          f'where it was lost ({source})', self.lost_target.copy(), None,
+                          None, event)
 
     def _resume(self, position: np.ndarray, velocity: np.ndarray) -> None:
         """After a jump: re-join the path being flown from here, or continue the helix."""

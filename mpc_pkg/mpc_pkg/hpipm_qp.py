@@ -19,7 +19,7 @@ import numpy as np
 from mpc_pkg import codegen, ocp as ocp_module
 from mpc_pkg.buffered_call import BufferedCall
 from mpc_pkg.nmpc_config import NmpcConfig
-from mpc_pkg.ocp import NU, NX, Ocp, OcpLayout
+from mpc_pkg.ocp import DISTURBANCE_SIZE, NU, NX, Ocp, OcpLayout
 from core_pkg.model import quadrotor_model
 
 SOURCE = Path(__file__).with_name('hpipm_qp.c')
@@ -30,18 +30,21 @@ _STATUS = {1: 'maximum number of iterations', 2: 'minimum step length', 3: 'NaN 
 
 
 def build_stage_jacobians(ocp: Ocp) -> ca.Function:
-    """nmpc_stage_jacobians(X, DU) -> (F, A, B) over the N intervals: X (12, N) the states
-    x_0..x_N-1, DU (4, N) the thrust offsets, F = F(x_k, du_k), A = dF/dx, B = dF/ddu (blocks
-    side by side, stage k in columns 12k.. of A and 4k.. of B)."""
+    """nmpc_stage_jacobians(X, DU, D) -> (F, A, B) over the N intervals: X (12, N) the states
+    x_0..x_N-1, DU (4, N) the thrust offsets, D (6) the disturbance parameters of the
+    prediction (ocp.DISTURBANCE_SIZE, the same in every interval), F = F(x_k, du_k, D),
+    A = dF/dx, B = dF/ddu (blocks side by side, stage k in columns 12k.. of A and 4k.. of B)."""
     x, du = ca.SX.sym('x', NX), ca.SX.sym('du', NU)
-    f = ocp.dynamics(x, du)
+    d = ca.SX.sym('d', DISTURBANCE_SIZE)
+    f = ocp.dynamics(x, du, d)
     # dense: the driver reads full column-major blocks (CasADi would drop structural zeros)
-    one = ca.Function('stage', [x, du], [f, ca.densify(ca.jacobian(f, x)),
-                                         ca.densify(ca.jacobian(f, du))])
+    one = ca.Function('stage', [x, du, d], [f, ca.densify(ca.jacobian(f, x)),
+                                            ca.densify(ca.jacobian(f, du))])
     n = ocp.config.horizon
     xs, dus = ca.MX.sym('X', NX, n), ca.MX.sym('DU', NU, n)
-    out = one.map(n)(xs, dus)
-    return ca.Function('nmpc_stage_jacobians', [xs, dus], list(out), ['X', 'DU'],
+    ds = ca.MX.sym('D', DISTURBANCE_SIZE)
+    out = one.map(n)(xs, dus, ca.repmat(ds, 1, n))
+    return ca.Function('nmpc_stage_jacobians', [xs, dus, ds], list(out), ['X', 'DU', 'D'],
                        ['F', 'A', 'B'])
 
 
@@ -118,7 +121,8 @@ class HpipmSqpStep:
         self._ddu = np.zeros((n, NU))
         self._slack = np.zeros((n, lay.stage_slacks))
         self._info = np.zeros(5)
-        f, a, b = self._jac(np.zeros(n * NX), np.zeros(n * NU))    # its output arrays
+        self._d = np.zeros(DISTURBANCE_SIZE)
+        f, a, b = self._jac(np.zeros(n * NX), np.zeros(n * NU), self._d)   # its output arrays
         if (f.size, a.size, b.size) != (n * NX, n * NX * NX, n * NX * NU):
             raise RuntimeError('nmpc_stage_jacobians must have dense outputs')
         self._args = [ctypes.c_void_p(self._handle)] + [
@@ -144,14 +148,16 @@ class HpipmSqpStep:
         read); later iterations start from the previous QP as it is, with the same p."""
         if first:
             self._lib.nmpc_qp_shift(self._args[0])
+            n_obs = p.size - self._n_ref - DISTURBANCE_SIZE
             self._xref.reshape(-1)[:] = p[:self._n_ref]
-            self._obs.reshape(-1)[:p.size - self._n_ref] = p[self._n_ref:]
+            self._obs.reshape(-1)[:n_obs] = p[self._n_ref:self._n_ref + n_obs]
+            self._d[:] = p[p.size - DISTURBANCE_SIZE:]
         x, du = self._x, self._du
         x[:] = w[self._x_idx]
         x[0] = x0
         du[:] = w[self._du_idx]
         t0 = time.perf_counter()
-        self._jac(x[:-1].reshape(-1), du.reshape(-1))
+        self._jac(x[:-1].reshape(-1), du.reshape(-1), self._d)
         t1 = time.perf_counter()
         status = self._lib.nmpc_qp_solve(*self._args)
         t2 = time.perf_counter()
@@ -172,7 +178,8 @@ class HpipmSqpStep:
         """(cost, x_extend) of the final iterate w: Eq. (9) (ocp.py's one definition) and
         F(x_N, du_N-1), the terminal state of the next warm start."""
         cost = float(self._cost(w, p)[0][0])
-        return cost, self._extend(w[self._x_idx[-1]], w[self._du_idx[-1]])[0].copy()
+        return cost, self._extend(w[self._x_idx[-1]], w[self._du_idx[-1]],
+                                  p[p.size - DISTURBANCE_SIZE:])[0].copy()
 
     def __del__(self) -> None:
         handle = getattr(self, '_handle', None)

@@ -37,7 +37,7 @@ import numpy as np
 from mpc_pkg import hpipm_qp, sqp_step as sqp_step_module
 from mpc_pkg.buffered_call import BufferedCall
 from mpc_pkg.nmpc_config import NmpcConfig, NmpcStatus
-from mpc_pkg.ocp import NX, Ocp, OcpLayout
+from mpc_pkg.ocp import DISTURBANCE_SIZE, NX, Ocp, OcpLayout
 from core_pkg.model.quadrotor_model import QuadrotorParams
 from core_pkg.model.state import POSITION, PSI
 
@@ -203,12 +203,15 @@ class NmpcController:
         self.config = replace(self.config, **changes)
         self._step.set_bounds(self.config)
 
-    def solve(self, x0, x_ref, obstacles=None) -> NmpcResult:
+    def solve(self, x0, x_ref, obstacles=None, disturbance=None) -> NmpcResult:
         """Plan from the measured state.
 
         x0: (12,) current state. x_ref: (N, 12) reference states of stages 1..N (one dt apart).
         obstacles: (M, 3) obstacle points [m, NED], any M (None = none); the n_obstacles nearest
-        to x0 enter the OCP. Returns the first input of the plan (Eq. (11)).
+        to x0 enter the OCP. disturbance: (6,) external force (world NED [N]) and torque (body
+        FRD [N m]) the prediction model adds to Eq. (5) (the offset-free NMPC's estimate;
+        None = zero, exactly Eq. (5); non-finite entries count as zero). Returns the first
+        input of the plan (Eq. (11)).
         """
         start = time.perf_counter()
         n = self.config.horizon
@@ -230,7 +233,14 @@ class NmpcController:
         x_ref[:, PSI] = aligned_yaw(x_ref[:, PSI], x0[PSI])
         near = keep_slots(self._rows, nearest_points(x0[POSITION], pts, self.config.n_obstacles))
         self._rows = near
-        p = self.layout.pack_parameters(x_ref, near)
+        d = None
+        if disturbance is not None:
+            d = np.nan_to_num(np.asarray(disturbance, dtype=float).reshape(-1), nan=0.0,
+                              posinf=0.0, neginf=0.0)
+            if d.shape != (DISTURBANCE_SIZE,):
+                raise ValueError(f'disturbance must have {DISTURBANCE_SIZE} entries, got '
+                                 f'shape {d.shape}')
+        p = self.layout.pack_parameters(x_ref, near, d)
         w = guess.copy() if guess is not None else self._hover_guess(x0)
         w[self._x_idx[0]] = x0      # linearise stage 0 at the measured state (exact)
         iterations, max_slack = 0, 0.0

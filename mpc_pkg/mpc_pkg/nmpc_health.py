@@ -7,10 +7,15 @@ steps, and the level of its last status. Thresholds:
   and the first linearisations: 14-43 ms against a median of 0.7 ms on the paper's flight);
 - last status OK, GOAL_REACHED, NO_REFERENCE: OK; SLACK_ACTIVE, SOLVER_FAILED_FALLBACK,
   ODOM_JUMP, STALE_INPUT: WARN; FAILSAFE: ERROR;
-- slack / fallback / failsafe steps and lockstep sync timeouts since the previous report: WARN;
-- inputs (``inputs``): odom stale after odom_timeout, obstacles (once heard) after 2 s,
-  sim_status (lockstep) after 1 s, on the node clock; planned_path and planner_status are
-  events (never stale).
+- slack / fallback / failsafe / stale-odometry steps and lockstep sync timeouts since the
+  previous report: WARN;
+- the disturbance estimate (``disturbance``): reported as values (force and torque in map
+  ENU, on/off, estimator resets); at its bound: WARN (a disturbance larger than the estimator
+  may represent, or a diverging estimate);
+- inputs (``inputs``): odom stale after odom_timeout, imu (not required: the failsafe on odometry
+  loss runs without it, on the model alone) after odom_timeout once heard, obstacles (once
+  heard) after 2 s, sim_status (lockstep) after 1 s, on the node clock; planned_path and
+  planner_status are events (never stale).
 """
 from __future__ import annotations
 
@@ -27,7 +32,7 @@ STATUS_LEVELS = {NmpcStatus.OK: OK, NmpcStatus.GOAL_REACHED: OK, NmpcStatus.NO_R
 OUTPUTS = ('rotor_thrusts', 'mpc_status')
 COUNTED = {NmpcStatus.SLACK_ACTIVE: 'slack_steps',
            NmpcStatus.SOLVER_FAILED_FALLBACK: 'fallback_steps',
-           NmpcStatus.FAILSAFE: 'failsafe_steps'}
+           NmpcStatus.FAILSAFE: 'failsafe_steps', NmpcStatus.STALE_INPUT: 'stale_steps'}
 
 
 def solve_time_thresholds(dt: float) -> Threshold:
@@ -36,6 +41,7 @@ def solve_time_thresholds(dt: float) -> Threshold:
 
 def inputs(odom_timeout: float, lockstep: bool) -> dict[str, Input]:
     out = {'odom': Input(stale_after=odom_timeout),
+           'imu': Input(stale_after=odom_timeout, required=False),
            'obstacles': Input(stale_after=2.0, required=False),
            'planned_path': Input(required=False), 'planner_status': Input(required=False)}
     if lockstep:
@@ -54,6 +60,17 @@ class NmpcHealth:
         self.solves = 0
         self.last_status = None
         self._reported = dict(self.counts, sync_timeouts=0)
+        self.estimation = False
+        self.force_enu = self.torque_enu = (0.0, 0.0, 0.0)
+        self.at_bound = False
+        self.estimator_resets = 0
+
+    def disturbance(self, on: bool, force_enu, torque_enu, at_bound: bool, resets: int) -> None:
+        """The estimate after a step: force [N] and torque [N m], map ENU; whether it is used
+        (disturbance_estimation), whether a component sits at its bound, resets so far."""
+        self.estimation, self.at_bound, self.estimator_resets = on, at_bound, resets
+        self.force_enu = tuple(float(f) for f in force_enu)
+        self.torque_enu = tuple(float(t) for t in torque_enu)
 
     def step(self, status: int, solve_time_ms: float, solved: bool) -> None:
         """One control step: its status code and, when the NMPC ran, its solve time."""
@@ -80,6 +97,8 @@ class NmpcHealth:
                 found.append((WARN, f'{count - self._reported[name]} {name.replace("_", " ")} '
                                     'since the last report'))
         self._reported = now
+        if self.at_bound:
+            found.append((WARN, 'disturbance estimate at its bound'))
         return [f for f in found if f[0] != OK]
 
     def values(self, sync_timeouts: int) -> list[tuple[str, object]]:
@@ -91,4 +110,8 @@ class NmpcHealth:
         out.append(('solve_time_max_ms', self.solve_ms.percentile(100)))
         out += [(name, count) for name, count in self.counts.items()]
         out.append(('sync_timeouts', sync_timeouts))
+        out.append(('disturbance_estimation', self.estimation))
+        for name, vector in (('force', self.force_enu), ('torque', self.torque_enu)):
+            out += [(f'disturbance_{name}_{axis}', value) for axis, value in zip('xyz', vector)]
+        out.append(('estimator_resets', self.estimator_resets))
         return out

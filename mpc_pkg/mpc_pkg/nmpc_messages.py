@@ -26,13 +26,17 @@ def idle_status(header: Header, status: int, message: str, sync_timeouts: int) -
 
 def step_status(header: Header, out: StepOutput, position: np.ndarray, nearest: float,
                 sync_timeouts: int) -> MpcStatus:
-    """The status of a solved step: the solver's numbers and the tracking error [m, map]."""
+    """The status of a step: the solver's numbers (zero when the NMPC did not run: the
+    odometry-loss failsafe) and the tracking error [m, map]."""
     result = out.result
     err = np.asarray(position) - out.reference_position
+    solved = result is not None
     return MpcStatus(
         header=header, status=int(out.status), message=out.message,
-        solve_time_ms=float(result.solve_time_ms), sqp_iterations=int(result.sqp_iterations),
-        cost=float(result.cost), max_slack=float(result.max_slack),
+        solve_time_ms=float(result.solve_time_ms) if solved else 0.0,
+        sqp_iterations=int(result.sqp_iterations) if solved else 0,
+        cost=float(result.cost) if solved else 0.0,
+        max_slack=float(result.max_slack) if solved else 0.0,
         nearest_obstacle_distance=nearest,
         tracking_error=Vector3(x=float(err[0]), y=float(err[1]), z=float(err[2])),
         sync_timeouts=sync_timeouts)

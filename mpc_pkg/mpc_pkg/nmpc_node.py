@@ -15,6 +15,10 @@ obstacle memory of ``tracking``, the NMPC, the safety layer); this node converts
   command is stamped t_k. A re-announced step gets the same command again;
 - use_sim_time without lockstep_sync: one solve per new odometry stamp (an odometry of an
   answered stamp gets the same command again).
+Odometry older than odom_timeout (lockstep: t_k minus the named odom's stamp, on sim time;
+real time: since it arrived) runs the control loop's odometry-loss failsafe
+(ControlLoop.step_lost on the model and the latest IMU) for the step instead of the NMPC; the
+disturbance estimate goes out on disturbance_estimate every step.
 Long paths are smoothed in a worker thread: the control step never waits for it in real time.
 
 Managed (lifecycle) node: parameters are declared and checked at construction (a bad one: one
@@ -33,13 +37,13 @@ from typing import Optional
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, Vector3, Wrench, WrenchStamped
 from msgs_pkg.msg import MpcStatus, PlannerStatus, RotorThrust, SimStatus
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from sensor_msgs.msg import PointCloud2
+from sensor_msgs.msg import Imu, PointCloud2
 from std_msgs.msg import Header
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
@@ -47,11 +51,14 @@ from visualization_msgs.msg import MarkerArray
 from mpc_pkg import nmpc_health
 from mpc_pkg import nmpc_messages as messages
 from mpc_pkg.control_loop import ControlLoop, StepOutput
+from mpc_pkg.disturbance_estimator import ImuSample, body_torque_to_world
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_params import NmpcParameters
 from mpc_pkg.path_cdr import PathFormatError, path_points, path_stamp
 from mpc_pkg.tracking import PreparedPath
 from core_pkg import marker_geometry
+from core_pkg.model import frames
+from core_pkg.model.state import EULER
 from core_pkg.ros_io import diagnostics_msg, markers
 from core_pkg.health import PERIOD, Health
 from core_pkg.lockstep import ControllerGate, Verdict
@@ -65,6 +72,24 @@ from core_pkg.ros_io.step_msg import ack, announcement
 
 
 HORIZON_MARKER_PERIOD = 0.1   # wall seconds between two ~/markers/horizon (publish cost)
+
+
+def imu_sample(msg: Imu) -> Optional[ImuSample]:
+    """sensor_msgs/Imu (orientation of base_link in map ENU, rates and specific force in
+    base_link FLU) in the model frames; None when it has no usable orientation or rates (an
+    orientation covariance of -1 says there is none) or non-finite values. A specific force
+    marked absent (covariance -1) or non-finite is left out."""
+    q = np.array([msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w])
+    w = np.array([msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z])
+    a = np.array([msg.linear_acceleration.x, msg.linear_acceleration.y,
+                  msg.linear_acceleration.z])
+    if msg.orientation_covariance[0] == -1.0 or msg.angular_velocity_covariance[0] == -1.0 \
+            or not (np.all(np.isfinite(q)) and np.all(np.isfinite(w))) \
+            or np.linalg.norm(q) < 1e-9:
+        return None
+    specific = (a if msg.linear_acceleration_covariance[0] != -1.0 and np.all(np.isfinite(a))
+                else None)
+    return ImuSample.from_ros(q, w, specific)
 
 
 class NmpcNode(ManagedNode):
@@ -82,7 +107,7 @@ class NmpcNode(ManagedNode):
         # /diagnostics in every lifecycle state (configure sets these again)
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and v.lockstep_sync
         self.last_status: Optional[MpcStatus] = None
-        self.gate = ControllerGate(expect_acks=v.mode == 'path')
+        self.gate = ControllerGate(expect_acks=v.mode == 'path', uses_imu=True)
         # map_update rays, lockstep: a cloud waits for the sim_status that names its origin
         self.pending_cloud: Optional[tuple] = None       # (stamp ns, points (N, 3))
         self.named_cloud: Optional[tuple] = None         # (stamp ns, sensor origin (3,) m)
@@ -148,7 +173,7 @@ class NmpcNode(ManagedNode):
         self.job: Optional[Future] = None
         # lockstep: what the announced step names and what is in; path mode expects the
         # planner's acks from the start, so step 0 waits for one whatever arrives first
-        self.gate = ControllerGate(expect_acks=v.mode == 'path')
+        self.gate = ControllerGate(expect_acks=v.mode == 'path', uses_imu=True)
         # map_update rays, lockstep: a cloud waits for the sim_status that names its origin
         self.pending_cloud: Optional[tuple] = None       # (stamp ns, points (N, 3))
         self.named_cloud: Optional[tuple] = None         # (stamp ns, sensor origin (3,) m)
@@ -172,6 +197,13 @@ class NmpcNode(ManagedNode):
         self.owned_subscription(PointCloud2, 'map_cloud', self._on_map_cloud, latched)
         self.owned_subscription(Path, 'planned_path', self._on_path, latched, raw=True)
         self.owned_subscription(Odometry, 'odom', self._on_odom, qos_profile_sensor_data)
+        self.owned_subscription(Imu, 'imu', self._on_imu, qos_profile_sensor_data)
+        self.disturbance_pub = self.owned_publisher(WrenchStamped, 'disturbance_estimate',
+                                                    reliable)
+        self.imu: Optional[ImuSample] = None
+        self.imu_ns: Optional[int] = None             # stamp of the newest imu received
+        self.imu_received_ns: Optional[int] = None    # node clock when it came
+        self.measured_ns: Optional[int] = None        # odometry stamp the last step used
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep:
             # best effort: accepts reliable and best-effort publishers (a lost marker costs a
@@ -351,6 +383,19 @@ class NmpcNode(ManagedNode):
             self.gate.acknowledged(ack(msg))
             self._try_lockstep()
 
+    def _on_imu(self, msg: Imu) -> None:
+        self._heard('imu', msg.header.stamp)
+        sample = imu_sample(msg)
+        if sample is None:
+            self.get_logger().error('imu without a usable orientation and rates, or '
+                                    'non-finite; ignored', throttle_duration_sec=2.0)
+            return
+        self.imu, self.imu_ns = sample, stamp_ns(msg.header.stamp)
+        self.imu_received_ns = self.get_clock().now().nanoseconds
+        if self.lockstep:
+            self.gate.imu_received(self.imu_ns)
+            self._try_lockstep()
+
     def _on_odom(self, msg: Odometry) -> None:
         self._heard('odom', msg.header.stamp)
         odom = read_odometry(msg, self.frame_id, self.get_logger())
@@ -380,8 +425,7 @@ class NmpcNode(ManagedNode):
 
     # --- when a step runs --------------------------------------------------------------------
     def _on_control_timer(self) -> None:
-        if not self.commanding or self.odom is None \
-                or self._odom_age() >= self.params.values.odom_timeout:
+        if not self.commanding or self.odom is None:
             return                                     # the watchdog reports it
         self._control(self.odom, None)
 
@@ -414,7 +458,21 @@ class NmpcNode(ManagedNode):
         """Solve from `odom`; the command answers the step stamped `step_ns` (None: real time,
         stamped now)."""
         self._finish_job()
-        out: StepOutput = self.loop.step(odom.x, odom.position, odom.velocity, odom.yaw)
+        now_ns = step_ns if step_ns is not None else self.get_clock().now().nanoseconds
+        age = (max(0.0, (now_ns - odom.stamp_ns) * 1e-9) if self.lockstep
+               else self._odom_age() if step_ns is None else 0.0)
+        if age > self.params.values.odom_timeout:
+            out: StepOutput = self.loop.step_lost(self.imu if self._imu_fresh() else None, age,
+                                                  now_ns * 1e-9)
+            if not self.stale_reported:
+                self.get_logger().warning(f'no odometry for {age:.2f} s: STALE_INPUT, '
+                                          'odometry-loss failsafe (level, hold altitude)')
+                self.stale_reported = True
+        else:
+            new = odom.stamp_ns != self.measured_ns
+            out = self.loop.step(odom.x, odom.position, odom.velocity, odom.yaw, new,
+                                 (odom.stamp_ns if new else now_ns) * 1e-9)
+            self.measured_ns = odom.stamp_ns
         if self.lockstep:
             self.gate.solved()
         self.solved_ns = step_ns
@@ -422,14 +480,43 @@ class NmpcNode(ManagedNode):
             self.get_logger().warning(out.event)
         stamp = self._stamp() if step_ns is None else self._stamp_of(step_ns)
         self._publish_command(out.thrust, stamp)
+        estimate = self.loop.estimator.state
+        position = (odom.position if out.result is not None or estimate is None
+                    else frames.ned_to_enu(estimate[:3]))
         self.last_status = messages.step_status(
-            Header(stamp=stamp, frame_id=self.frame_id), out, odom.position,
-            self.loop.obstacles.nearest_distance(odom.position), self.gate.timeouts)
+            Header(stamp=stamp, frame_id=self.frame_id), out, position,
+            self.loop.obstacles.nearest_distance(position), self.gate.timeouts)
+        self._publish_disturbance(Header(stamp=stamp, frame_id=self.frame_id))
         self.status_pub.publish(self.last_status)
         if out.predicted is not None:
             self.predicted_pub.publish(path_from_points(
                 out.predicted, Header(stamp=stamp, frame_id=self.frame_id)))
         self._stepped(out, stamp)
+
+    def _imu_fresh(self) -> bool:
+        """An IMU sample of this step (lockstep: the gate waited for the one sim_status names)
+        or, otherwise, one younger than odom_timeout on the node clock."""
+        if self.imu is None:
+            return False
+        if self.lockstep:
+            return True
+        age = (self.get_clock().now().nanoseconds - self.imu_received_ns) * 1e-9
+        return age < self.params.values.odom_timeout
+
+    def _publish_disturbance(self, header: Header) -> None:
+        """disturbance_estimate: the estimator's external force and torque, both in map ENU
+        (the model's torque is in the body frame: rotated with the estimated attitude); zero
+        before the filter started. Published with estimation off too (estimated, not used)."""
+        est = self.loop.estimator
+        d, x = est.disturbance, est.state
+        force = frames.ned_to_enu(d[:3])
+        torque = (frames.ned_to_enu(body_torque_to_world(d[3:], x[EULER])) if x is not None
+                  else np.zeros(3))
+        self.disturbance_pub.publish(WrenchStamped(header=header, wrench=Wrench(
+            force=Vector3(x=float(force[0]), y=float(force[1]), z=float(force[2])),
+            torque=Vector3(x=float(torque[0]), y=float(torque[1]), z=float(torque[2])))))
+        self.nmpc_health.disturbance(self.params.values.disturbance_estimation, force, torque,
+                                     est.at_bound, est.resets)
 
     @staticmethod
     def _stamp_of(ns: int) -> Time:
@@ -452,9 +539,10 @@ class NmpcNode(ManagedNode):
 
     def _watchdog(self) -> None:
         """STALE_INPUT before the first odometry ('waiting for odometry', no command: the
-        simulator waits for our first one) and when the last one arrived longer than
-        odom_timeout ago on the node clock (hover command). With use_sim_time that clock only
-        runs with the simulator, so a lockstep run is never stale."""
+        simulator waits for our first one). With use_sim_time and no lockstep_sync (one solve
+        per odometry: nothing runs a step when it stops), odometry older than odom_timeout on
+        the node clock gets a hover command; in real time and in lockstep the control step
+        itself runs the odometry-loss failsafe (ControlLoop.step_lost)."""
         now = self.get_clock().now()
         if self.odom is None:
             if not self.waiting_reported:
@@ -467,8 +555,9 @@ class NmpcNode(ManagedNode):
             self._idle_status(now, MpcStatus.NO_REFERENCE, 'inactive (lifecycle): no commands')
             return
         waited = self._odom_age()
-        if waited < self.params.values.odom_timeout:
-            return
+        if waited < self.params.values.odom_timeout or self.lockstep \
+                or not self.get_parameter('use_sim_time').value:
+            return        # lockstep and real time: the control step's odometry-loss failsafe
         if not self.stale_reported:
             self.get_logger().warning(f'no odometry for {waited:.2f} s: STALE_INPUT, '
                                       'commanding hover')

@@ -90,6 +90,9 @@ class NmpcParameters(MapUpdateParameters, ModelParameters):
                                  low_open=True)
     failsafe_after: int = param(3, 'consecutive solver failures before the hover failsafe '
                                 'takes over', low=1, high=1000)
+    disturbance_estimation: bool = param(True, 'offset-free NMPC: predict with the EKF '
+                                         'estimate of the external force and torque (off = '
+                                         'Eq. (5) alone)', live=True)
     lockstep_sync: bool = param(True, 'with use_sim_time: solve step k only with odom, '
                                 'sim_status, cloud and planner ack of step k (README: lockstep)')
     sync_timeout: float = param(3.0, 'lockstep: wall time to wait for the inputs of a step '

@@ -45,13 +45,21 @@ BIG = 1.0e4
 SLACK_MAX = 1.0e3
 # Regularises ||p - o|| at p = o (keeps the Jacobian finite) [m^2].
 DIST_EPS = 1.0e-6
+# The disturbance parameters of the prediction model: external force (world NED, N) and torque
+# (body FRD, N m), the same over the horizon (the estimator's random-walk model).
+DISTURBANCE_SIZE = 6
 
 
-def dynamics_expression(x, du, config: NmpcConfig, params: QuadrotorParams):
-    """F(x, du): the state one interval dt later (Eq. (5), rk4_steps RK4 steps, thrust
-    u_eq + du), a CasADi expression of the symbols x (12) and du (4)."""
+def dynamics_expression(x, du, config: NmpcConfig, params: QuadrotorParams, disturbance=None):
+    """F(x, du, d): the state one interval dt later (Eq. (5), rk4_steps RK4 steps, thrust
+    u_eq + du), a CasADi expression of the symbols x (12) and du (4); disturbance d (6) =
+    [external force, world NED [N]; external torque, body FRD [N m]] held over the interval
+    (the offset-free NMPC's estimate, DISTURBANCE_SIZE), None = exactly Eq. (5)."""
+    force = torque = None
+    if disturbance is not None:
+        force, torque = disturbance[0:3], disturbance[3:6]
     return rk4_step(x, params.hover_thrust + du, config.dt, params, config.rk4_steps,
-                    casadi_backend())
+                    casadi_backend(), force, torque)
 
 
 def obstacle_distance(position, point):
@@ -163,12 +171,16 @@ class OcpLayout:
 
     @property
     def n_params(self) -> int:
-        return self.horizon * NX + 3 * self.n_obstacles
+        return self.horizon * NX + 3 * self.n_obstacles + DISTURBANCE_SIZE
 
     @staticmethod
-    def pack_parameters(x_ref: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
-        """p from x_ref (N, 12) and the selected obstacle points (n_obstacles, 3)."""
-        return np.concatenate([x_ref.reshape(-1), obstacles.reshape(-1)])
+    def pack_parameters(x_ref: np.ndarray, obstacles: np.ndarray,
+                        disturbance: Optional[np.ndarray] = None) -> np.ndarray:
+        """p from x_ref (N, 12), the selected obstacle points (n_obstacles, 3) and the
+        disturbance (6: force NED [N], torque FRD [N m]; None = zero, Eq. (5) exactly)."""
+        d = np.zeros(DISTURBANCE_SIZE) if disturbance is None else np.asarray(disturbance,
+                                                                               dtype=float)
+        return np.concatenate([x_ref.reshape(-1), obstacles.reshape(-1), d.reshape(-1)])
 
     @cached_property
     def _indices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -197,7 +209,8 @@ class OcpLayout:
 
 class Ocp:
     """Symbolic OCP with numeric bound templates. Parameters p = [x_ref (N x 12, stages 1..N,
-    row by row); obstacle points (n_obstacles x 3, NED, m)]."""
+    row by row); obstacle points (n_obstacles x 3, NED, m); disturbance d (6: force NED [N],
+    torque FRD [N m]), in every interval's prediction]."""
 
     def __init__(self, config: NmpcConfig, params: QuadrotorParams) -> None:
         self.config, self.params = config, params
@@ -214,10 +227,12 @@ class Ocp:
         ss = [w[lay.s_index[i]] for i in range(n)]          # ss[i] relaxes stage i + 1
         x_ref = [p[i * NX:(i + 1) * NX] for i in range(n)]
         obs = [p[n * NX + 3 * j:n * NX + 3 * j + 3] for j in range(k)]
+        dist = p[self.n_params - DISTURBANCE_SIZE:]
 
         xk, uk = ca.SX.sym('x', NX), ca.SX.sym('du', NU)
-        step = dynamics_expression(xk, uk, config, params)
-        self.dynamics = ca.Function('F', [xk, uk], [step], ['x', 'du'], ['x_next'])
+        dk = ca.SX.sym('d', DISTURBANCE_SIZE)
+        step = dynamics_expression(xk, uk, config, params, dk)
+        self.dynamics = ca.Function('F', [xk, uk, dk], [step], ['x', 'du', 'd'], ['x_next'])
 
         q, r = ca.DM(config.q_diag), ca.DM(config.r_diag)
         tracking = sum(ca.dot(q, (xs[i + 1] - x_ref[i]) ** 2) for i in range(n))
@@ -229,7 +244,7 @@ class Ocp:
 
         rows, lbg, ubg, bound_rows = [], [], [], []
         for i in range(n):
-            gap = self.dynamics(xs[i], dus[i]) - xs[i + 1]
+            gap = self.dynamics(xs[i], dus[i], dist) - xs[i + 1]
             rows.append(gap)
             lbg += [0.0] * NX
             ubg += [0.0] * NX

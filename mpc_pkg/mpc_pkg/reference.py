@@ -88,11 +88,13 @@ def helix(t, center, radius: float, angular_speed: float, climb_rate: float,
 
 
 def model_reference(positions_enu: np.ndarray, velocities_enu: np.ndarray,
-                    yaw_enu: float) -> np.ndarray:
-    """(n, 12) model-frame reference states: level attitude with heading yaw_enu [rad, about map
-    z], velocity rotated into the (level) body frame FRD, zero body rates."""
-    phi, theta, psi = frames.quaternion_enu_flu_to_euler_ned_frd(
+                    yaw_enu: float, tilt: tuple = (0.0, 0.0)) -> np.ndarray:
+    """(n, 12) model-frame reference states: attitude (phi, theta) = tilt [rad] (level by
+    default; the offset-free NMPC's equilibrium tilt against an estimated force) with heading
+    yaw_enu [rad, about map z], velocity rotated into that body frame FRD, zero body rates."""
+    _, _, psi = frames.quaternion_enu_flu_to_euler_ned_frd(
         frames.enu_yaw_to_quaternion(yaw_enu))
+    phi, theta = float(tilt[0]), float(tilt[1])
     rot_body_from_ned = frames.euler_zyx_to_matrix(phi, theta, psi).T
     p = frames.enu_to_ned(positions_enu)
     v_body = frames.enu_to_ned(velocities_enu) @ rot_body_from_ned.T

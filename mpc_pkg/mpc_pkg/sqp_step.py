@@ -13,7 +13,7 @@ from __future__ import annotations
 import casadi as ca
 
 from mpc_pkg.nmpc_config import NmpcConfig
-from mpc_pkg.ocp import NX, Ocp
+from mpc_pkg.ocp import DISTURBANCE_SIZE, NX, Ocp
 
 
 def hpipm_options(config: NmpcConfig, ocp: Ocp) -> dict:
@@ -60,7 +60,8 @@ def build_sqp_step(config: NmpcConfig, ocp: Ocp) -> ca.Function:
     w_next = w + dw
     lay = ocp.layout
     slack = w_next[lay.s_index.reshape(-1).tolist()]
-    x_extend = ocp.dynamics(w_next[lay.x_index[-1].tolist()], w_next[lay.du_index[-1].tolist()])
+    x_extend = ocp.dynamics(w_next[lay.x_index[-1].tolist()], w_next[lay.du_index[-1].tolist()],
+                            p[ocp.n_params - DISTURBANCE_SIZE:])
     return ca.Function('nmpc_sqp_step', [w, x0, p, lbg, ubg, lbw_in, ubw_in],
                        [w_next, ca.mmax(ca.fabs(dw[lay.du_index[0].tolist()])),
                         ocp.cost(w_next, p), ca.mmax(slack),

@@ -38,3 +38,17 @@ def test_nmpc_policy():
                                (WARN, '1 failsafe steps since the last report'),
                                (WARN, '3 sync timeouts since the last report')]
     assert dict(h.values(3))['failsafe_steps'] == 1 and len(h.solve_ms) == 102
+
+
+def test_disturbance_values_and_bound_warning():
+    h = NmpcHealth(dt=0.05)
+    h.disturbance(True, (0.5, -1.0, 0.0), (0.0, 0.0, 0.01), False, 2)
+    values = dict(h.values(0))
+    assert values['disturbance_estimation'] is True
+    assert (values['disturbance_force_x'], values['disturbance_force_y'],
+            values['disturbance_torque_z'], values['estimator_resets']) == (0.5, -1.0, 0.01, 2)
+    assert h.checks(0, '') == []
+    h.disturbance(True, (3.924, 0.0, 0.0), (0.0, 0.0, 0.0), True, 2)
+    assert h.checks(0, '') == [(WARN, 'disturbance estimate at its bound')]
+    h.step(NmpcStatus.STALE_INPUT, 0.0, False)      # the odometry-loss failsafe flew
+    assert (WARN, '1 stale steps since the last report') in h.checks(0, 'odometry lost')

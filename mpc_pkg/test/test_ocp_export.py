@@ -73,7 +73,7 @@ def test_obstacle_rows_and_dynamics_are_the_ocps():
     du = rng.normal(size=NU)
     us = ca.SX.sym('du', NU)
     f = ca.Function('F', [xs, us], [dynamics_expression(xs, us, CONFIG, QuadrotorParams())])
-    np.testing.assert_array_equal(f(x, du).full(), ocp.dynamics(x, du).full())
+    np.testing.assert_array_equal(f(x, du).full(), ocp.dynamics(x, du, np.zeros(6)).full())
 
 
 def test_benchmark_skips_acados_without_its_venv(monkeypatch, tmp_path):
