@@ -21,15 +21,23 @@ def test_controller_killed_and_restarted_mid_flight_reaches_the_goal(ros_node, p
     ros_node.create_subscription(Odometry, 'odom', odom.append, 5)
     ros_node.create_subscription(MpcStatus, 'mpc_status', mpc.append, 100)
     ros_node.create_subscription(SimStatus, 'sim_status', sim_status.append, 100)
-    _sim, planner, first = lockstep_stack(procs, GOAL)
+    # started paused: a lockstep flight is over in a few seconds, before a loaded test would
+    # see it pass x = 2 m
+    _sim, planner, first = lockstep_stack(procs, GOAL, paused=True)
 
     def x():
         return odom_position(odom[-1])
-    assert spin_until(ros_node, lambda: odom and x()[0] > 2.0, 120.0), \
-        first.output() + planner.output()
-    # the simulator is held while the controller is killed, so the kill lands mid-flight however
-    # far the fast lockstep run got ahead of this test; it runs again before the new controller
-    # starts, so it waits for that controller as after any crash
+    assert spin_until(ros_node, lambda: odom and 'active: commanding' in first.output(), 120.0), \
+        first.output()
+    assert all(r.successful for r in set_parameters(ros_node, '/quadrotor_sim',
+                                                    {'paused': False}))
+    assert spin_until(ros_node, lambda: x()[0] > 2.0, 120.0), first.output() + planner.output()
+    # the controller is frozen at once (a signal, no DDS round trip), so the lockstep run stops
+    # within a step of where this test saw it, however far ahead of the test it was (a pause
+    # through SetParameters came too late under load: the flight was over); the simulator is
+    # held while the controller is killed, and runs again before the new controller starts, so
+    # it waits for that controller as after any crash
+    first.proc.send_signal(signal.SIGSTOP)
     assert all(r.successful for r in set_parameters(ros_node, '/quadrotor_sim', {'paused': True}))
     first.stop(signal.SIGKILL)                       # mid-flight, without warning
     spin_until(ros_node, lambda: False, 0.5)         # the held step's odometry

@@ -185,10 +185,12 @@ def bring_up(node, targets: list[str], timeout: float = 600.0) -> None:
 NMPC_SIM_TIME = {'use_sim_time': True}      # the NMPC's parameters in a lockstep stack
 
 
-def lockstep_stack(procs, goal, world: str = 'paper_obstacles') -> tuple:
-    """The simulator (lockstep, `world`), the planner (the goal parameter `goal` [m, map]) and
-    the NMPC on simulated time, started with the `procs` fixture: (sim, planner, nmpc)."""
-    sim = procs('sim_pkg', 'quadrotor_sim', params={'world': world, 'clock_mode': 'lockstep'})
+def lockstep_stack(procs, goal, world: str = 'paper_obstacles', paused: bool = False) -> tuple:
+    """The simulator (lockstep, `world`, `paused` or not), the planner (the goal parameter `goal`
+    [m, map]) and the NMPC on simulated time, started with the `procs` fixture: (sim, planner,
+    nmpc)."""
+    sim = procs('sim_pkg', 'quadrotor_sim', params={'world': world, 'clock_mode': 'lockstep',
+                                                    'paused': paused})
     planner = procs('planner_pkg', 'hlt_planner', params={
         'use_sim_time': True, 'use_goal_param': True, 'goal': list(goal)})
     return sim, planner, procs('mpc_pkg', 'nmpc_controller', params=NMPC_SIM_TIME)
