@@ -33,7 +33,11 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    ext_modules=[Extension('planner_pkg._los', ['planner_pkg/_los.c'], extra_compile_args=['-O2'])],
+    # -ffp-contract=off: no fused multiply-add, so the kernels' floats equal Python's
+    ext_modules=[Extension(f'planner_pkg.{name}', [f'planner_pkg/{name}.c'],
+                           depends=['planner_pkg/_los_walk.h'],
+                           extra_compile_args=['-O2', '-ffp-contract=off'])
+                 for name in ('_los', '_lts')],
     cmdclass={'build_ext': OptionalBuildExt},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),

@@ -12,6 +12,10 @@ cell size, as an int key ``(x * 2**20 + y) * 2**20 + z``) is in a given set (the
 refinement corridor); ``weight`` > 1 inflates the heuristic (fewer
 expansions, slightly longer paths); ``max_expansions`` bounds the work of a level that
 may fail (HLT* then drops to a finer level).
+
+Without a corridor the search itself runs in the compiled kernel ``_lts.c`` when it is built
+(the same algorithm step for step, the same result: ``test/test_lazy_theta_star_kernel.py``);
+the pure-Python loop below is the reference and runs with a corridor or without the kernel.
 """
 from __future__ import annotations
 
@@ -22,12 +26,17 @@ import time
 from itertools import compress
 
 from planner_pkg.hierarchy import LatticeLevel
+from planner_pkg.lazy_theta_star import _search_c
 from planner_pkg.line_of_sight import make_visible_fn
 from planner_pkg.search_common import SearchResult
 from planner_pkg.search_grid import SearchGrid
 
 START = -1
 GOAL = -2
+
+_lattice_search_c = None
+if _search_c is not None:  # the flat kernel's module holds this search too
+    from planner_pkg._lts import lattice_search as _lattice_search_c
 
 _ok_cache = {}
 
@@ -117,6 +126,15 @@ def lattice_lazy_theta_star(level: LatticeLevel, fine: SearchGrid, start: tuple,
     start_links = links(start, True)
     if not start_links:
         return SearchResult(los_checks=los_checks, extra={'unlinked': 'start'})
+
+    if _lattice_search_c is not None and corridor is None:
+        status, nodes, cost, expansions, checks = _lattice_search_c(
+            fine.blk, fine.sx, fine.sy, mask, lsx, lsy, K, moves, start, goal,
+            list(start_links.items()), list(goal_links.items()), w,
+            -1 if max_expansions is None else int(max_expansions),
+            -1.0 if time_limit is None else max(0.0, float(time_limit)))
+        path = None if nodes is None else [start] + [level.fine_of(n) for n in nodes] + [goal]
+        return SearchResult(path, cost, status, expansions, los_checks + checks)
 
     g = {START: 0.0}
     parent = {START: START}

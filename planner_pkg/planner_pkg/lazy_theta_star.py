@@ -12,6 +12,12 @@ Grid moves obey the no-corner-cutting rule, and line of sight is the exact super
 test of ``line_of_sight`` (which makes the two rules identical for neighbours), so every
 parent edge of the returned path is collision-free.  Costs and the heuristic are
 Euclidean (cells); the heuristic is consistent for any-angle paths.
+
+Two implementations of the same search: the compiled kernel ``_lts.c`` (extension
+``planner_pkg._lts``, built with the line-of-sight kernel; about 100x faster per expansion)
+and the pure-Python reference below, which runs when the kernel is not built or
+``PLANNER_PKG_PURE_PYTHON=1`` is set.  Both return the same path, cost and counts (the same
+heap order, moves and float arithmetic; ``test/test_lazy_theta_star_kernel.py``).
 """
 from __future__ import annotations
 
@@ -21,9 +27,16 @@ import math
 import time
 from itertools import compress
 
-from planner_pkg.line_of_sight import make_visible_fn
+from planner_pkg.line_of_sight import BACKEND, make_visible_fn
 from planner_pkg.search_common import SearchResult, reconstruct
 from planner_pkg.search_grid import SearchGrid, allowed
+
+_search_c = None
+if BACKEND == 'c':  # the compiled kernels are used together (see line_of_sight)
+    try:
+        from planner_pkg._lts import search as _search_c
+    except ImportError:  # built without it
+        pass
 
 
 def lazy_theta_star(grid: SearchGrid, start: int, goal: int, time_limit: Optional[float] = None,
@@ -35,6 +48,20 @@ def lazy_theta_star(grid: SearchGrid, start: int, goal: int, time_limit: Optiona
     ``heuristic_weight`` > 1 trades path length for fewer expansions (1.0 = the paper).
     ``max_expansions``: give up (status 'capped') after that many expansions.
     """
+    if _search_c is not None:
+        status, path, cost, expansions, los_checks = _search_c(
+            grid.blk, grid.sx, grid.sy, grid.moves, start, goal, float(heuristic_weight),
+            -1 if max_expansions is None else int(max_expansions),
+            -1.0 if time_limit is None else max(0.0, float(time_limit)))
+        return SearchResult(path, cost, status, expansions, los_checks)
+    return _lazy_theta_star_python(grid, start, goal, time_limit, heuristic_weight,
+                                   max_expansions)
+
+
+def _lazy_theta_star_python(grid: SearchGrid, start: int, goal: int,
+                            time_limit: Optional[float] = None, heuristic_weight: float = 1.0,
+                            max_expansions: Optional[int] = None) -> SearchResult:
+    """The pure-Python reference of ``lazy_theta_star`` (same arguments, same result)."""
     blk = grid.blk
     visible = make_visible_fn(grid)
     offs = grid.offsets
