@@ -255,6 +255,16 @@ class ControllerGate:
             return None
         return self._odom.get(s.odom, self._odom[max(self._odom)] if newest else None)
 
+    def path_odom(self) -> Any:
+        """The odometry a path received in the pending step is smoothed from, once the step's
+        map and obstacles cloud are in too (the smoothing reads the obstacle memory: a path read
+        against a memory still without them would depend on arrival order); else None."""
+        s = self.pending
+        if s is None or (s.obstacles is not None and self.cloud < s.obstacles) \
+                or (s.map is not None and self.map < s.map):
+            return None
+        return self.step_odom()
+
     def missing(self, smoothing: bool = False) -> list[str]:
         """The inputs of the pending step still missing; `smoothing`: a path received is being
         smoothed (it is flown from this step on)."""

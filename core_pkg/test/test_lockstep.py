@@ -346,3 +346,18 @@ def test_nmpc_smooths_only_from_the_named_odometry_and_solves_from_the_newest_on
     assert gate.poll(0.0, 1.0)[0] == Verdict.WAIT
     assert gate.poll(1.0, 1.0)[0] == Verdict.TIMEOUT
     assert gate.step_odom(newest=True) == 'odom1'
+
+
+@pytest.mark.parametrize('order', list(permutations(range(4))))
+def test_nmpc_smooths_a_path_only_once_the_steps_map_and_cloud_are_in(order):
+    """The smoothing reads the obstacle memory: a path that arrives before the step's map or
+    cloud (a latched map_cloud is slow to deserialize) waits for them, in every order."""
+    gate = ControllerGate(expect_acks=True)
+    events = [e for e in gate_events(0, path=0, cloud=0, map_stamp=0)
+              if e[0] in ('odom', 'announce', 'obstacles', 'map_handled')]
+    assert len(events) == 4
+    for i in order[:-1]:
+        feed(gate, events[i])
+        assert gate.path_odom() is None
+    feed(gate, events[order[-1]])
+    assert gate.path_odom() == 'odom0'

@@ -277,9 +277,10 @@ class NmpcNode(ManagedNode):
 
     def _start_job(self) -> None:
         """Read, check and smooth the waiting path in the worker (one at a time; needs a
-        position: in lockstep the odometry of the step it is flown from). A re-join after a jump
+        position: in lockstep the odometry of the step it is flown from, once that step's map and
+        cloud are in the obstacle memory the smoothing reads). A re-join after a jump
         is smoothed the same way but is no planner path."""
-        odom = self.gate.step_odom() if self.lockstep else self.odom
+        odom = self.gate.path_odom() if self.lockstep else self.odom
         if self.job is not None or odom is None:
             return
         if self.waiting_path is None and self.waiting_rejoin is None:
@@ -438,6 +439,7 @@ class NmpcNode(ManagedNode):
         if not self.lockstep or not self.commanding:
             return
         self._finish_job()
+        self._start_job()                    # a path waiting for the step's map or cloud
         timeout = self.params.values.sync_timeout
         verdict, missing = self.gate.poll(time.monotonic(), timeout, self._smoothing())
         if verdict == Verdict.TIMEOUT:
