@@ -37,7 +37,8 @@ ROS_SIDE = ('_node.py', 'ros_io/parameters.py', 'ros_io/point_cloud.py', 'ros_io
             'ros_io/odometry.py', 'ros_io/node_main.py', 'ros_io/diagnostics_msg.py',
             'ros_io/markers.py', 'ros_io/managed.py', 'ros_io/trajectory_msg.py', 'bag/ros.py',
             'analysis/plot_run.py', 'fly_to_server.py', 'nmpc_messages.py',
-            'sim/sim_outputs.py')      # the simulator node's publishers, split off the node
+            'sim/sim_outputs.py',      # the simulator node's publishers, split off the node
+            'planner_outputs.py')      # the planner node's publishers and messages
 
 
 def modules(package: str) -> list[Path]:
@@ -134,3 +135,4 @@ def test_package_xml_lists_what_the_package_imports(package):
             key = ROSDEP.get(top, top)
             assert key in declared, \
                 f'{package}/package.xml lacks {key} ({path.name} imports {name})'
+

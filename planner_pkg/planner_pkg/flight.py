@@ -21,7 +21,7 @@ from typing import Optional
 
 import numpy as np
 
-from planner_pkg.replanner import Code
+from planner_pkg.outcome import Code
 from core_pkg.geometry.segment_check import nearest_segment
 
 # msgs_pkg/MpcStatus codes the task reacts to (a test checks them against the .msg)

@@ -24,7 +24,7 @@ from core_pkg.ros_io.odometry import stamp_ns
 from core_pkg.ros_io.trajectory_msg import trajectory_points
 from planner_pkg.flight import Ending, FlightTask, Result
 from planner_pkg.goals import algorithm_refusal, goal_point
-from planner_pkg.replanner import Code, Outcome
+from planner_pkg.outcome import Code, Outcome
 
 POSITION_HISTORY = 200      # odometry kept by stamp, so a controller status is judged at its step
 

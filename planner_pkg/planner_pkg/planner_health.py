@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Optional
 
-from planner_pkg.replanner import Code
+from planner_pkg.outcome import Code
 from core_pkg.health import ERROR, OK, WARN, Input
 
 RESULT_LEVELS = {Code.SUCCESS: OK, Code.SUCCESS_SNAPPED: OK, Code.NO_GOAL: OK,

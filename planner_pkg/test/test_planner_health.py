@@ -1,6 +1,6 @@
 """The planner's health policy: result levels and dropped map points."""
 from planner_pkg.planner_health import RESULT_LEVELS, PlannerHealth
-from planner_pkg.replanner import Code
+from planner_pkg.outcome import Code
 from core_pkg.health import ERROR, OK, WARN
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from planner_pkg.planner_params import PlannerParameters
-from planner_pkg.replanner import Code
+from planner_pkg.outcome import Code
 from core_pkg import schema
 
 PKG = Path(__file__).resolve().parents[1]

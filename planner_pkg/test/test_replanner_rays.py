@@ -136,3 +136,26 @@ def test_unknown_space_occupied_plans_only_through_what_rays_saw():
                                    n_el=121), start)
     r.set_goal(goal)
     assert r.step()[0].ok
+
+
+def test_a_query_beyond_the_box_plans_on_the_rays_and_leaves_the_log_odds_as_they_were():
+    """compute_path_to_pose with rays: the query's map carries the sensed wall (its path goes
+    around it), while the flight's map, its box and its log-odds stay exactly as they were."""
+    r = Replanner(RAYS)
+    start = np.array([2.0, 10.0, 3.0])
+    wall = ([10.0, 4.0, 0.0], [11.0, 16.0, 8.0])
+    r.set_position(start)
+    r.set_goal(np.array([6.0, 10.0, 3.0]))
+    r.add_sensed_points(first_hits(start, [wall]), start)
+    assert r.step()[0].ok
+    flight, log_odds = r.map, r.memory._log_odds
+    values, box = log_odds.log_odds.copy(), (flight.bounds_min.copy(), flight.bounds_max.copy())
+    goal = np.array([40.0, 10.0, 3.0])                   # beyond the flight's box
+    assert not flight.contains_points(goal[None])[0]
+    out = r.plan_query(start, goal, 'a_star')
+    assert out.ok and np.allclose(out.waypoints[-1], goal)
+    assert out.grid.occupied[tuple(out.grid.world_to_cell(np.array([[10.5, 10.0, 3.0]]))[0])]
+    assert length(out.waypoints) > 38.0 + 1e-6          # around the wall, not through it
+    assert r.map is flight and r.memory._log_odds is log_odds
+    assert np.array_equal(log_odds.log_odds, values)
+    assert np.array_equal(flight.bounds_min, box[0]) and np.array_equal(flight.bounds_max, box[1])

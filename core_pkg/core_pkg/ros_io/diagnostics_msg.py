@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import time
-from typing import Iterable
+from typing import Callable, Iterable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from core_pkg.health import Report
+from core_pkg.health import PERIOD, Report
 
 TOPIC = '/diagnostics'
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -26,3 +27,11 @@ def diagnostic_array(reports: Iterable[Report]) -> DiagnosticArray:
                                    values=[KeyValue(key=k, value=v) for k, v in r.values])
                   for r in reports]
     return msg
+
+
+def publish_periodically(node, reports: Callable[[], Iterable[Report]]) -> None:
+    """/diagnostics of `node`: `reports()` every health.PERIOD of wall time (a steady timer, so
+    in every lifecycle state and whatever the node clock)."""
+    pub = node.create_publisher(DiagnosticArray, TOPIC, QOS)
+    node.create_timer(PERIOD, lambda: pub.publish(diagnostic_array(reports())),
+                      clock=Clock(clock_type=ClockType.STEADY_TIME))

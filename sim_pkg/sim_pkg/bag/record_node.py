@@ -30,11 +30,10 @@ so far (key = topic, value = count), republished when a topic is added or gets i
 
 Stop (SIGINT or SIGTERM): discovery stops, what had arrived before is drained (spin until each
 topic gives a message received after the stop or nothing for STOP_QUIET_PERIOD, at most
-STOP_DRAIN_MAX), then the bag is closed (summary,
-metadata record, metadata.yaml) and the process exits 0. The received and missing steps of every
-topic (sim_pkg.bag.steps) are logged, a warning names the topics with gaps, and the counts go
-into the bag metadata's ``custom_data`` (``bag_record.received.<topic>``,
-``bag_record.missing_steps.<topic>``).
+STOP_DRAIN_MAX), then the bag is closed (summary, metadata record, metadata.yaml) and the
+process exits 0. The received and missing steps of every topic (sim_pkg.bag.steps) are logged,
+a warning names the topics with gaps, and the counts go into the bag metadata's
+``custom_data`` (``sim_pkg.bag.record_report``).
 """
 from __future__ import annotations
 
@@ -45,7 +44,7 @@ from dataclasses import replace
 from typing import Optional
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
@@ -54,6 +53,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
+from sim_pkg.bag import record_report
 from sim_pkg.bag.params import RecordParameters
 from sim_pkg.bag.qos import adapt_request_to_offers
 from core_pkg.ros_io.stop import install_stop_handlers
@@ -61,7 +61,7 @@ from sim_pkg.bag.ros import import_message_type, is_hidden_topic, qos_from_rclpy
 from sim_pkg.bag.steps import STAMPED_FIRST_FIELDS, TopicSteps, report
 from sim_pkg.bag.writer import BagWriter, BagWriterError
 from core_pkg.ros_io import diagnostics_msg
-from core_pkg.health import OK, PERIOD, WARN, CountRates, Report
+from core_pkg.health import CountRates, Report
 from core_pkg.ros_io.node_main import CONFIGURATION_ERRORS
 from core_pkg.ros_io.parameters import NodeParameters
 
@@ -125,7 +125,8 @@ class BagRecorder(Node):
         if p.flush_period > 0.0:
             self.create_timer(p.flush_period, self.writer.flush, clock=steady)
         self.create_timer(STATUS_PERIOD / 2.0, self._publish_status_if_due, clock=steady)
-        self._setup_health(steady)
+        self._rates = CountRates()
+        diagnostics_msg.publish_periodically(self, lambda: [self._health_report()])
         what = ', '.join(sorted(self.requested)) if self.requested else 'all topics'
         self.get_logger().info(f"recording {what} to '{self.writer.mcap_path}'")
         try:
@@ -251,25 +252,12 @@ class BagRecorder(Node):
             self.status_pub.publish(self._status('recording'))
 
     # ------------------------------------------------------------------- /diagnostics (C)
-    def _setup_health(self, steady: Clock) -> None:
-        self._rates = CountRates()
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, diagnostics_msg.TOPIC,
-                                                     diagnostics_msg.QOS)
-        self.create_timer(PERIOD, self._publish_diagnostics, clock=steady)
-
-    def _publish_diagnostics(self) -> None:
-        """Per recorded topic: messages received and their rate (wall clock, from the counts);
-        WARN when a message could not be written."""
+    def _health_report(self) -> Report:
         counts = {name: steps.received for name, steps in sorted(self._steps.items())}
-        rates = self._rates.update(time.monotonic_ns(), counts)
-        values = [('topics', str(len(counts))), ('messages', str(sum(counts.values()))),
-                  ('write_errors', str(self._write_errors)), ('bag', str(self.writer.mcap_path))]
-        for name, n in counts.items():
-            values += [(f'{name}.count', str(n)), (f'{name}.rate_hz', f'{rates[name]:.4g}')]
-        level, message = ((WARN, f'{self._write_errors} messages could not be written')
-                          if self._write_errors else (OK, 'OK'))
-        self.diagnostics_pub.publish(diagnostics_msg.diagnostic_array([Report(
-            self.get_fully_qualified_name(), self.get_namespace(), level, message, values)]))
+        return record_report.diagnostics(
+            self.get_fully_qualified_name(), self.get_namespace(), counts,
+            self._rates.update(time.monotonic_ns(), counts), self._write_errors,
+            str(self.writer.mcap_path))
 
     # --------------------------------------------------------------------------------- closing
     def drain(self, executor) -> None:
@@ -295,24 +283,17 @@ class BagRecorder(Node):
         self._bag_subs.clear()
         period = self.params.values.step_period
         reports = [report(name, steps, period) for name, steps in sorted(self._steps.items())]
-        custom = self.writer.metadata.custom_data
-        for r in reports:
-            custom[f'bag_record.received.{r.topic}'] = str(r.received)
-            if r.spacing:
-                custom[f'bag_record.missing_steps.{r.topic}'] = str(r.missing)
+        self.writer.metadata.custom_data.update(record_report.custom_data(reports))
         meta = self.writer.close()
         log = self.get_logger()
         log.info(f"recording stopped: {meta.message_count} messages in '{self.output}'"
                  + ('' if reports else ' (no topics)'))
         for r in reports:
             log.info('  ' + r.text())
-        gaps = [r for r in reports if r.missing]
-        if gaps:
-            log.warning('gaps in the recording: ' + ', '.join(
-                f'{r.topic} ({r.missing} missing steps)' for r in gaps))
-        if self._write_errors:
-            log.warning(f'{self._write_errors} messages could not be written')
-        level = DiagnosticStatus.WARN if gaps or self._write_errors else DiagnosticStatus.OK
+        warnings = record_report.warnings(reports, self._write_errors)
+        for text in warnings:
+            log.warning(text)
+        level = DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
         self.status_pub.publish(self._status('stopped', level))
 
 
