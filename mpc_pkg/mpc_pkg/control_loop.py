@@ -153,6 +153,32 @@ class ControlLoop:
         self.reference.adopt(prepared)
         self.nmpc.reset()
 
+    def path_preparer(self, position: np.ndarray,
+                      velocity: np.ndarray) -> Callable[[np.ndarray], PreparedPath]:
+        """A pure function of waypoints (n, 3) [m, map] that smooths and times them from the
+        vehicle at `position` [m] / `velocity` [m/s] (map), checked against the obstacles known
+        now: the node runs it in its smoothing worker, the headless runner inline."""
+        memory, reference, limits = self.obstacles, self.reference, self.reference.limits
+        d_safe, corner = self.values.d_safe, self.values.corner_distance
+
+        def prepare(waypoints: np.ndarray) -> PreparedPath:
+            test = memory.segment_test(np.vstack([position, waypoints]), d_safe, corner)
+            return reference.prepare_path(waypoints, position, velocity, test, limits)
+        return prepare
+
+    def take_up(self, prepared: PreparedPath) -> bool:
+        """Fly a prepared path from the next step on; True when it is a hold
+        (``PreparedPath.is_hold`` within goal_tolerance: a planner's hold, e.g. a FlyTo
+        cancel): hover at that point (as at deactivation), not a reversed path from where the
+        vehicle is now. The node's and the headless runner's."""
+        hold = prepared.is_hold(self.values.goal_tolerance)
+        if hold:
+            self.reference.hold(prepared.waypoints[-1])
+            self.nmpc.reset()
+        else:
+            self.adopt(prepared)
+        return hold
+
     def _jumped(self, position: np.ndarray) -> Optional[np.ndarray]:
         """The offset of an odometry jump, or None: the new position is further from the last
         plan's prediction of this step than jump_distance + v_max dt."""
@@ -351,9 +377,7 @@ class ControlLoop:
             if self.rejoin is not None:
                 self.rejoin(waypoints, position, velocity)     # held until adopted
                 return
-            test = self.obstacles.segment_test(np.vstack([position, waypoints]),
-                                               self.values.d_safe, self.values.corner_distance)
-            self.adopt(manager.prepare_path(waypoints, position, velocity, test))
+            self.adopt(self.path_preparer(position, velocity)(waypoints))
         elif self.values.mode == 'spiral':
             manager.hold_position = None
         self.nmpc.reset()

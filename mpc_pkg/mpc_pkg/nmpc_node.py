@@ -285,14 +285,12 @@ class NmpcNode(ManagedNode):
             return
         if self.waiting_path is None and self.waiting_rejoin is None:
             return
-        v = self.params.values
         data, self.waiting_path = self.waiting_path, None
         if data is None:
             data, self.waiting_rejoin = self.waiting_rejoin, None
         else:
             self.waiting_rejoin = None     # a new planner path replaces the re-join
-        memory, reference = self.loop.obstacles, self.loop.reference
-        limits, frame_id = reference.limits, self.frame_id
+        prepare, frame_id = self.loop.path_preparer(odom.position, odom.velocity), self.frame_id
 
         def job() -> tuple[Optional[PreparedPath], str]:
             if isinstance(data, np.ndarray):
@@ -307,11 +305,7 @@ class NmpcNode(ManagedNode):
             if len(waypoints) == 0 or not np.all(np.isfinite(waypoints)):
                 return None, (f'planned_path with {len(waypoints)} poses, or non-finite ones; '
                               'ignored (the current reference is kept)')
-            test = memory.segment_test(np.vstack([odom.position, waypoints]), v.d_safe,
-                                       v.corner_distance)
-            prepared = reference.prepare_path(waypoints, odom.position, odom.velocity, test,
-                                              limits)
-            return prepared, ''
+            return prepare(waypoints), ''
         self.job = self.worker.submit(job)
 
     def _finish_job(self) -> None:
@@ -337,14 +331,7 @@ class NmpcNode(ManagedNode):
             self.inactive_path = prepared
             self.get_logger().info('new path kept: taken up at activation (inactive)')
             return
-        hold = prepared.is_hold(self.params.values.goal_tolerance)
-        if hold:
-            # a planner's hold (one pose where the vehicle was): hover at that point (as at
-            # deactivation), not a reversed path from where the vehicle is now
-            self.loop.reference.hold(prepared.waypoints[-1])
-            self.loop.nmpc.reset()
-        else:
-            self.loop.adopt(prepared)
+        hold = self.loop.take_up(prepared)
         stamp = (self._stamp_of(self.solved_ns) if self.solved_ns is not None and
                  self.get_parameter('use_sim_time').value else self._stamp())
         header = Header(stamp=stamp, frame_id=self.frame_id)

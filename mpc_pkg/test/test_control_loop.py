@@ -161,3 +161,40 @@ def test_a_one_pose_path_away_is_a_goal_flown_smoothed_to_goal_reached(nmpc):
     assert NmpcStatus.SLACK_ACTIVE not in log.status
     assert log.status[-1] == NmpcStatus.GOAL_REACHED
     assert np.linalg.norm(true_positions(log)[-1] - goal) < loop.values.goal_tolerance
+
+
+def test_take_up_flies_a_path_and_holds_at_a_one_point_path(nmpc):
+    """take_up (the node's and the headless runner's): a path of several waypoints is
+    adopted (the reference follows it); a path of one point within goal_tolerance of the
+    vehicle is a hold at that point, with zero reference velocity."""
+    loop = make_loop(nmpc)
+    here, v0 = np.array([0.0, 0.0, 2.0]), np.zeros(3)
+    path = np.array([[0.0, 0.0, 2.0], [6.0, 0.0, 2.0]])
+    prepared = loop.path_preparer(here, v0)(path)
+    assert not loop.take_up(prepared)
+    assert loop.reference.prepared is prepared
+    np.testing.assert_allclose(prepared.goal, [6.0, 0.0, 2.0])
+    ref = loop.reference.step(here)
+    assert ref.status == NmpcStatus.OK and ref.positions[-1, 0] > here[0]
+    target = here + [0.5 * loop.values.goal_tolerance, 0.0, 0.0]
+    assert loop.take_up(loop.path_preparer(here, v0)(target[None]))
+    ref = loop.reference.step(here)
+    np.testing.assert_array_equal(ref.positions, np.tile(target, (len(ref.positions), 1)))
+    np.testing.assert_array_equal(ref.velocities, 0.0)
+
+
+def test_path_preparer_smooths_around_the_known_obstacles(nmpc):
+    """The preparer checks the smoothed corners against the obstacles known when it was made:
+    a corner whose Bézier cut would pass within d_safe of a known point is cut less (the smoothed
+    path stays farther from the point than without the check)."""
+    loop = make_loop(nmpc)
+    here, v0 = np.array([0.0, 0.0, 2.0]), np.zeros(3)
+    corner = np.array([[0.0, 0.0, 2.0], [8.0, 0.0, 2.0], [8.0, 8.0, 2.0]])
+    free = loop.path_preparer(here, v0)(corner)
+    obstacle = np.array([[6.9, 1.1, 2.0]])        # inside the corner, near the cut
+    loop.obstacles.add_known(obstacle)
+    checked = loop.path_preparer(here, v0)(corner)
+
+    def clearance(prepared):
+        return np.min(np.linalg.norm(prepared.path.points - obstacle, axis=1))
+    assert clearance(checked) > clearance(free)

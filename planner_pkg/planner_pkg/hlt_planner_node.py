@@ -251,9 +251,7 @@ class HltPlannerNode(ManagedNode):
 
     # --- lockstep ----------------------------------------------------------------------------
     def _process(self, step: Step) -> None:
-        for _t, points, origin in step.clouds:
-            self.replanner.add_sensed_points(points, origin)
-        self.replanner.set_position(step.position)
+        self.replanner.take_step_inputs(step.clouds, step.position)
         self.fly_to.remember(step.stamp, step.position)
         for _t, goal in step.goals:
             self._apply_goal(goal, step.stamp)

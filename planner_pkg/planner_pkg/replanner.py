@@ -167,6 +167,15 @@ class Replanner:
         self._map_dirty = self._map_dirty or changed
         return new
 
+    def take_step_inputs(self, clouds: list, position: np.ndarray) -> None:
+        """A lockstep step's inputs in the node's order (``core_pkg.lockstep.Step``): every
+        cloud ``(stamp, points, origin)`` from its sensor origin, then the position. The
+        caller then applies the step's goals (``set_goal``) and calls ``step()``: the planner
+        node and the headless runner (campaign_pkg) alike."""
+        for _stamp, points, origin in clouds:
+            self.add_sensed_points(points, origin)
+        self.set_position(position)
+
     def set_position(self, position: np.ndarray) -> None:
         """The vehicle's position [m, map]: the start of every plan."""
         p = finite_point(position)

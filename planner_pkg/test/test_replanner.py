@@ -222,3 +222,26 @@ def test_sensed_clouds_do_not_grow_the_map_for_ever():
         r.set_position(position)
         r.step()
     assert r.map.cell_count == cells
+
+
+
+def test_take_step_inputs_blocks_the_path_and_replans_from_the_step_position():
+    """A lockstep step's inputs (the node's and the headless runner's order): a cloud that
+    blocks the path, then the step's position; the next step() reports PATH_BLOCKED and plans
+    from that position, not from where the cloud was sensed."""
+    r = Replanner(PlannerParameters())
+    r.add_map_points(np.zeros((0, 3)))
+    r.set_position(START)
+    r.set_goal(GOAL)
+    first = r.step()[0]
+    assert first.ok and len(first.waypoints) == 2          # empty map: the straight line
+    here = np.array([2.0, 1.5, 2.4])
+    wall = wall_points(10.0, (-10.0, 30.0), (0.0, 9.0))    # across the line at x = 10
+    r.take_step_inputs([(50_000_000, wall, START)], here)
+    np.testing.assert_array_equal(r.position, here)
+    assert not path_free(r.inflated(), first.waypoints)
+    out = r.step()
+    assert [o.code for o in out] == [Code.PATH_BLOCKED, Code.SUCCESS]
+    np.testing.assert_allclose(out[1].waypoints[0], here)
+    np.testing.assert_allclose(out[1].waypoints[-1], GOAL)
+    assert path_free(r.inflated(), out[1].waypoints)

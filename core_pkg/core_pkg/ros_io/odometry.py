@@ -74,11 +74,20 @@ def odometry_state(msg: Odometry, frame_id: str = 'map') -> OdometryState:
     if msg.header.frame_id != frame_id:
         raise OdometryError(f"odom in frame '{msg.header.frame_id}', expected '{frame_id}'")
     pose, twist = msg.pose.pose, msg.twist.twist
-    position = np.array([pose.position.x, pose.position.y, pose.position.z])
-    quaternion = np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z,
-                           pose.orientation.w])
-    linear = np.array([twist.linear.x, twist.linear.y, twist.linear.z])
-    angular = np.array([twist.angular.x, twist.angular.y, twist.angular.z])
+    return state_of(stamp_ns(msg.header.stamp),
+                    np.array([pose.position.x, pose.position.y, pose.position.z]),
+                    np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z,
+                              pose.orientation.w]),
+                    np.array([twist.linear.x, twist.linear.y, twist.linear.z]),
+                    np.array([twist.angular.x, twist.angular.y, twist.angular.z]))
+
+
+def state_of(stamp: int, position: np.ndarray, quaternion: np.ndarray, linear: np.ndarray,
+             angular: np.ndarray) -> OdometryState:
+    """The state of an Odometry's fields (REP-103: pose in map, twist in base_link), what
+    ``odometry_state`` reads from the message; ``state_of(t, *frames.model_state_to_ros(x))``
+    is exactly what a receiver of ``odometry_msg(x, t)`` gets (float64 fields), without the
+    message (the headless runner). Raises OdometryError as ``odometry_state`` does."""
     values = np.concatenate([position, quaternion, linear, angular])
     if not np.all(np.isfinite(values)):
         raise OdometryError('odom with non-finite values')
@@ -86,4 +95,4 @@ def odometry_state(msg: Odometry, frame_id: str = 'map') -> OdometryState:
         raise OdometryError('odom with a zero quaternion')
     x = frames.ros_to_model_state(position, quaternion, linear, angular)
     velocity = frames.quaternion_to_matrix(quaternion) @ linear
-    return OdometryState(stamp_ns(msg.header.stamp), position, quaternion, velocity, x)
+    return OdometryState(stamp, position, quaternion, velocity, x)

@@ -82,6 +82,14 @@ def cloud_to_xyz(msg: PointCloud2) -> np.ndarray:
     return xyz[np.isfinite(xyz).all(axis=1)]
 
 
+def as_received(points: np.ndarray) -> np.ndarray:
+    """What ``cloud_to_xyz(xyz_to_cloud(points, header))`` returns, without the message: the
+    finite points rounded to float32, as they travel (float64 (N, 3) [m]). The headless
+    runner (campaign_pkg) feeds the planner and the NMPC these, as the nodes receive them."""
+    xyz = np.asarray(points, dtype=np.float32).reshape(-1, 3).astype(np.float64)
+    return xyz[np.isfinite(xyz).all(axis=1)]
+
+
 def read_cloud(msg: PointCloud2, frame_id: str, topic: str, logger):
     """The xyz points of a cloud expected in `frame_id`, or None (with a throttled error on
     `logger`) when it is in another frame or malformed: nodes ignore such input, never crash."""

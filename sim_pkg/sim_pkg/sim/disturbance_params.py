@@ -20,7 +20,7 @@ import yaml
 from core_pkg.model.quadrotor_model import QuadrotorParams
 from core_pkg.schema import param, specs, value_errors
 from sim_pkg.sim.imu import ImuNoise
-from sim_pkg.sim.odometry_noise import OdometryNoise
+from sim_pkg.sim.odometry_noise import OdometryNoise, OdometrySensor
 from sim_pkg.sim.plant import PlantParams
 from sim_pkg.sim.wind import Gust, WindParams
 
@@ -196,6 +196,12 @@ def odometry_noise(p) -> OdometryNoise:
                          p.odom_velocity_bias_walk, p.odom_attitude_bias_walk,
                          p.odom_omega_bias_walk, p.odom_latency, p.odom_rate,
                          p.odom_outage_start, p.odom_outage_duration)
+
+
+def odometry_sensor(p, vehicle: int) -> OdometrySensor:
+    """Vehicle `vehicle`'s odometry sensor of the simulator's parameters `p` (its noise, its
+    seed): the node's (sim_outputs) and the headless runner's (campaign_pkg)."""
+    return OdometrySensor(odometry_noise(p), p.dt, p.disturbance_seed, vehicle)
 
 
 def imu_noise(p) -> ImuNoise:

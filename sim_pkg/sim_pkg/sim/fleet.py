@@ -51,6 +51,15 @@ def fleet_starts(names: tuple, starts: tuple, position: np.ndarray,
             for k, n in enumerate(names)]
 
 
+def simulator_starts(p, world_start) -> list[tuple[str, np.ndarray, float]]:
+    """``fleet_starts`` of the simulator's parameters `p` (SimParameters): the world's start
+    (`world_start`, None without one) when start_from_world, else initial_position."""
+    position = np.asarray(p.initial_position, dtype=float)
+    if p.start_from_world and world_start is not None:
+        position = np.asarray(world_start, dtype=float)
+    return fleet_starts(p.vehicles, p.vehicle_starts, position, p.initial_yaw)
+
+
 def read_fleet_file(path: str | Path) -> list[dict]:
     """A fleet file (YAML): ``vehicles: [{name: drone1, start: [x, y, z], goal: [x, y, z]}, ...]``
     (map, ENU, m; optional ``yaw`` [rad] of the start), as read by tools/demo.py --fleet and
@@ -111,6 +120,22 @@ def neighbour_points(positions: np.ndarray, i: int, r_det: float, radius: float,
                 pts = np.vstack([pts] + [body_points(c, p[i], radius)[:1] for c in ahead])
             out.append(pts[np.linalg.norm(pts - p[i], axis=1) <= r_det])
     return np.vstack(out) if out else np.empty((0, 3))
+
+
+def sensed_clouds(sensor, world, sims: list, i: int, p, radius: float,
+                  fleet: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(static, sensed, origin) of vehicle i's obstacle sensor (``RangeSensor`` `sensor`, the
+    simulators `sims` of the fleet, SimParameters `p`) [m, map]: the scan of the world from
+    vehicle i's state, that scan plus, in a fleet, the other vehicles' bodies of `radius`
+    (``neighbour_points``; alone both are the scan), and the scan's sensor origin. The node's
+    and the headless runner's (campaign_pkg) one definition of a vehicle's clouds."""
+    sim = sims[i]
+    scan = sensor.scan(world, sim.state, sim.counters.steps, i)
+    if not fleet:
+        return scan.points, scan.points, scan.origin
+    others = neighbour_points(np.array([s.position_enu for s in sims]), i, p.r_det, radius,
+                              [s.velocity_enu for s in sims], p.vehicle_lookahead)
+    return scan.points, np.vstack([scan.points, others]), scan.origin
 
 
 def nearest_vehicles(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -26,7 +26,6 @@ from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
 from msgs_pkg.msg import RotorThrust, SimStatus
-from core_pkg.model import frames
 from core_pkg import marker_geometry
 from core_pkg.ros_io import diagnostics_msg, markers
 from core_pkg.health import PERIOD, Health, Input
@@ -36,15 +35,13 @@ from core_pkg.ros_io.odometry import stamp_ns
 from core_pkg.ros_io.parameters import NodeParameters
 from core_pkg.ros_io.point_cloud import xyz_to_cloud
 from sim_pkg.sim.command_gate import ACCEPTED, FOREIGN, WRONG_FRAME, CommandGate
-from sim_pkg.sim.disturbance_params import plant_params, wind_params
 from sim_pkg.sim.failsafe import Failsafe
-from sim_pkg.sim.fleet import fleet_starts, nearest_vehicles, neighbour_points, topic_prefix
+from sim_pkg.sim.fleet import nearest_vehicles, sensed_clouds, simulator_starts, topic_prefix
 from sim_pkg.sim.sim_health import SimCounters, SimHealth
 from sim_pkg.sim.sensor_params import sensor_config, sensor_from_params
 from sim_pkg.sim.sim_outputs import VehicleOutputs
 from sim_pkg.sim.sim_params import SimParameters
 from sim_pkg.sim.simulator import QuadrotorSimulator
-from sim_pkg.sim.worlds import load_world
 from sim_pkg.sim.worlds.events import WorldEvents, parse_world_events
 
 COMMAND_TOPIC = 'rotor_thrusts'
@@ -129,18 +126,13 @@ class QuadrotorSimNode(Node):
         self.params = NodeParameters(self, SimParameters, on_change=self._on_params)
         p = self.params.values
         self.lockstep = p.clock_mode == 'lockstep'
-        self.world = load_world(p.world, resolution=p.world_resolution,
-                                seed=p.seed if p.seed >= 0 else None)
+        self.world = p.load_world()
         self.events = WorldEvents(parse_world_events(p.world_events, self.world))
         self._apply_world_events(0.0)
         self.sensor = sensor_from_params(p, p.ground_is_obstacle)
         self.dt_ns = int(round(p.dt * 1e9))
-        self.vehicles = [Vehicle(self, k, name, QuadrotorSimulator(
-            p.quadrotor(), self.world, self._initial_state(p, position, yaw), dt=p.dt,
-            substeps=p.substeps, vehicle_radius=p.vehicle_radius,
-            ground_is_obstacle=p.ground_is_obstacle, plant=plant_params(p, p.quadrotor()),
-            wind=wind_params(p), seed=p.disturbance_seed, vehicle=k))
-            for k, (name, position, yaw) in enumerate(self._starts(p))]
+        self.vehicles = [Vehicle(self, k, name, QuadrotorSimulator.of(p, self.world, at, yaw, k))
+                         for k, (name, at, yaw) in enumerate(simulator_starts(p, self.world.start))]
         self.round = StepRound([v.name for v in self.vehicles])
         self.step_began = time.monotonic()   # wall time the current step was first published
         self.stamp = self._stamp()
@@ -180,18 +172,6 @@ class QuadrotorSimNode(Node):
             f'{self.vehicles[0].sim.thrust_max:.4f} N, disturbance {p.disturbance}, start '
             f'(ENU) {starts}'
             + (', paused' if p.paused else ''))
-
-    def _starts(self, p: SimParameters) -> list[tuple[str, np.ndarray, float]]:
-        """(name, start [m, map], yaw [rad]) of each vehicle (``fleet.fleet_starts``)."""
-        position = np.asarray(p.initial_position, dtype=float)
-        if p.start_from_world and self.world.start is not None:
-            position = np.asarray(self.world.start, dtype=float)
-        return fleet_starts(p.vehicles, p.vehicle_starts, position, p.initial_yaw)
-
-    @staticmethod
-    def _initial_state(p: SimParameters, position: np.ndarray, yaw: float) -> np.ndarray:
-        return frames.ros_to_model_state(position, frames.enu_yaw_to_quaternion(yaw),
-                                         np.zeros(3), np.zeros(3))
 
     def _on_params(self, old: SimParameters, new: SimParameters, names: set) -> None:
         """Live changes; the others are read-only (refused by NodeParameters)."""
@@ -388,13 +368,6 @@ class QuadrotorSimNode(Node):
             return _time_msg(self.vehicles[0].sim.counters.steps * self.dt_ns)
         return self.get_clock().now().to_msg()
 
-    def _cloud_due(self) -> bool:
-        p = self.params.values
-        if p.obstacles_rate <= 0.0:
-            return False
-        every = max(1, int(round(1.0 / (p.obstacles_rate * p.dt))))
-        return self.vehicles[0].sim.counters.steps % every == 0
-
     def _publish_state(self) -> None:
         """One step's publications in the order of the end-of-step contract: /clock, then per
         vehicle obstacles (when due), odom (when due), imu, the ground truth, sim_status last."""
@@ -402,37 +375,32 @@ class QuadrotorSimNode(Node):
         stamp = self.stamp
         if self.clock_pub is not None:
             self.clock_pub.publish(ClockMsg(clock=stamp))
-        due = self._cloud_due()
+        due = self.params.values.cloud_due(self.vehicles[0].sim.counters.steps)
         late = [v.name for v, is_late in zip(self.vehicles, self.round.late)
                 if is_late and v.name]
-        positions = [v.sim.position_enu for v in self.vehicles]
         for v in self.vehicles:
             if due:
-                self._publish_cloud(v, positions, stamp)
+                self._publish_cloud(v, stamp)
             odom = v.outputs.publish(v.sim, stamp)
             v.status_pub.publish(self._status(v, stamp, late))
             self._heard_outputs(v, stamp, odom)
 
-    def _publish_cloud(self, v: Vehicle, positions: list, stamp: Time) -> None:
+    def _publish_cloud(self, v: Vehicle, stamp: Time) -> None:
         """The vehicle's obstacles cloud: the world's surface points within r_det and, in a
         fleet, the other vehicles' bodies (``fleet.neighbour_points``); the world alone on
         static_obstacles."""
         p = self.params.values
         header = Header(stamp=stamp, frame_id=p.frame_id)
-        scan = self.sensor.scan(self.world, v.sim.state, v.sim.counters.steps, v.index)
-        pts = scan.points
+        static, pts, origin = sensed_clouds(
+            self.sensor, self.world, [u.sim for u in self.vehicles], v.index, p,
+            v.sim.params.arm_length + p.vehicle_margin, v.static_cloud_pub is not None)
         if v.static_cloud_pub is not None:
-            v.static_cloud_pub.publish(xyz_to_cloud(pts, header))
-            others = neighbour_points(np.asarray(positions), v.index, p.r_det,
-                                      v.sim.params.arm_length + p.vehicle_margin,
-                                      [u.sim.velocity_enu for u in self.vehicles],
-                                      p.vehicle_lookahead)
-            pts = np.vstack([pts, others])
+            v.static_cloud_pub.publish(xyz_to_cloud(static, header))
         v.cloud_pub.publish(xyz_to_cloud(pts, header))
         if not v.obstacles_count or stamp_ns(stamp) != stamp_ns(v.obstacles_stamp):
             v.obstacles_count += 1          # not again for a re-announced step
         v.obstacles_stamp = stamp
-        v.sensor_origin = scan.origin
+        v.sensor_origin = origin
         self._cloud_published(v, pts, stamp)
 
     def _status(self, v: Vehicle, stamp: Time, late: list[str]) -> SimStatus:

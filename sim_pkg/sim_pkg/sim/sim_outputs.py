@@ -12,9 +12,8 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Header
 
 from core_pkg.ros_io.odometry import odometry_msg, stamp_ns
-from sim_pkg.sim.disturbance_params import imu_noise, odometry_noise
+from sim_pkg.sim.disturbance_params import imu_noise, odometry_sensor
 from sim_pkg.sim.imu import ImuReading, ImuSensor
-from sim_pkg.sim.odometry_noise import OdometrySensor
 
 TOPICS = ('odom', 'imu', 'true_odom', 'wind', 'true_disturbance')
 
@@ -50,7 +49,7 @@ class VehicleOutputs:
             ('wind', Vector3Stamped), ('true_disturbance', WrenchStamped))}
         self.frame_id, self.child_frame_id = p.frame_id, p.child_frame_id
         self.imu_noise = imu_noise(p)
-        self.odometry = OdometrySensor(odometry_noise(p), p.dt, p.disturbance_seed, index)
+        self.odometry = odometry_sensor(p, index)
         self.imu = ImuSensor(self.imu_noise, p.dt, p.disturbance_seed, index)
         self.odom_stamp, self.odom_count = None, 0
         self.imu_stamp, self.imu_count = None, 0

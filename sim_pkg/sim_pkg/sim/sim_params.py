@@ -89,3 +89,16 @@ class SimParameters(SensorParameters, DisturbanceParameters, ModelParameters):
         return (fleet_errors(tuple(values['vehicles']), tuple(values['vehicle_starts']))
                 + DisturbanceParameters.disturbance_errors(values)
                 + SensorParameters.sensor_errors(values))
+
+    def cloud_due(self, step: int) -> bool:
+        """Whether the obstacles cloud goes out at lockstep step `step` (every
+        1 / (obstacles_rate dt) steps, from step 0; never with obstacles_rate 0)."""
+        if self.obstacles_rate <= 0.0:
+            return False
+        return step % max(1, int(round(1.0 / (self.obstacles_rate * self.dt)))) == 0
+
+    def load_world(self):
+        """The world of ``world``, ``world_resolution`` and ``seed`` (-1: the file's own)."""
+        from sim_pkg.sim.worlds import load_world
+        return load_world(self.world, resolution=self.world_resolution,
+                          seed=self.seed if self.seed >= 0 else None)

@@ -36,12 +36,30 @@ def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def initial_state(position: np.ndarray, yaw: float) -> np.ndarray:
+    """The model state x (12, NED/FRD) at rest at `position` [m, map] heading `yaw` [rad]."""
+    return frames.ros_to_model_state(position, frames.enu_yaw_to_quaternion(yaw), np.zeros(3),
+                                     np.zeros(3))
+
+
 class QuadrotorSimulator:
     """Holds the vehicle state and advances it by dt with a zero-order-hold thrust command.
 
     `params` is the controller's model (Table 1): the reference of ``true_disturbance``. The
     plant defaults to it (``PlantParams.ideal``) and the wind to none: then the flight is Eq. (5)
     bit for bit. `seed` and `vehicle` seed the turbulence."""
+
+    @classmethod
+    def of(cls, p, world, position: np.ndarray, yaw: float,
+           vehicle: int = 0) -> 'QuadrotorSimulator':
+        """Vehicle `vehicle` of the simulator node's parameters `p` (SimParameters: the model,
+        the plant and wind of its disturbance profile, the seed), at rest at `position`
+        [m, map] heading `yaw` [rad]."""
+        from sim_pkg.sim.disturbance_params import plant_params, wind_params   # imports us
+        return cls(p.quadrotor(), world, initial_state(position, yaw), dt=p.dt,
+                   substeps=p.substeps, vehicle_radius=p.vehicle_radius,
+                   ground_is_obstacle=p.ground_is_obstacle, plant=plant_params(p, p.quadrotor()),
+                   wind=wind_params(p), seed=p.disturbance_seed, vehicle=vehicle)
 
     def __init__(self, params: QuadrotorParams, world, x0: np.ndarray, dt: float = 0.05,
                  substeps: int = 10, vehicle_radius: float = 0.25,
