@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
+import yaml
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry, Path as PathMsg
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -202,12 +203,30 @@ def fleet_layout(layout: str, n: int, world: str) -> list[dict]:
     return out
 
 
+class SetNamed(SetParameter):
+    """``--set NODE.NAME=VALUE`` (VALUE read as YAML): any parameter of the simulator, the
+    planner or the NMPC (campaign replays pass a flight's overrides this way)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        key, eq, value = values.partition('=')
+        node, dot, name = key.partition('.')
+        if not (eq and dot and name) or node not in (SIM, PLANNER, NMPC_NODE):
+            parser.error(f'{option_string} {values!r}: expected NODE.NAME=VALUE with NODE one '
+                         f'of {SIM}, {PLANNER}, {NMPC_NODE}')
+        found = dict(getattr(namespace, 'node_overrides', {}))
+        found[node] = {**found.get(node, {}), name: yaml.safe_load(value)}
+        namespace.node_overrides = found
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--world', default='paper_obstacles', help='built-in world or world file')
     ap.add_argument('--goal', type=float, nargs=3, metavar=('X', 'Y', 'Z'),
                     help="goal in map (ENU) [m]; default: the world's goal")
+    ap.add_argument('--set', action=SetNamed, metavar='NODE.NAME=VALUE',
+                    help=f'a parameter of {SIM}, {PLANNER} or {NMPC_NODE} (VALUE in YAML), e.g. '
+                    f'{NMPC_NODE}.v_cruise=1.5; campaign replays use it')
     ap.add_argument('--clock', choices=('lockstep', 'real_time'), default='lockstep')
     ap.add_argument('--disturbance', action=SetParameter, dest=f'{SIM}.disturbance',
                     choices=profile_names(), help='disturbance profile of the simulator '

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import MISSING, dataclass, field, fields, replace
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 from core_pkg.model.quadrotor_model import QuadrotorParams
 
@@ -145,6 +145,34 @@ def build(schema, values: dict, base=None):
     converted = {name: _convert(values[name], default, spec)
                  for name, default, spec in specs(schema) if name in values}
     return replace(base, **converted) if base is not None else schema(**converted)
+
+
+def _typed(value, default):
+    """A profile's value as the type of the schema's default (ROS types are strict)."""
+    if isinstance(default, tuple):
+        return tuple(value)
+    return float(value) if isinstance(default, float) else value
+
+
+def declared(schema, declare: Callable[[str, Any, Spec], Any]) -> dict:
+    """The values of every field, in declaration order: ``declare(name, default, spec)`` gives
+    a field's value (the node: its ROS parameter; the headless runner: the value given, else
+    the default). A schema's ``defaults_after(name, value)`` may give the defaults of the fields
+    declared after `name` (a named profile); a value given explicitly still wins."""
+    raw, profile = {}, {}
+    defaults_after = getattr(schema, 'defaults_after', None)
+    for name, default, spec in specs(schema):
+        raw[name] = declare(name, _typed(profile.get(name, default), default), spec)
+        if defaults_after is not None:
+            profile.update(defaults_after(name, raw[name]))
+    return raw
+
+
+def build_given(schema, given: dict):
+    """The instance a node with these parameters given (``-p`` / a file) would hold: the
+    others at their defaults, profiles applied (``declared``)."""
+    return build(schema, declared(schema, lambda name, default, _spec: given.get(name,
+                                                                                 default)))
 
 
 def defaults(schema) -> dict:

@@ -46,34 +46,20 @@ def descriptor(name: str, default, spec: sch.Spec) -> ParameterDescriptor:
     return desc
 
 
-def _typed(value, default):
-    """A profile's value as the type of the schema's default (ROS types are strict)."""
-    if isinstance(default, tuple):
-        return tuple(value)
-    return float(value) if isinstance(default, float) else value
-
-
 class NodeParameters:
     """Declares, checks and keeps current the parameters of `node` described by `schema`."""
 
     def __init__(self, node, schema: type, on_change: Optional[Callable] = None) -> None:
         self._node, self._schema, self._on_change = node, schema, on_change
         self._names = {name for name, _d, _s in sch.specs(schema)}
-        raw, profile = {}, {}
-        # a schema's defaults_after(name, value) may give the defaults of the parameters
-        # declared after `name` (a named profile); a value given explicitly still wins
-        defaults_after = getattr(schema, 'defaults_after', None)
-        for name, default, spec in sch.specs(schema):
-            default = _typed(profile.get(name, default), default)
+
+        def declare(name, default, spec):
             value = list(default) if isinstance(default, tuple) else default
             if isinstance(default, tuple) and not default:
                 value = _ARRAY_TYPES[spec.element or float]
-            raw[name] = node.declare_parameter(name, value, descriptor(name, default, spec)).value
-            if isinstance(default, tuple) and raw[name] is None:
-                raw[name] = ()
-            if defaults_after is not None:
-                profile.update(defaults_after(name, raw[name]))
-        self.values = sch.build(schema, raw)
+            got = node.declare_parameter(name, value, descriptor(name, default, spec)).value
+            return () if isinstance(default, tuple) and got is None else got
+        self.values = sch.build(schema, sch.declared(schema, declare))
         self._pending = None
         node.add_on_set_parameters_callback(self._check)
         node.add_post_set_parameters_callback(self._apply)

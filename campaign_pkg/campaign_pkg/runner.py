@@ -1,0 +1,252 @@
+"""One lockstep flight without DDS: the classes the nodes drive, in the nodes' step order.
+
+Per simulated step k (stamp t_k = k dt), as the lockstep protocol of the top README has it:
+
+1. the simulator's step k: per vehicle the obstacles cloud when due (``SimParameters.cloud_due``;
+   world points and, in a fleet, the other vehicles: ``fleet.sensed_clouds``) and the odometry
+   of state k, both as their receivers read them (``point_cloud.as_received``: float32 on the
+   wire; ``odometry.state_of``: float64 fields); the latched map_cloud before step 0;
+2. per vehicle the planner's step k (``Replanner.take_step_inputs``, the goal at step 0 as the
+   ``goal`` parameter is, ``Replanner.step``): a path of step k goes to that vehicle's NMPC;
+3. per vehicle the NMPC's step k: the cloud into its ``ObstacleMemory``, a path of step k
+   smoothed from odometry k (``ControlLoop.path_preparer``) and taken up (``take_up``), then
+   ``ControlLoop.step``; the command as the simulator validates it (``validate``);
+4. the fleet's round is complete: every simulator steps with its command to t_k+1.
+
+The planner of a fleet vehicle gets the cloud without the other vehicles (the nodes' remap of
+``obstacles:=static_obstacles``), its NMPC the cloud with them. A re-join after an odometry jump
+(ControlLoop.rejoin) is smoothed from the odometry of the jump step and taken up before the next
+solve, as the NMPC node's worker does it. Frames: map (ENU), metres, seconds.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from mpc_pkg.control_loop import ControlLoop
+from mpc_pkg.nmpc import NmpcController
+from mpc_pkg.nmpc_config import NmpcStatus
+from mpc_pkg.nmpc_params import NmpcParameters
+from planner_pkg.planner_params import PlannerParameters
+from planner_pkg.replanner import Outcome, Replanner
+from core_pkg.model import frames
+from core_pkg import schema
+from core_pkg.ros_io.odometry import state_of
+from core_pkg.ros_io.point_cloud import as_received
+from sim_pkg.sim.fleet import StepRound, nearest_vehicles, sensed_clouds, simulator_starts
+from sim_pkg.sim.sim_params import SimParameters
+from sim_pkg.sim.simulator import QuadrotorSimulator
+
+_CONTROLLERS: dict = {}      # (NmpcConfig, QuadrotorParams, vehicle) -> NmpcController
+
+
+def controller(values: NmpcParameters, vehicle: int) -> NmpcController:
+    """Vehicle `vehicle`'s NMPC of `values` (each vehicle its own: the warm start is state),
+    built (or loaded from the compiled cache) once per process and reset for each flight: a
+    flight starts cold, as a new node does."""
+    key = (values.nmpc_config(), values.quadrotor(), vehicle)
+    if key not in _CONTROLLERS:
+        _CONTROLLERS[key] = NmpcController(*key[:2])
+    nmpc = _CONTROLLERS[key]
+    nmpc.reset()
+    return nmpc
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """One vehicle: name ('' alone, as the single-vehicle stack), start and goal [m, map] and
+    the start heading [rad about map z]."""
+
+    name: str
+    start: tuple
+    goal: tuple
+    yaw: float = 0.0
+
+
+@dataclass
+class FlightSpec:
+    """Everything a flight depends on; the flight is a pure function of it."""
+
+    world: str                                      # built-in name, .yaml or .3dmap path
+    vehicles: tuple                                 # VehicleSpec, one or more
+    seed: int = -1                                  # world generator seed, -1: the file's
+    duration: float = 60.0                          # simulated seconds at most
+    sim: dict = field(default_factory=dict)         # SimParameters overrides
+    planner: dict = field(default_factory=dict)     # PlannerParameters overrides
+    nmpc: dict = field(default_factory=dict)        # NmpcParameters overrides
+
+    def sim_parameters(self) -> SimParameters:
+        vehicles = self.vehicles
+        base = {'world': self.world, 'seed': int(self.seed), 'clock_mode': 'lockstep'}
+        if len(vehicles) == 1 and not vehicles[0].name:
+            base.update(start_from_world=False, initial_position=tuple(vehicles[0].start),
+                        initial_yaw=float(vehicles[0].yaw))
+        else:
+            base.update(vehicles=tuple(v.name for v in vehicles),
+                        vehicle_starts=tuple(float(c) for v in vehicles
+                                             for c in (*v.start, v.yaw)))
+        return schema.build(SimParameters, {**base, **self.sim})
+
+    def planner_parameters(self, vehicle: VehicleSpec) -> PlannerParameters:
+        return schema.build(PlannerParameters, {**self.planner, 'use_goal_param': True,
+                                                'goal': tuple(float(c) for c in vehicle.goal)})
+
+    def nmpc_parameters(self) -> NmpcParameters:
+        return schema.build(NmpcParameters, {**self.nmpc, 'mode': 'path'})
+
+
+@dataclass
+class StepRecord:
+    """What one vehicle did at one step (the nodes' messages of that step, as numbers)."""
+
+    step: int
+    position: np.ndarray            # odometry k [m, map]
+    velocity: np.ndarray            # [m/s, map]
+    thrust: np.ndarray              # rotor_thrusts k [N]
+    status: int                     # MpcStatus
+    reference: np.ndarray           # p_ref k [m, map]
+    solve_ms: float
+    clearance: float                # true clearance of state k [m]
+    in_collision: bool
+    vehicle_distance: float         # centre distance to the nearest other vehicle [m]
+
+
+@dataclass
+class PathRecord:
+    """A planned_path (stamped with its step) and the planner's report of it."""
+
+    step: int
+    code: int
+    message: str
+    waypoints: Optional[np.ndarray]  # (n, 3) [m, map], None: a report without a path
+    planning_ms: float = 0.0
+    length: float = 0.0
+
+
+@dataclass
+class VehicleRun:
+    spec: VehicleSpec
+    sim: QuadrotorSimulator
+    planner: Replanner
+    loop: ControlLoop
+    steps: list = field(default_factory=list)
+    reports: list = field(default_factory=list)
+    rejoin: Optional[tuple] = None          # (waypoints, position, velocity) to take up next
+    reached: bool = False                   # GOAL_REACHED at the last step
+
+
+class FlightRunner:
+    """Flies a FlightSpec (module docstring); ``run()`` returns the vehicles' records."""
+
+    def __init__(self, spec: FlightSpec) -> None:
+        self.spec = spec
+        self.p = p = spec.sim_parameters()
+        self.world = p.load_world()
+        self.dt_ns = int(round(p.dt * 1e9))
+        values = spec.nmpc_parameters()
+        starts = simulator_starts(p, self.world.start)
+        self.vehicles: list[VehicleRun] = []
+        for i, (vehicle, (_name, at, yaw)) in enumerate(zip(spec.vehicles, starts)):
+            loop = ControlLoop(values, controller(values, i))
+            self.vehicles.append(VehicleRun(vehicle, QuadrotorSimulator.of(p, self.world, at, yaw),
+                                            Replanner(spec.planner_parameters(vehicle)), loop))
+        self.round = StepRound([v.spec.name for v in self.vehicles])
+        self.fleet = len(self.vehicles) > 1 or bool(self.vehicles[0].spec.name)
+        self.radius = self.vehicles[0].sim.params.arm_length + p.vehicle_margin
+        self.wall = 0.0
+        # the latched map_cloud, taken in by planner and NMPC before step 0
+        known = as_received(self.world.surface_points(p.map_cloud_spacing))
+        for v in self.vehicles:
+            v.planner.add_map_points(known)
+            v.loop.obstacles.add_known(known)
+            v.loop.rejoin = (lambda wp, pos, vel, v=v: setattr(v, 'rejoin', (wp, pos, vel)))
+
+    def run(self) -> list[VehicleRun]:
+        steps = int(round(self.spec.duration / self.p.dt))
+        t0 = time.perf_counter()
+        for k in range(steps + 1):
+            self.step(k)
+            if all(v.reached for v in self.vehicles):
+                break
+        self.wall = time.perf_counter() - t0
+        return self.vehicles
+
+    def step(self, k: int) -> None:
+        """Step k of every vehicle, then the fleet steps to k + 1 (module docstring)."""
+        p, stamp = self.p, k * self.dt_ns
+        positions = np.array([v.sim.position_enu for v in self.vehicles])
+        velocities = [v.sim.velocity_enu for v in self.vehicles]
+        due = p.cloud_due(k)
+        distance, _ = nearest_vehicles(positions)
+        commands = []
+        for i, v in enumerate(self.vehicles):
+            static = sensed = None
+            if due:
+                static, sensed = sensed_clouds(self.world, positions, velocities, i, p,
+                                               self.radius, self.fleet)
+                static, sensed = as_received(static), as_received(sensed)
+            odom = state_of(stamp, *frames.model_state_to_ros(v.sim.state))
+            path = self._plan(v, k, odom.position, static)
+            commands.append(self._control(v, odom, sensed, path))
+            self.round.answer(i)
+            c = v.sim
+            v.steps[-1].clearance, v.steps[-1].in_collision = float(c.clearance), c.in_collision
+            v.steps[-1].vehicle_distance = float(distance[i])
+        for v, command in zip(self.vehicles, commands):
+            if command is not None:
+                v.sim.command = command
+            v.sim.step()
+        self.round.next_step()
+
+    def _plan(self, v: VehicleRun, k: int, position: np.ndarray,
+              cloud: Optional[np.ndarray]) -> Optional[np.ndarray]:
+        """The planner node's step k: its newest path of this step, or None."""
+        stamp = k * self.dt_ns
+        v.planner.take_step_inputs([] if cloud is None else [(stamp, cloud, position)], position)
+        outcomes: list[Outcome] = []
+        if k == 0:
+            refused = v.planner.set_goal(np.asarray(v.spec.goal, dtype=float))
+            if refused is not None:
+                outcomes.append(refused)
+        outcomes += v.planner.step()
+        path = None
+        for o in outcomes:
+            r = o.result
+            v.reports.append(PathRecord(k, int(o.code), o.message, o.waypoints,
+                                        1e3 * float(r.planning_time) if r is not None else 0.0,
+                                        float(r.length) if r is not None else 0.0))
+            if o.waypoints is not None:
+                path = o.waypoints
+        return path
+
+    def _control(self, v: VehicleRun, odom, cloud: Optional[np.ndarray],
+                 path: Optional[np.ndarray]) -> Optional[np.ndarray]:
+        """The NMPC node's step k; the command as the simulator takes it (None: refused)."""
+        loop = v.loop
+        if cloud is not None:
+            loop.obstacles.add_sensed(cloud)
+        if v.rejoin is not None:
+            waypoints, position, velocity = v.rejoin
+            v.rejoin = None
+            loop.take_up(loop.path_preparer(position, velocity)(waypoints))
+        if path is not None:
+            loop.take_up(loop.path_preparer(odom.position, odom.velocity)(path))
+        out = loop.step(odom.x, odom.position, odom.velocity, odom.yaw)
+        thrust = out.thrust                 # always finite (ControlLoop's safety layer)
+        v.reached = out.status == NmpcStatus.GOAL_REACHED
+        solve = float(out.result.solve_time_ms) if out.result is not None else 0.0
+        v.steps.append(StepRecord(len(v.steps), odom.position, odom.velocity, thrust,
+                                  int(out.status), np.asarray(out.reference_position), solve,
+                                  0.0, False, float('inf')))
+        return v.sim.validate(thrust)
+
+
+def fly(spec: FlightSpec) -> FlightRunner:
+    """Fly `spec` to its end (every vehicle at its goal, or the duration); the runner holds the
+    records and the wall time."""
+    runner = FlightRunner(spec)
+    runner.run()
+    return runner

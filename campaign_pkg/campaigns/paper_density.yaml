@@ -1,0 +1,22 @@
+# Random worlds of the world generator at paper_obstacles densities (its bounds and its
+# 20 x 15 m obstacle region; 3 to 8 columns per world, paper_obstacles has 5 obstacles there),
+# one drone, start and goal drawn free (1.5 m from every surface), at least 12 m apart.
+name: paper_density
+seed: 2026
+flights: 1000
+duration: 60.0
+wall_limit: 300.0
+worlds:
+  - random:
+      bounds: {min: [-10.0, -10.0, 0.0], max: [30.0, 25.0, 15.0]}
+      count: [3, 5, 8]
+      radius: [0.5, 2.5]
+      height: [4.0, 12.0]
+      region: {min: [0.0, 0.0], max: [20.0, 15.0]}
+      min_gap: 3.0
+sampling:
+  clearance: 1.5
+  altitude: [1.5, 6.0]
+  min_distance: 12.0
+  margin: 3.0
+fleet: [1]

@@ -1,0 +1,21 @@
+from setuptools import find_packages, setup
+
+package_name = 'campaign_pkg'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='Quadrotor NMPC maintainers',
+    maintainer_email='maintainers@quadrotor-nmpc.dev',
+    license='Apache-2.0',
+    entry_points={'console_scripts': [
+        'campaign = campaign_pkg.campaign:main',
+    ]},
+)
