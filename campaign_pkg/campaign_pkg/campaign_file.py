@@ -84,7 +84,7 @@ def read_campaign(path: str | Path) -> dict:
             w['map'] = str((path.parent / w['map']).resolve())
     for key in c['sweep']:
         if key.split('.')[0] not in ('sim', 'planner', 'nmpc') or '.' not in key:
-            raise CampaignError(f"{path}: sweep key {key!r} is not sim.NAME, planner.NAME or "
+            raise CampaignError(f'{path}: sweep key {key!r} is not sim.NAME, planner.NAME or '
                                 'nmpc.NAME')
     c['source'] = str(path.resolve())
     return c

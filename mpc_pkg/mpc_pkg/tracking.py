@@ -33,11 +33,31 @@ from core_pkg.geometry.segment_check import segment_free
 SegmentTest = Optional[Callable[[np.ndarray, np.ndarray], bool]]
 
 
+_KEY_OFFSET = 1 << 20          # voxel keys: 21 bits per axis in one int64 (+-2^20 voxels)
+
+
+def _voxel_keys(points: np.ndarray, spacing: float) -> Optional[np.ndarray]:
+    """One int64 per point naming its voxel of `spacing` m, or None when an index lies beyond
+    +-2^20 voxels (or a point is not finite): one key per voxel, so grouping by key is
+    grouping by voxel."""
+    idx = np.floor(points / spacing).astype(np.int64)
+    if idx.size and (idx.min() < -_KEY_OFFSET or idx.max() >= _KEY_OFFSET):
+        return None
+    idx += _KEY_OFFSET
+    return (idx[:, 0] << 42) | (idx[:, 1] << 21) | idx[:, 2]
+
+
 def thin(points: np.ndarray, spacing: float) -> np.ndarray:
-    """One point per voxel of `spacing` m: nearby surface samples say little more."""
+    """One point per voxel of `spacing` m (the first, in the points' order): nearby surface
+    samples say little more."""
     if len(points) == 0 or spacing <= 0.0:
         return points
-    _, first = np.unique(np.floor(points / spacing).astype(np.int64), axis=0, return_index=True)
+    keys = _voxel_keys(points, spacing)
+    if keys is None:
+        keys = np.floor(points / spacing).astype(np.int64)
+        _, first = np.unique(keys, axis=0, return_index=True)
+    else:
+        _, first = np.unique(keys, return_index=True)
     return points[np.sort(first)]
 
 
@@ -91,6 +111,7 @@ class ObstacleMemory:
         self.resolution = resolution        # voxel of the smoothing map [m]
         self.sensed = np.zeros((0, 3))      # latest obstacles cloud, thinned
         self.known = np.zeros((0, 3))       # every point ever received, at resolution / 2
+        self._keys: Optional[np.ndarray] = np.zeros(0, dtype=np.int64)   # of known, sorted
         # map_update rays: the log-odds map (None: points)
         self.map = None if model is None else MemoryMap(resolution, model)
         self.min_neighbours = min_neighbours      # rays: radius outlier removal
@@ -123,9 +144,26 @@ class ObstacleMemory:
         self.sensed = thin(near, self.spacing)
 
     def add_known(self, points: np.ndarray) -> None:
-        """Points for good (a map_cloud; with map_update points every sensed cloud too).
-        Replaces the array (never modifies it): a worker may hold the old one."""
-        self.known = thin(np.vstack([self.known, points]), 0.5 * self.resolution)
+        """Points for good (a map_cloud; with map_update points every sensed cloud too):
+        ``known = thin(vstack([known, points]))``, incrementally: only the points of voxels
+        not known yet are appended (the same array, without re-thinning every known point at
+        each cloud). Replaces the array (never modifies it): a worker may hold the old one."""
+        spacing = 0.5 * self.resolution
+        new = thin(np.asarray(points, dtype=float).reshape(-1, 3), spacing)
+        keys = _voxel_keys(new, spacing) if len(new) else np.zeros(0, dtype=np.int64)
+        if keys is None or self._keys is None:
+            self.known = thin(np.vstack([self.known, new]), spacing)
+            self._keys = _voxel_keys(self.known, spacing) if len(self.known) else None
+            if self._keys is not None:
+                self._keys = np.sort(self._keys)
+            return
+        fresh = np.ones(len(keys), dtype=bool)
+        if len(self._keys):
+            at = np.minimum(np.searchsorted(self._keys, keys), len(self._keys) - 1)
+            fresh = self._keys[at] != keys
+        if np.any(fresh):
+            self.known = np.vstack([self.known, new[fresh]])
+            self._keys = np.sort(np.concatenate([self._keys, keys[fresh]]))
 
     def nearest(self, along: np.ndarray, k: int) -> np.ndarray:
         """The k sensed points nearest to the trajectory `along` (n, 3) (every 5th point)."""

@@ -198,3 +198,29 @@ def test_path_preparer_smooths_around_the_known_obstacles(nmpc):
     def clearance(prepared):
         return np.min(np.linalg.norm(prepared.path.points - obstacle, axis=1))
     assert clearance(checked) > clearance(free)
+
+
+def test_obstacle_memory_known_is_the_thinned_union_of_every_cloud():
+    """add_known appends only the points of new voxels: after any sequence of clouds (map,
+    overlapping sensed clouds, repeats) `known` is exactly thin(vstack(all clouds)) at
+    resolution / 2, points and order; the sensed cloud is the newest one thinned."""
+    from mpc_pkg.tracking import ObstacleMemory, thin
+    rng = np.random.default_rng(11)
+    memory = ObstacleMemory(0.3, 0.25)
+    clouds = [rng.uniform(-5.0, 5.0, (400, 3)), rng.uniform(0.0, 8.0, (300, 3))]
+    clouds.append(np.vstack([clouds[0][:50], rng.uniform(-1.0, 1.0, (200, 3))]))
+    clouds.append(clouds[1])                           # a repeated cloud adds nothing
+    for i, cloud in enumerate(clouds):
+        if i == 0:
+            memory.add_known(cloud)
+        else:
+            memory.add_sensed(cloud)
+        want = thin(np.vstack(clouds[:i + 1]), 0.125)
+        np.testing.assert_array_equal(memory.known, want)
+    np.testing.assert_array_equal(memory.sensed, thin(clouds[-1], 0.3))
+    voxels = np.floor(memory.known / 0.125)
+    assert len(np.unique(voxels, axis=0)) == len(voxels)       # one point per voxel
+    far = np.array([[1e6, 0.0, 0.0], [1e6 + 0.01, 0.0, 0.0]])   # beyond the packed keys
+    memory.add_known(far)
+    np.testing.assert_array_equal(memory.known[-1], far[0])
+    np.testing.assert_array_equal(memory.known, thin(np.vstack(clouds + [far]), 0.125))
