@@ -164,12 +164,14 @@ class FlightRunner:
             v.loop.obstacles.add_known(known)
             v.loop.rejoin = (lambda wp, pos, vel, v=v: setattr(v, 'rejoin', (wp, pos, vel)))
 
-    def run(self) -> list[VehicleRun]:
-        steps = int(round(self.spec.duration / self.p.dt))
+    def run(self, steps: Optional[int] = None) -> list[VehicleRun]:
+        """Steps 0 .. duration / dt, until every vehicle is at its goal; with `steps`, exactly
+        steps 0 .. steps - 1 (as many as a recording holds)."""
+        last = int(round(self.spec.duration / self.p.dt)) if steps is None else steps - 1
         t0 = time.perf_counter()
-        for k in range(steps + 1):
+        for k in range(last + 1):
             self.step(k)
-            if all(v.reached for v in self.vehicles):
+            if steps is None and all(v.reached for v in self.vehicles):
                 break
         self.wall = time.perf_counter() - t0
         return self.vehicles
