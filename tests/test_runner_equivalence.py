@@ -68,8 +68,8 @@ def check_same_flight(bag: Path, spec) -> None:
         assert sorted(thrusts) == list(range(steps)), 'the bag misses steps'
         ours = np.array([s.thrust for s in v.steps])
         theirs = np.array([thrusts[k] for k in range(steps)])
-        assert np.abs(ours - theirs).max() <= 1e-9, \
-            f'{v.spec.name}: first step off {np.flatnonzero(np.abs(ours - theirs).max(1) > 1e-9)[0]}'
+        off = np.flatnonzero(np.abs(ours - theirs).max(axis=1) > 1e-9)
+        assert not len(off), f'{v.spec.name}: thrusts differ from step {off[:1]} on'
         planned = [(r.step, r.waypoints) for r in v.reports if r.waypoints is not None]
         assert [k for k, _w in planned] == [k for k, _w in paths]
         for (_k, a), (_j, b) in zip(planned, paths):
