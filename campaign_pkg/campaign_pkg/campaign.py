@@ -74,23 +74,32 @@ class ResultFile:
     """Appends records to results.jsonl and results.csv, flushed as each flight finishes."""
 
     def __init__(self, out: Path) -> None:
+        """Opens the files for appending; the table is written anew from results.jsonl (the
+        record of truth: a resumed campaign's table holds each flight once)."""
         out.mkdir(parents=True, exist_ok=True)
+        earlier = read_results(out)
+        with open(out / RESULTS, 'w') as f:       # drops a line cut by an interruption
+            f.writelines(json.dumps(r, allow_nan=True) + '\n' for r in earlier)
         self.jsonl = open(out / RESULTS, 'a')
-        new = not (out / TABLE).exists() or (out / TABLE).stat().st_size == 0
-        self.table = open(out / TABLE, 'a', newline='')
+        self.table = open(out / TABLE, 'w', newline='')
         self.writer = csv.DictWriter(self.table, COLUMNS, extrasaction='ignore')
-        if new:
-            self.writer.writeheader()
+        self.writer.writeheader()
+        for r in earlier:
+            self._row(r)
+        self.table.flush()
 
     def write(self, record: dict) -> None:
         self.jsonl.write(json.dumps(record, allow_nan=True) + '\n')
         self.jsonl.flush()
-        labels = record['spec'].get('labels', {}) if record.get('spec') else {}
-        row = {'id': record['id'], 'outcome': record['outcome'], 'error': record['error'],
-               **labels, **{k: v for k, v in (record.get('scores') or {}).items()
-                            if k != 'vehicles'}}
-        self.writer.writerow(row)
+        self._row(record)
         self.table.flush()
+
+    def _row(self, record: dict) -> None:
+        labels = record['spec'].get('labels', {}) if record.get('spec') else {}
+        self.writer.writerow({'id': record['id'], 'outcome': record['outcome'],
+                              'error': record['error'], **labels,
+                              **{k: v for k, v in (record.get('scores') or {}).items()
+                                 if k != 'vehicles'}})
 
     def close(self) -> None:
         self.jsonl.close()
@@ -153,7 +162,9 @@ def run_campaign(c: dict, out: Path, address: Optional[str] = None,
                 index = todo.pop(0)
                 try:
                     spec = flight_spec_of(c, index)
-                    flight_spec(spec).sim_parameters()   # a bad override: refused here
+                    flown = flight_spec(spec)         # a bad override: refused here
+                    flown.sim_parameters(), flown.nmpc_parameters()
+                    [flown.planner_parameters(v) for v in flown.vehicles]
                 except (CampaignError, ValueError) as exc:
                     results.write(record(None, index, 'failed', f'spec: {exc}'))
                     progress.count('failed')

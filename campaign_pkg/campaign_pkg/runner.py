@@ -55,6 +55,15 @@ def controller(values: NmpcParameters, vehicle: int) -> NmpcController:
     return nmpc
 
 
+def _build(schema_class, values: dict):
+    """schema.build, refusing names the node does not have (a campaign asking for a parameter
+    this simulator lacks, e.g. a disturbance profile, must not fly without it)."""
+    unknown = set(values) - {name for name, _d, _s in schema.specs(schema_class)}
+    if unknown:
+        raise ValueError(f'{schema_class.__name__} has no parameter(s) {sorted(unknown)}')
+    return schema.build(schema_class, values)
+
+
 @dataclass(frozen=True)
 class VehicleSpec:
     """One vehicle: name ('' alone, as the single-vehicle stack), start and goal [m, map] and
@@ -88,14 +97,14 @@ class FlightSpec:
             base.update(vehicles=tuple(v.name for v in vehicles),
                         vehicle_starts=tuple(float(c) for v in vehicles
                                              for c in (*v.start, v.yaw)))
-        return schema.build(SimParameters, {**base, **self.sim})
+        return _build(SimParameters, {**base, **self.sim})
 
     def planner_parameters(self, vehicle: VehicleSpec) -> PlannerParameters:
-        return schema.build(PlannerParameters, {**self.planner, 'use_goal_param': True,
-                                                'goal': tuple(float(c) for c in vehicle.goal)})
+        return _build(PlannerParameters, {**self.planner, 'use_goal_param': True,
+                                          'goal': tuple(float(c) for c in vehicle.goal)})
 
     def nmpc_parameters(self) -> NmpcParameters:
-        return schema.build(NmpcParameters, {**self.nmpc, 'mode': 'path'})
+        return _build(NmpcParameters, {**self.nmpc, 'mode': 'path'})
 
 
 @dataclass
