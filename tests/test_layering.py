@@ -11,7 +11,10 @@ the packages' own tests included:
 - the algorithm cores are rclpy-free: only the node modules (and core_pkg.ros_io, the bag
   nodes) import rclpy or message packages;
 - each package.xml lists what its modules import (pip-only packages are in
-  tools/requirements-jazzy.txt instead, since rosdep has no key for them).
+  tools/requirements-jazzy.txt instead, since rosdep has no key for them);
+- campaign_pkg (the headless runner and the campaigns) sits on top: it may import every other
+  package, imports no rclpy or message package itself (it flies without DDS), and nothing
+  imports it.
 """
 import ast
 import sys
@@ -21,17 +24,18 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-PACKAGES = ('core_pkg', 'sim_pkg', 'planner_pkg', 'mpc_pkg')
+PACKAGES = ('core_pkg', 'sim_pkg', 'planner_pkg', 'mpc_pkg', 'campaign_pkg')
 # which of our packages each may import: its modules, and its tests
+TOP = {'core_pkg', 'sim_pkg', 'planner_pkg', 'mpc_pkg'}          # what campaign_pkg flies
 ALLOWED = {'core_pkg': set(), 'sim_pkg': {'core_pkg'}, 'planner_pkg': {'core_pkg'},
-           'mpc_pkg': {'core_pkg'}}
+           'mpc_pkg': {'core_pkg'}, 'campaign_pkg': TOP}
 TEST_ALLOWED = {'core_pkg': set(), 'sim_pkg': {'core_pkg'}, 'planner_pkg': {'core_pkg', 'sim_pkg'},
-                'mpc_pkg': {'core_pkg', 'sim_pkg'}}
+                'mpc_pkg': {'core_pkg', 'sim_pkg'}, 'campaign_pkg': TOP}
 ROS_MODULES = {'rclpy', 'builtin_interfaces', 'rcl_interfaces', 'rosgraph_msgs', 'msgs_pkg',
                'lifecycle_msgs', 'action_msgs'}
 # rosdep keys of the third-party Python modules we import
 ROSDEP = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib'}
-PIP_ONLY = {'casadi', 'mcap'}
+PIP_ONLY = {'casadi', 'mcap', 'ray'}
 # modules that may talk to ROS: the nodes and the ROS glue
 ROS_SIDE = ('_node.py', 'ros_io/parameters.py', 'ros_io/point_cloud.py', 'ros_io/path_msg.py',
             'ros_io/odometry.py', 'ros_io/node_main.py', 'ros_io/diagnostics_msg.py',
@@ -101,7 +105,8 @@ def test_matplotlib_only_where_plots_are_drawn():
     for package in PACKAGES:
         for path in modules(package) + package_tests(package):
             rel = path.relative_to(REPO).as_posix()
-            if rel.startswith(('sim_pkg/sim_pkg/analysis/', 'sim_pkg/test/')):
+            if rel.startswith(('sim_pkg/sim_pkg/analysis/', 'sim_pkg/test/',
+                               'campaign_pkg/campaign_pkg/report.py')):
                 continue
             assert not any(n.split('.')[0] == 'matplotlib' for n in imports(path)), \
                 f'{rel}: imports matplotlib'
@@ -136,3 +141,10 @@ def test_package_xml_lists_what_the_package_imports(package):
             assert key in declared, \
                 f'{package}/package.xml lacks {key} ({path.name} imports {name})'
 
+
+def test_campaign_pkg_flies_without_ros():
+    """The runner and the campaigns import no rclpy or message package (the ROS glue they use,
+    core_pkg.ros_io's conversions, is imported through core_pkg)."""
+    for path in modules('campaign_pkg'):
+        for name in imports(path):
+            assert not is_ros(name), f'{path}: imports {name}'

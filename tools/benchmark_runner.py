@@ -1,0 +1,114 @@
+"""Throughput of the headless runner (campaign_pkg.runner) against the DDS stack, side by side.
+
+1. The DDS stack: ``tools/benchmark_closed_loop.py --worlds paper_obstacles`` (the demo's
+   processes in lockstep, recording; its window: first path step to GOAL_REACHED), `--runs`
+   runs; its sim / wall is for the whole stack on every core of the machine.
+2. The runner in this process (one core): the same flight (paper_obstacles, its start and
+   goal), `--runs` times after a warm-up, sim / wall of the flight (steps 0 to GOAL_REACHED; the
+   world, map and NMPC set-up excluded: a campaign worker does them once).
+3. With ``--workers 1 2``: a Ray campaign of `--flights` flights in paper_obstacles (starts
+   and goals drawn, at least 12 m apart) on 1, then 2 local workers: flights per wall second
+   and simulated seconds per wall second (Ray's and the workers' start-up included), i.e. the
+   scaling with workers.
+
+Runs alternate (DDS, runner) so a change of load hits both; the load average is printed with
+every number. The machine is shared: compare the ratios of one session, not across sessions.
+
+    python tools/benchmark_runner.py --runs 3 --workers 1 2 --flights 40
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+START, GOAL = (0.0, 0.0, 2.0), (20.0, 15.0, 6.0)
+
+
+def dds_speed(folder: Path) -> float:
+    """sim / wall of one benchmark_closed_loop run of paper_obstacles."""
+    out = folder / 'closed_loop.json'
+    subprocess.run([sys.executable, str(REPO / 'tools' / 'benchmark_closed_loop.py'),
+                    '--worlds', 'paper_obstacles', '--runs', '1', '--json', str(out)],
+                   check=True, capture_output=True, text=True)
+    return float(json.loads(out.read_text())['paper_obstacles'][0]['speed'])
+
+
+def runner_speed() -> tuple[float, int]:
+    """(sim / wall, steps) of one headless paper_obstacles flight."""
+    from campaign_pkg.runner import FlightRunner, FlightSpec, VehicleSpec
+    runner = FlightRunner(FlightSpec('paper_obstacles', (VehicleSpec('', START, GOAL),)))
+    runner.run()
+    steps = len(runner.vehicles[0].steps)
+    return (steps - 1) * runner.p.dt / runner.wall, steps
+
+
+def ray_throughput(workers: int, flights: int, folder: Path) -> tuple[float, float]:
+    """(flights per wall s, simulated s per wall s) of a campaign of `flights` paper_obstacles
+    flights on `workers` local Ray workers."""
+    import yaml
+    from campaign_pkg.campaign import run_campaign
+    from campaign_pkg.campaign_file import read_campaign
+    path = folder / f'bench_{workers}.yaml'
+    path.write_text(yaml.safe_dump({
+        'name': f'bench_{workers}', 'seed': 0, 'flights': flights, 'duration': 60.0,
+        'wall_limit': 600.0, 'worlds': [{'builtin': 'paper_obstacles'}],
+        'sampling': {'clearance': 1.5, 'min_distance': 12.0}}))
+    c = read_campaign(path)
+    t0 = time.monotonic()
+    records = run_campaign(c, folder / f'out_{workers}', workers=workers,
+                           stream=open(os.devnull, 'w'))
+    wall = time.monotonic() - t0
+    sim = sum(r['scores']['sim_time'] for r in records if r['outcome'] == 'ok')
+    return len(records) / wall, sim / wall
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--runs', type=int, default=3)
+    ap.add_argument('--no-dds', action='store_true', help='the runner only')
+    ap.add_argument('--workers', type=int, nargs='*', default=[])
+    ap.add_argument('--flights', type=int, default=40)
+    args = ap.parse_args()
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    folder = Path(tempfile.mkdtemp(prefix='benchmark_runner_'))
+    print(f'load average before: {os.getloadavg()}; {os.cpu_count()} cores', flush=True)
+    runner_speed()                                   # warm-up: NMPC loaded, caches hot
+    dds, ours = [], []
+    for i in range(args.runs):
+        if not args.no_dds:
+            dds.append(dds_speed(folder))
+            print(f'DDS stack run {i + 1}: {dds[-1]:.2f}x real time (whole stack, '
+                  f'{os.cpu_count()} cores); load {os.getloadavg()[0]:.2f}', flush=True)
+        speed, steps = runner_speed()
+        ours.append(speed)
+        print(f'runner run {i + 1}: {speed:.2f}x real time on one core ({steps} steps); '
+              f'load {os.getloadavg()[0]:.2f}', flush=True)
+    print()
+    median = statistics.median(ours)
+    print(f'runner, paper_obstacles: {median:.1f}x real time per core (median of {len(ours)}; '
+          'target >= 50x)')
+    if dds:
+        d = statistics.median(dds)
+        print(f'DDS stack, paper_obstacles: {d:.2f}x real time on {os.cpu_count()} cores '
+              f'(median of {len(dds)}): the runner is {median / d:.1f}x faster on one core, '
+              f'{median * os.cpu_count() / d:.1f}x with a flight per core')
+    for w in args.workers:
+        rate, sim = ray_throughput(w, args.flights, folder)
+        print(f'Ray, {w} worker(s), {args.flights} paper_obstacles flights: {rate:.3f} '
+              f'flights/s, {sim:.1f} simulated s per wall s; load {os.getloadavg()[0]:.2f}',
+              flush=True)
+    print(f'load average after: {os.getloadavg()}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
