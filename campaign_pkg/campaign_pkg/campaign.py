@@ -242,8 +242,9 @@ def _replay_world(spec: dict, out: Path) -> str:
 
 
 def replay_line(out: Path, index: int) -> str:
-    """The one command that replays flight `index` of `out` through the ROS stack."""
-    return f'ros2 run campaign_pkg campaign replay {out} {index}'
+    """The one command that replays flight `index` of `out` through the ROS stack (after
+    ``source tools/bootstrap.sh``; ``ros2 run campaign_pkg campaign`` is the same program)."""
+    return f'python -m campaign_pkg.campaign replay {out} {index}'
 
 
 def _repo() -> Path:
