@@ -3,7 +3,8 @@
 Headline (success rate with its Wilson 95 % interval, outcomes), success against the wind speed
 (the ``sim.disturbance`` profile's label when the campaign sweeps one; without disturbances on
 the simulator, against the obstacle density of the generated worlds), the histogram of the
-least true clearance, the distributions of tracking error, flight time and path length, and
+least true clearance, the distributions of tracking error and flight time,
+the path length against the straight line and the planner's path, the NMPC solve times, and
 the worst ten flights: their trajectories (top view, with the world's obstacles) and the one
 command that replays each through the full ROS stack.
 """
@@ -63,15 +64,20 @@ def _success_plot(plt, records: list[dict], out: Path) -> tuple[Path, str, list]
 
 
 def _histograms(plt, flown: list[dict], out: Path) -> Path:
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
+    fig, axes = plt.subplots(2, 3, figsize=(11, 6.0))
+    axes = axes.ravel()
     values = [('min_clearance', 'least true clearance [m]'),
-              ('tracking_p95', 'tracking error p95 [m]'), ('flight_time', 'flight time [s]')]
+              ('tracking_p95', 'tracking error p95 [m]'), ('flight_time', 'flight time [s]'),
+              ('length_ratio_straight', 'path flown / straight line'),
+              ('length_ratio_planned', "path flown / planner's path"),
+              ('solve_ms_p95', 'NMPC solve p95 [ms]')]
     for ax, (key, label) in zip(axes, values):
         data = [r['scores'][key] for r in flown if np.isfinite(r['scores'][key])]
         ax.hist(data, bins=30, color='tab:blue', alpha=0.8)
         ax.set_xlabel(label)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel('flights')
+    axes[3].set_ylabel('flights')
     path = out / 'distributions.png'
     fig.tight_layout()
     fig.savefig(path, dpi=90)
