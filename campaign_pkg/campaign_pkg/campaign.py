@@ -20,10 +20,10 @@ import argparse
 import csv
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
-import traceback
 from pathlib import Path
 from typing import Callable, Optional
 
@@ -255,7 +255,23 @@ def _repo() -> Path:
                             'tools/bootstrap.sh (QB_ROOT)')
 
 
+def _interrupt(_signum, _frame) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: Optional[list] = None) -> int:
+    """The console entry. Ctrl-C and SIGTERM end a run cleanly (the results written so far
+    flushed, Ray shut down), also where a shell started us with SIGINT ignored (background)."""
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print('\ninterrupted: the same command resumes the campaign', file=sys.stderr)
+        return 130
+
+
+def _main(argv: Optional[list]) -> int:
     ap = argparse.ArgumentParser(prog='campaign', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest='command', required=True)
@@ -297,8 +313,4 @@ def main(argv: Optional[list] = None) -> int:
 
 
 if __name__ == '__main__':
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        traceback.print_exc(limit=0)
-        sys.exit(130)
+    sys.exit(main())

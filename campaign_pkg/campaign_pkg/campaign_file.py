@@ -21,6 +21,7 @@ sampling:                           # start and goal of every vehicle, drawn per
   clearance: 1.5                    # [m] from every obstacle surface (>= the planner's d_safe)
   altitude: [1.5, 6.0]              # [m] z range
   min_distance: 10.0                # [m] start to goal at least
+  max_distance: 25.0                # [m] and at most (default: no limit)
   separation: 3.0                   # [m] between the vehicles' starts (and goals) of a fleet
   margin: 2.0                       # [m] inside the world's bounds
 fleet: [1]                          # vehicles per flight, one drawn per flight
@@ -48,12 +49,14 @@ import yaml
 
 from campaign_pkg.runner import FlightSpec, VehicleSpec
 from sim_pkg.sim.worlds import load_world
+from sim_pkg.sim.worlds.primitives import WorldFormatError
 
 KEYS = {'name', 'seed', 'flights', 'duration', 'wall_limit', 'worlds', 'sampling', 'fleet', 'sim',
         'planner', 'nmpc', 'sweep', 'faults'}
-SAMPLING = {'clearance': 1.5, 'altitude': [1.5, 6.0], 'min_distance': 10.0, 'separation': 3.0,
-            'margin': 2.0}
+SAMPLING = {'clearance': 1.5, 'altitude': [1.5, 6.0], 'min_distance': 10.0,
+            'max_distance': float('inf'), 'separation': 3.0, 'margin': 2.0}
 TRIES = 2000                         # rejection-sampling draws per start or goal
+WORLD_TRIES = 20                     # generator seeds per flight until every column fits
 
 
 class CampaignError(ValueError):
@@ -125,8 +128,14 @@ def _flight_world(c: dict, rng, index: int) -> tuple[dict, dict]:
     counts = r['count'] if isinstance(r['count'], list) else [r['count']]
     count = int(counts[int(rng.integers(len(counts)))])
     text = random_world_yaml(r, count, f'random_{count}')
-    return ({'world_yaml': text, 'seed': int(rng.integers(2 ** 31))},
-            {'world': f'random_{count}', 'density': count})
+    for _ in range(WORLD_TRIES):      # a seed whose columns do not all fit: the next seed
+        fields = {'world_yaml': text, 'seed': int(rng.integers(2 ** 31))}
+        try:
+            load_flight_world({**fields, 'sim': {}})
+        except WorldFormatError:
+            continue
+        return fields, {'world': f'random_{count}', 'density': count}
+    raise CampaignError(f'{count} columns do not fit the region in {WORLD_TRIES} seeds')
 
 
 def flight_spec_of(c: dict, index: int) -> dict:
@@ -157,10 +166,11 @@ def flight_spec_of(c: dict, index: int) -> dict:
         goal = None
         for _ in range(TRIES):
             goal = _draw_point(rng, world, s, goals, s['separation'])
-            if np.linalg.norm(goal - starts[k]) >= s['min_distance']:
+            if s['min_distance'] <= np.linalg.norm(goal - starts[k]) <= s['max_distance']:
                 break
         else:
-            raise CampaignError(f'no goal {s["min_distance"]} m from the start in {TRIES} draws')
+            raise CampaignError(f"no goal {s['min_distance']} to {s['max_distance']} m from the "
+                                f'start in {TRIES} draws')
         goals.append(goal)
     names = [''] if n == 1 else [f'drone{k + 1}' for k in range(n)]
     spec['vehicles'] = [{'name': m, 'start': a.tolist(), 'goal': b.tolist()}

@@ -20,13 +20,29 @@ from campaign_pkg.campaign import replay_line
 from campaign_pkg.campaign_file import load_flight_world
 from campaign_pkg.scoring import summarise, wilson_interval, worst
 
-WIND_KEYS = ('sim.wind_speed', 'sim.disturbance')
+WIND_KEYS = ('sim.wind_steady', 'sim.disturbance')
 
 
 def _fmt(x, digits: int = 2) -> str:
     if isinstance(x, float):
         return 'nan' if math.isnan(x) else f'{x:.{digits}f}'
     return str(x)
+
+
+def _wind_speed(key: str, value) -> float:
+    """The steady wind speed [m/s] of a sweep value (a profile's, or the vector itself)."""
+    if key == 'sim.disturbance':
+        from sim_pkg.sim.disturbance_params import profile
+        value = profile(value).get('wind_steady', (0.0, 0.0, 0.0))
+    return float(np.linalg.norm(value))
+
+
+def _tick(key: str, value) -> str:
+    if key == 'sim.disturbance':
+        return f'{value}\n{_wind_speed(key, value):.1f} m/s'
+    if key == 'sim.wind_steady':
+        return f'{_wind_speed(key, value):.1f}'
+    return str(value)
 
 
 def _by(records: list[dict], key: str) -> dict:
@@ -37,9 +53,11 @@ def _by(records: list[dict], key: str) -> dict:
     return dict(sorted(groups.items(), key=lambda kv: str(kv[0])))
 
 
-def _success_plot(plt, records: list[dict], out: Path) -> tuple[Path, str, list]:
+def _success_plot(plt, records: list[dict], out: Path) -> tuple[Path, str, str, list]:
     key = next((k for k in WIND_KEYS if _by(records, k)), 'density')
     groups = _by(records, key)
+    if key in WIND_KEYS:
+        groups = dict(sorted(groups.items(), key=lambda kv: _wind_speed(key, kv[0])))
     rows = []
     for value, group in groups.items():
         ok = sum(r['outcome'] == 'ok' and r['scores']['success'] for r in group)
@@ -50,8 +68,10 @@ def _success_plot(plt, records: list[dict], out: Path) -> tuple[Path, str, list]
         rate = np.array([r[1] / r[2] for r in rows])
         low, high = np.array([r[3] for r in rows]), np.array([r[4] for r in rows])
         ax.errorbar(xs, rate, yerr=[rate - low, high - rate], fmt='o-', capsize=4)
-        ax.set_xticks(xs, [str(r[0]) for r in rows])
-    label = 'wind speed' if key != 'density' else 'obstacles per world (density)'
+        ax.set_xticks(xs, [_tick(key, r[0]) for r in rows], fontsize=8)
+    label = {'sim.disturbance': 'disturbance profile (steady wind speed)',
+             'sim.wind_steady': 'steady wind speed [m/s]'}.get(key,
+                                                            'obstacles per world (density)')
     ax.set_xlabel(label)
     ax.set_ylabel('success rate (Wilson 95 %)')
     ax.set_ylim(-0.02, 1.02)
@@ -60,7 +80,7 @@ def _success_plot(plt, records: list[dict], out: Path) -> tuple[Path, str, list]
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
-    return path, label, rows
+    return path, label, key, rows
 
 
 def _histograms(plt, flown: list[dict], out: Path) -> Path:
@@ -127,7 +147,7 @@ def write_report(out: Path, records: list[dict]) -> Path:
     s = summarise(records)
     flown = [r for r in records if r['outcome'] == 'ok']
     bad = worst(records, 10)
-    success_png, label, rows = _success_plot(plt, records, out)
+    success_png, label, key, rows = _success_plot(plt, records, out)
     dist_png = _histograms(plt, flown, out) if flown else None
     worst_png = _trajectories(plt, bad, out)
     low, high = s['wilson95']
@@ -143,8 +163,8 @@ def write_report(out: Path, records: list[dict]) -> Path:
              f"({_fmt(s['sim_per_wall'], 1)}x real time per worker).", '',
              f'## Success against {label}', '', f'![success]({success_png.name})', '',
              '| value | successes | flights | Wilson 95 % |', '|---|---|---|---|']
-    lines += [f'| {v} | {ok} | {n} | {100 * lo:.0f} to {100 * hi:.0f} % |'
-              for v, ok, n, lo, hi in rows]
+    lines += [f"| {_tick(key, v).replace(chr(10), ' ')} | {ok} | {n} | {100 * lo:.0f} to "
+              f'{100 * hi:.0f} % |' for v, ok, n, lo, hi in rows]
     if dist_png is not None:
         lines += ['', '## Distributions', '', f'![distributions]({dist_png.name})']
     lines += ['', '## The worst ten flights', '', f'![worst]({worst_png.name})', '',

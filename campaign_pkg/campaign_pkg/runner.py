@@ -4,8 +4,10 @@ Per simulated step k (stamp t_k = k dt), as the lockstep protocol of the top REA
 
 1. the simulator's step k: per vehicle the obstacles cloud when due (``SimParameters.cloud_due``;
    world points and, in a fleet, the other vehicles: ``fleet.sensed_clouds``) and the odometry
-   of state k, both as their receivers read them (``point_cloud.as_received``: float32 on the
-   wire; ``odometry.state_of``: float64 fields); the latched map_cloud before step 0;
+   of state k (the simulator's odometry sensor, with the disturbance profile's noise), both as
+   their receivers read them (``point_cloud.as_received``: float32 on the wire;
+   ``odometry.state_of``: float64 fields); the latched map_cloud before step 0; the plant
+   (wind, drag, payload, motors of the profile) is the simulator's own;
 2. per vehicle the planner's step k (``Replanner.take_step_inputs``, the goal at step 0 as the
    ``goal`` parameter is, ``Replanner.step``): a path of step k goes to that vehicle's NMPC;
 3. per vehicle the NMPC's step k: the cloud into its ``ObstacleMemory``, a path of step k
@@ -36,7 +38,9 @@ from core_pkg.model import frames
 from core_pkg import schema
 from core_pkg.ros_io.odometry import state_of
 from core_pkg.ros_io.point_cloud import as_received
+from sim_pkg.sim.disturbance_params import odometry_sensor
 from sim_pkg.sim.fleet import StepRound, nearest_vehicles, sensed_clouds, simulator_starts
+from sim_pkg.sim.odometry_noise import OdometrySensor
 from sim_pkg.sim.sim_params import SimParameters
 from sim_pkg.sim.simulator import QuadrotorSimulator
 
@@ -56,12 +60,13 @@ def controller(values: NmpcParameters, vehicle: int) -> NmpcController:
 
 
 def _build(schema_class, values: dict):
-    """schema.build, refusing names the node does not have (a campaign asking for a parameter
-    this simulator lacks, e.g. a disturbance profile, must not fly without it)."""
+    """The parameters a node given `values` holds (``schema.build_given``: a named profile's
+    values apply, explicit ones win), refusing names the node does not have (a campaign asking
+    for a parameter this simulator lacks, e.g. a sensor model, must not fly without it)."""
     unknown = set(values) - {name for name, _d, _s in schema.specs(schema_class)}
     if unknown:
         raise ValueError(f'{schema_class.__name__} has no parameter(s) {sorted(unknown)}')
-    return schema.build(schema_class, values)
+    return schema.build_given(schema_class, values)
 
 
 @dataclass(frozen=True)
@@ -139,6 +144,7 @@ class PathRecord:
 class VehicleRun:
     spec: VehicleSpec
     sim: QuadrotorSimulator
+    odometry: OdometrySensor                # the odometry as the estimator gives it
     planner: Replanner
     loop: ControlLoop
     steps: list = field(default_factory=list)
@@ -160,7 +166,8 @@ class FlightRunner:
         self.vehicles: list[VehicleRun] = []
         for i, (vehicle, (_name, at, yaw)) in enumerate(zip(spec.vehicles, starts)):
             loop = ControlLoop(values, controller(values, i))
-            self.vehicles.append(VehicleRun(vehicle, QuadrotorSimulator.of(p, self.world, at, yaw),
+            sim = QuadrotorSimulator.of(p, self.world, at, yaw, i)
+            self.vehicles.append(VehicleRun(vehicle, sim, odometry_sensor(p, i),
                                             Replanner(spec.planner_parameters(vehicle)), loop))
         self.round = StepRound([v.spec.name for v in self.vehicles])
         self.fleet = len(self.vehicles) > 1 or bool(self.vehicles[0].spec.name)
@@ -199,7 +206,7 @@ class FlightRunner:
                 static, sensed = sensed_clouds(self.world, positions, velocities, i, p,
                                                self.radius, self.fleet)
                 static, sensed = as_received(static), as_received(sensed)
-            odom = state_of(stamp, *frames.model_state_to_ros(v.sim.state))
+            odom = self._odometry(v, k, stamp)
             path = self._plan(v, k, odom.position, static)
             commands.append(self._control(v, odom, sensed, path))
             self.round.answer(i)
@@ -211,6 +218,17 @@ class FlightRunner:
                 v.sim.command = command
             v.sim.step()
         self.round.next_step()
+
+    @staticmethod
+    def _odometry(v: VehicleRun, k: int, stamp: int):
+        """Odometry k as the nodes read it (the simulator's odometry sensor: noise and biases of
+        the disturbance profile). The lockstep nodes take the odometry of step k as the step:
+        a profile whose odometry is late, slower than the steps or out cannot be flown."""
+        measured = v.odometry.measure(k, v.sim.state, stamp)
+        if measured is None or measured[1] != stamp:
+            raise ValueError(f'odometry of step {k} is late or missing (odom_latency, '
+                             'odom_rate, odom_outage): the lockstep nodes need it every step')
+        return state_of(stamp, *frames.model_state_to_ros(measured[0]))
 
     def _plan(self, v: VehicleRun, k: int, position: np.ndarray,
               cloud: Optional[np.ndarray]) -> Optional[np.ndarray]:

@@ -1,10 +1,12 @@
 # Random worlds of the world generator at paper_obstacles densities (its bounds and its
 # 20 x 15 m obstacle region; 3 to 8 columns per world, paper_obstacles has 5 obstacles there),
-# one drone, start and goal drawn free (1.5 m from every surface), at least 12 m apart.
+# one drone, start and goal drawn free (1.5 m from every surface), 12 to 25 m apart, and one
+# of the simulator's disturbance profiles per flight (sim_pkg/config/disturbance_profiles.yaml:
+# calm, 4 m/s cross wind, gusts with turbulence, the field profile with odometry noise).
 name: paper_density
 seed: 2026
 flights: 1000
-duration: 60.0
+duration: 30.0
 wall_limit: 300.0
 worlds:
   - random:
@@ -18,5 +20,8 @@ sampling:
   clearance: 1.5
   altitude: [1.5, 6.0]
   min_distance: 12.0
+  max_distance: 25.0
   margin: 3.0
 fleet: [1]
+sweep:
+  sim.disturbance: [calm, breezy, gusty, field]

@@ -14,7 +14,7 @@ CAMPAIGN = {
                {'random': {'bounds': {'min': [-10, -10, 0], 'max': [30, 25, 15]},
                            'count': [3, 8], 'radius': [0.5, 2.0], 'height': [4.0, 10.0],
                            'region': {'min': [0, 0], 'max': [20, 15]}, 'min_gap': 3.0}}],
-    'sampling': {'clearance': 1.5, 'min_distance': 8.0, 'separation': 3.0},
+    'sampling': {'clearance': 1.5, 'min_distance': 8.0, 'max_distance': 30.0, 'separation': 3.0},
     'fleet': [1, 3], 'sweep': {'nmpc.v_cruise': [1.0, 2.0]}, 'faults': {'crash': [2]}}
 
 
@@ -50,7 +50,8 @@ def test_starts_and_goals_are_free_apart_and_in_bounds(campaign):
             assert np.all(p >= world.bounds_min + s['margin'])
             assert np.all(p <= world.bounds_max - s['margin'])
             assert s['altitude'][0] <= p[2] <= s['altitude'][1]
-        assert np.all(np.linalg.norm(goals - starts, axis=1) >= s['min_distance'])
+        d = np.linalg.norm(goals - starts, axis=1)
+        assert np.all(d >= s['min_distance']) and np.all(d <= s['max_distance'])
         for group in (starts, goals):
             d = np.linalg.norm(group[:, None] - group[None], axis=2) + np.eye(len(group)) * 99
             assert d.min() >= s['separation']
