@@ -2,8 +2,9 @@
 lockstep over DDS (tools/demo.py: simulator, planner, NMPC and recorder as processes): for the
 same world, start, goal and seed, the bag's planned paths (stamp and every waypoint) and rotor
 thrusts at every recorded step equal the runner's to 1e-9 N: paper_obstacles, forest (with its
-replan), a fleet of three, and a generated world replayed from a campaign spec with the
-command the campaign's report gives (demo --world FILE --seed --start --goal --set)."""
+replan), a fleet of three, the field disturbance profile, and a generated world replayed from a
+campaign spec with the command the campaign's report gives (demo --world FILE --seed --start
+--goal --set)."""
 import os
 import subprocess
 import sys
@@ -123,3 +124,14 @@ def test_a_campaign_flight_replayed_through_the_stack(tmp_path):
     assert '--seed' in cmd and 'nmpc_controller.v_cruise=2.5' in cmd
     demo(cmd, reach=False)
     check_same_flight(tmp_path / 'replays' / 'flight_4', flight_spec(spec))
+
+
+def test_paper_obstacles_in_the_field_disturbance_profile(tmp_path):
+    """The richest profile of sim_pkg/config/disturbance_profiles.yaml: Dryden turbulence on a
+    cross wind, drag, motor lag, payload, odometry noise and bias drift (seeded)."""
+    from campaign_pkg.runner import FlightSpec, VehicleSpec
+    demo(demo_cmd(tmp_path / 'bag', '--world', 'paper_obstacles', '--disturbance', 'field',
+                  '--duration', '20'), reach=False)
+    check_same_flight(tmp_path / 'bag', FlightSpec(
+        'paper_obstacles', (VehicleSpec('', (0.0, 0.0, 2.0), (20.0, 15.0, 6.0)),),
+        sim={'disturbance': 'field'}))
