@@ -1,11 +1,12 @@
 """Throughput of the headless runner (campaign_pkg.runner) against the DDS stack, side by side.
 
-1. The DDS stack: ``tools/benchmark_closed_loop.py --worlds paper_obstacles`` (the demo's
-   processes in lockstep, recording; its window: first path step to GOAL_REACHED), `--runs`
-   runs; its sim / wall is for the whole stack on every core of the machine.
+1. The DDS stack: ``tools/benchmark_closed_loop.py --worlds paper_obstacles --profile`` (the
+   demo's processes in lockstep, recording; its window: first path step to GOAL_REACHED),
+   `--runs` runs: sim / wall of the whole stack, and sim / CPU seconds of all its processes
+   (real time per core, whatever else the machine runs).
 2. The runner in this process (one core): the same flight (paper_obstacles, its start and
-   goal), `--runs` times after a warm-up, sim / wall of the flight (steps 0 to GOAL_REACHED; the
-   world, map and NMPC set-up excluded: a campaign worker does them once).
+   goal), `--runs` times after a warm-up: sim / wall and sim / CPU of the flight (steps 0 to
+   GOAL_REACHED; the world, map and NMPC set-up excluded: a campaign worker does them once).
 3. With ``--workers 1 2``: a Ray campaign of `--flights` flights in paper_obstacles (starts
    and goals drawn, at least 12 m apart) on 1, then 2 local workers: flights per wall second
    and simulated seconds per wall second (Ray's and the workers' start-up included), i.e. the
@@ -30,24 +31,34 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 START, GOAL = (0.0, 0.0, 2.0), (20.0, 15.0, 6.0)
+DT = 0.05                      # simulator step [s]
 
 
-def dds_speed(folder: Path) -> float:
-    """sim / wall of one benchmark_closed_loop run of paper_obstacles."""
+def dds_speed(folder: Path) -> tuple[float, float]:
+    """(sim / wall, sim / CPU) of one benchmark_closed_loop run of paper_obstacles: the CPU
+    seconds of every process of the stack over the window (its --profile, /proc), so the second
+    number is real time per core whatever else the machine runs."""
     out = folder / 'closed_loop.json'
     subprocess.run([sys.executable, str(REPO / 'tools' / 'benchmark_closed_loop.py'),
-                    '--worlds', 'paper_obstacles', '--runs', '1', '--json', str(out)],
-                   check=True, capture_output=True, text=True)
-    return float(json.loads(out.read_text())['paper_obstacles'][0]['speed'])
+                    '--worlds', 'paper_obstacles', '--runs', '1', '--profile', '--json',
+                    str(out)], check=True, capture_output=True, text=True)
+    r = json.loads(out.read_text())['paper_obstacles'][0]
+    prof = r['profile']
+    steps = max(1, round(prof['wall_s'] / (r['wall_s'] / r['steps'])))   # in the profile
+    return float(r['speed']), steps * DT / sum(prof['cpu_s'].values())
 
 
-def runner_speed() -> tuple[float, int]:
-    """(sim / wall, steps) of one headless paper_obstacles flight."""
+def runner_speed() -> tuple[float, float, int]:
+    """(sim / wall, sim / CPU, steps) of one headless paper_obstacles flight (this process's
+    CPU time: one core)."""
     from campaign_pkg.runner import FlightRunner, FlightSpec, VehicleSpec
     runner = FlightRunner(FlightSpec('paper_obstacles', (VehicleSpec('', START, GOAL),)))
+    cpu0 = time.process_time()
     runner.run()
+    cpu = time.process_time() - cpu0
     steps = len(runner.vehicles[0].steps)
-    return (steps - 1) * runner.p.dt / runner.wall, steps
+    sim = (steps - 1) * runner.p.dt
+    return sim / runner.wall, sim / cpu, steps
 
 
 def ray_throughput(workers: int, flights: int, folder: Path) -> tuple[float, float]:
@@ -86,21 +97,23 @@ def main() -> int:
     for i in range(args.runs):
         if not args.no_dds:
             dds.append(dds_speed(folder))
-            print(f'DDS stack run {i + 1}: {dds[-1]:.2f}x real time (whole stack, '
-                  f'{os.cpu_count()} cores); load {os.getloadavg()[0]:.2f}', flush=True)
-        speed, steps = runner_speed()
-        ours.append(speed)
-        print(f'runner run {i + 1}: {speed:.2f}x real time on one core ({steps} steps); '
-              f'load {os.getloadavg()[0]:.2f}', flush=True)
+            print(f'DDS stack run {i + 1}: {dds[-1][0]:.2f}x real time (wall, whole stack), '
+                  f'{dds[-1][1]:.2f}x per core (CPU of its processes); load '
+                  f'{os.getloadavg()[0]:.2f}', flush=True)
+        wall, cpu, steps = runner_speed()
+        ours.append((wall, cpu))
+        print(f'runner run {i + 1}: {wall:.2f}x real time (wall), {cpu:.2f}x per core (CPU); '
+              f'{steps} steps; load {os.getloadavg()[0]:.2f}', flush=True)
     print()
-    median = statistics.median(ours)
-    print(f'runner, paper_obstacles: {median:.1f}x real time per core (median of {len(ours)}; '
-          'target >= 50x)')
+    wall, cpu = (statistics.median(x[j] for x in ours) for j in (0, 1))
+    print(f'runner, paper_obstacles: {cpu:.1f}x real time per core (CPU), {wall:.1f}x wall '
+          f'(median of {len(ours)}; target >= 50x per core)')
     if dds:
-        d = statistics.median(dds)
-        print(f'DDS stack, paper_obstacles: {d:.2f}x real time on {os.cpu_count()} cores '
-              f'(median of {len(dds)}): the runner is {median / d:.1f}x faster on one core, '
-              f'{median * os.cpu_count() / d:.1f}x with a flight per core')
+        d_wall, d_cpu = (statistics.median(x[j] for x in dds) for j in (0, 1))
+        print(f'DDS stack, paper_obstacles: {d_cpu:.2f}x real time per core (CPU of its '
+              f'processes), {d_wall:.2f}x wall on {os.cpu_count()} cores (median of '
+              f'{len(dds)}): the runner needs {d_cpu and cpu / d_cpu:.1f}x less CPU per '
+              f'simulated second, and is {wall / d_wall:.1f}x faster in wall time')
     for w in args.workers:
         rate, sim = ray_throughput(w, args.flights, folder)
         print(f'Ray, {w} worker(s), {args.flights} paper_obstacles flights: {rate:.3f} '
