@@ -283,6 +283,9 @@ def _main(argv: Optional[list]) -> int:
     run.add_argument('--no-report', action='store_true')
     rep = sub.add_parser('report', help='report.md and plots of a results folder')
     rep.add_argument('out', type=Path)
+    rep.add_argument('--publish', type=Path, metavar='DEST',
+                     help='a small copy to commit: the report, results.csv, the worst flights')
+    rep.add_argument('--title', default='', help='the report page title')
     play = sub.add_parser('replay', help='one flight through the full ROS stack, recorded')
     play.add_argument('out', type=Path)
     play.add_argument('id', type=int)
@@ -300,8 +303,10 @@ def _main(argv: Optional[list]) -> int:
             print(f'report: {write_report(args.out, records)}')
         return 0
     if args.command == 'report':
-        from campaign_pkg.report import write_report
-        print(f'report: {write_report(args.out, read_results(args.out))}')
+        from campaign_pkg.report import publish, write_report
+        page = (publish(args.out, args.publish, args.title) if args.publish
+                else write_report(args.out, read_results(args.out), args.title))
+        print(f'report: {page}')
         return 0
     spec = next((r['spec'] for r in read_results(args.out) if r['id'] == args.id), None)
     if spec is None:

@@ -138,7 +138,7 @@ def _trajectories(plt, bad: list[dict], out: Path) -> Path:
     return path
 
 
-def write_report(out: Path, records: list[dict]) -> Path:
+def write_report(out: Path, records: list[dict], title: str = '') -> Path:
     """DIR/report.md and its plots; returns the page's path."""
     import matplotlib
     matplotlib.use('Agg')
@@ -151,7 +151,7 @@ def write_report(out: Path, records: list[dict]) -> Path:
     dist_png = _histograms(plt, flown, out) if flown else None
     worst_png = _trajectories(plt, bad, out)
     low, high = s['wilson95']
-    lines = [f'# Campaign report: {out.name}', '',
+    lines = [f'# Campaign report: {title or out.name}', '',
              f"{s['flights']} flights: **{s['successes']} succeeded "
              f"({100 * s['success_rate']:.1f} %, Wilson 95 % interval "
              f'{100 * low:.1f} to {100 * high:.1f} %)**; outcomes {s["outcomes"]}; '
@@ -180,3 +180,18 @@ def write_report(out: Path, records: list[dict]) -> Path:
     page = out / 'report.md'
     page.write_text('\n'.join(lines) + '\n')
     return page
+
+
+def publish(src: Path, dest: Path, title: str = '') -> Path:
+    """A small copy of a campaign's results to commit: the report and its plots, results.csv,
+    and results.jsonl with only the worst ten flights (their specs: each replays from `dest`
+    with the command the report names)."""
+    import json
+    import shutil
+    from campaign_pkg.campaign import RESULTS, TABLE, read_results
+    records = read_results(Path(src))
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(Path(src) / TABLE, dest / TABLE)
+    (dest / RESULTS).write_text(''.join(json.dumps(r) + '\n' for r in worst(records, 10)))
+    return write_report(dest, records, title)
