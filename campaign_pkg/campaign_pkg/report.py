@@ -67,7 +67,8 @@ def _success_plot(plt, records: list[dict], out: Path) -> tuple[Path, str, str, 
         xs = np.arange(len(rows))
         rate = np.array([r[1] / r[2] for r in rows])
         low, high = np.array([r[3] for r in rows]), np.array([r[4] for r in rows])
-        ax.errorbar(xs, rate, yerr=[rate - low, high - rate], fmt='o-', capsize=4)
+        yerr = np.clip([rate - low, high - rate], 0.0, None)    # rounding at 0 and 1
+        ax.errorbar(xs, rate, yerr=yerr, fmt='o-', capsize=4)
         ax.set_xticks(xs, [_tick(key, r[0]) for r in rows], fontsize=8)
     label = {'sim.disturbance': 'disturbance profile (steady wind speed)',
              'sim.wind_steady': 'steady wind speed [m/s]'}.get(key,
