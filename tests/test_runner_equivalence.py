@@ -3,8 +3,7 @@ lockstep over DDS (tools/demo.py: simulator, planner, NMPC and recorder as proce
 same world, start, goal and seed, the bag's planned paths (stamp and every waypoint) and rotor
 thrusts at every recorded step equal the runner's to 1e-9 N: paper_obstacles, forest (with its
 replan), a fleet of three, the field disturbance profile, and a generated world replayed from a
-campaign spec with the command the campaign's report gives (demo --world FILE --seed --start
---goal --set)."""
+campaign spec with the command the campaign's report gives (demo --world FILE --goal --set)."""
 import os
 import subprocess
 import sys
@@ -121,7 +120,7 @@ def test_a_campaign_flight_replayed_through_the_stack(tmp_path):
     spec = flight_spec_of(c, 4)
     spec['duration'] = 10.0
     cmd = demo_command(spec, tmp_path, REPO)
-    assert '--seed' in cmd and 'nmpc_controller.v_cruise=2.5' in cmd
+    assert 'quadrotor_sim.seed=' in ' '.join(cmd) and 'nmpc_controller.v_cruise=2.5' in cmd
     demo(cmd, reach=False)
     check_same_flight(tmp_path / 'replays' / 'flight_4', flight_spec(spec))
 

@@ -210,13 +210,16 @@ def demo_command(spec: dict, out: Path, repo: Path) -> list[str]:
     """tools/demo.py flying `spec` through the full ROS stack (lockstep, recorded), so the bag
     holds the same flight as the runner's (the equivalence tests check it)."""
     cmd = [sys.executable, str(repo / 'tools' / 'demo.py'), '--no-figures', '--world',
-           _replay_world(spec, out), '--seed', str(spec['seed']),
+           _replay_world(spec, out), '--set', f"quadrotor_sim.seed={int(spec['seed'])}",
            '--duration', str(spec['duration']), '--out',
            str(out / 'replays' / f"flight_{spec['id']}")]
     vehicles = spec['vehicles']
     if len(vehicles) == 1 and not vehicles[0]['name']:
-        cmd += ['--start', *map(str, vehicles[0]['start']), '--goal',
-                *map(str, vehicles[0]['goal'])]
+        start = [float(c) for c in vehicles[0]['start']]
+        cmd += ['--set', 'quadrotor_sim.start_from_world=false',
+                '--set', f'quadrotor_sim.initial_position={json.dumps(start)}',
+                '--set', f"quadrotor_sim.initial_yaw={float(vehicles[0].get('yaw', 0.0))}",
+                '--goal', *map(str, vehicles[0]['goal'])]
     else:
         import yaml
         fleet = out / 'replays' / f"flight_{spec['id']}_fleet.yaml"

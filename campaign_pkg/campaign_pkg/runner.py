@@ -1,19 +1,25 @@
 """One lockstep flight without DDS: the classes the nodes drive, in the nodes' step order.
 
-Per simulated step k (stamp t_k = k dt), as the lockstep protocol of the top README has it:
+Per simulated step k (stamp t_k = k dt), as docs/lockstep.md has it:
 
-1. the simulator's step k: per vehicle the obstacles cloud when due (``SimParameters.cloud_due``;
-   world points and, in a fleet, the other vehicles: ``fleet.sensed_clouds``) and the odometry
-   of state k (the simulator's odometry sensor, with the disturbance profile's noise), both as
-   their receivers read them (``point_cloud.as_received``: float32 on the wire;
-   ``odometry.state_of``: float64 fields); the latched map_cloud before step 0; the plant
-   (wind, drag, payload, motors of the profile) is the simulator's own;
-2. per vehicle the planner's step k (``Replanner.take_step_inputs``, the goal at step 0 as the
-   ``goal`` parameter is, ``Replanner.step``): a path of step k goes to that vehicle's NMPC;
-3. per vehicle the NMPC's step k: the cloud into its ``ObstacleMemory``, a path of step k
-   smoothed from odometry k (``ControlLoop.path_preparer``) and taken up (``take_up``), then
-   ``ControlLoop.step``; the command as the simulator validates it (``validate``);
-4. the fleet's round is complete: every simulator steps with its command to t_k+1.
+1. the simulator's step k, per vehicle: the obstacles cloud when due (``SimParameters.cloud_due``;
+   the scan of its ``RangeSensor``: surface points, LiDAR or depth camera rays, cloud noise, and,
+   in a fleet, the other vehicles: ``fleet.sensed_clouds``) with its sensor origin, the odometry
+   (the simulator's odometry sensor: noise, bias, latency, rate and outage of the disturbance
+   profile; the newest published is the one sim_status names) and the IMU reading, all as their
+   receivers read them (``point_cloud.as_received``: float32 on the wire; ``odometry.state_of``
+   and ``ImuSample.of_fields``: float64 fields); the latched map_cloud before step 0 (unless
+   ``publish_map`` is false); the world events due; the plant is the simulator's own;
+2. per vehicle the planner's step k (``Replanner.take_step_inputs``: the cloud from its sensor
+   origin, then the named odometry's position; the goal at step 0 as the ``goal`` parameter is;
+   ``Replanner.step``): a path of step k goes to that vehicle's NMPC;
+3. per vehicle the NMPC's step k: the cloud into its ``ObstacleMemory`` (map_update rays: along
+   the rays from the sensor origin), a path of step k smoothed from the named odometry
+   (``ControlLoop.path_preparer``) and taken up (``take_up``), then ``ControlLoop.step_odometry``
+   (the odometry-loss failsafe on the IMU when the named odometry is older than odom_timeout);
+   the command as the simulator validates it (``validate``);
+4. the fleet's round is complete: the world events of t_k+1 apply, every simulator steps with
+   its command to t_k+1.
 
 The planner of a fleet vehicle gets the cloud without the other vehicles (the nodes' remap of
 ``obstacles:=static_obstacles``), its NMPC the cloud with them. A re-join after an odometry jump
@@ -29,20 +35,25 @@ from typing import Optional
 import numpy as np
 
 from mpc_pkg.control_loop import ControlLoop
+from mpc_pkg.disturbance_estimator import ImuSample
 from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcStatus
 from mpc_pkg.nmpc_params import NmpcParameters
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import Outcome, Replanner
+from core_pkg.lockstep import StepRound
 from core_pkg.model import frames
 from core_pkg import schema
-from core_pkg.ros_io.odometry import state_of
+from core_pkg.ros_io.odometry import OdometryState, state_of
 from core_pkg.ros_io.point_cloud import as_received
-from sim_pkg.sim.disturbance_params import odometry_sensor
-from sim_pkg.sim.fleet import StepRound, nearest_vehicles, sensed_clouds, simulator_starts
+from sim_pkg.sim.disturbance_params import imu_sensor, odometry_sensor
+from sim_pkg.sim.fleet import nearest_vehicles, sensed_clouds, simulator_starts
+from sim_pkg.sim.imu import ImuSensor
 from sim_pkg.sim.odometry_noise import OdometrySensor
+from sim_pkg.sim.sensor_params import sensor_from_params
 from sim_pkg.sim.sim_params import SimParameters
 from sim_pkg.sim.simulator import QuadrotorSimulator
+from sim_pkg.sim.worlds.events import WorldEvents, parse_world_events
 
 _CONTROLLERS: dict = {}      # (NmpcConfig, QuadrotorParams, vehicle) -> NmpcController
 
@@ -145,11 +156,13 @@ class VehicleRun:
     spec: VehicleSpec
     sim: QuadrotorSimulator
     odometry: OdometrySensor                # the odometry as the estimator gives it
+    imu: ImuSensor
     planner: Replanner
     loop: ControlLoop
     steps: list = field(default_factory=list)
     reports: list = field(default_factory=list)
     rejoin: Optional[tuple] = None          # (waypoints, position, velocity) to take up next
+    odom: Optional[OdometryState] = None    # the newest odometry published (sim_status names)
     reached: bool = False                   # GOAL_REACHED at the last step
 
 
@@ -160,6 +173,9 @@ class FlightRunner:
         self.spec = spec
         self.p = p = spec.sim_parameters()
         self.world = p.load_world()
+        self.events = WorldEvents(parse_world_events(p.world_events, self.world))
+        self.events.apply_due(self.world, 0.0)
+        self.sensor = sensor_from_params(p, p.ground_is_obstacle)
         self.dt_ns = int(round(p.dt * 1e9))
         values = spec.nmpc_parameters()
         starts = simulator_starts(p, self.world.start)
@@ -167,17 +183,19 @@ class FlightRunner:
         for i, (vehicle, (_name, at, yaw)) in enumerate(zip(spec.vehicles, starts)):
             loop = ControlLoop(values, controller(values, i))
             sim = QuadrotorSimulator.of(p, self.world, at, yaw, i)
-            self.vehicles.append(VehicleRun(vehicle, sim, odometry_sensor(p, i),
+            self.vehicles.append(VehicleRun(vehicle, sim, odometry_sensor(p, i), imu_sensor(p, i),
                                             Replanner(spec.planner_parameters(vehicle)), loop))
         self.round = StepRound([v.spec.name for v in self.vehicles])
         self.fleet = len(self.vehicles) > 1 or bool(self.vehicles[0].spec.name)
         self.radius = self.vehicles[0].sim.params.arm_length + p.vehicle_margin
         self.wall = 0.0
         # the latched map_cloud, taken in by planner and NMPC before step 0
-        known = as_received(self.world.surface_points(p.map_cloud_spacing))
+        known = (as_received(self.world.surface_points(p.map_cloud_spacing)) if p.publish_map
+                 else None)
         for v in self.vehicles:
-            v.planner.add_map_points(known)
-            v.loop.obstacles.add_known(known)
+            if known is not None:
+                v.planner.add_map_points(known)
+                v.loop.obstacles.add_known(known)
             v.loop.rejoin = (lambda wp, pos, vel, v=v: setattr(v, 'rejoin', (wp, pos, vel)))
 
     def run(self, steps: Optional[int] = None) -> list[VehicleRun]:
@@ -195,24 +213,25 @@ class FlightRunner:
     def step(self, k: int) -> None:
         """Step k of every vehicle, then the fleet steps to k + 1 (module docstring)."""
         p, stamp = self.p, k * self.dt_ns
-        positions = np.array([v.sim.position_enu for v in self.vehicles])
-        velocities = [v.sim.velocity_enu for v in self.vehicles]
+        sims = [v.sim for v in self.vehicles]
         due = p.cloud_due(k)
-        distance, _ = nearest_vehicles(positions)
+        distance, _ = (nearest_vehicles([s.position_enu for s in sims]) if self.fleet
+                       else ((float('inf'),), None))
         commands = []
         for i, v in enumerate(self.vehicles):
-            static = sensed = None
+            scan = None
             if due:
-                static, sensed = sensed_clouds(self.world, positions, velocities, i, p,
-                                               self.radius, self.fleet)
-                static, sensed = as_received(static), as_received(sensed)
-            odom = self._odometry(v, k, stamp)
-            path = self._plan(v, k, odom.position, static)
-            commands.append(self._control(v, odom, sensed, path))
+                static, sensed, origin = sensed_clouds(self.sensor, self.world, sims, i, p,
+                                                       self.radius, self.fleet)
+                scan = (as_received(static), as_received(sensed), origin)
+            odom, imu = self._measure(v, k, stamp)
+            path = self._plan(v, k, odom.position, scan)
+            commands.append(self._control(v, k, odom, imu, scan, path))
             self.round.answer(i)
             c = v.sim
             v.steps[-1].clearance, v.steps[-1].in_collision = float(c.clearance), c.in_collision
             v.steps[-1].vehicle_distance = float(distance[i])
+        self.events.apply_due(self.world, (k + 1) * self.dt_ns * 1e-9)
         for v, command in zip(self.vehicles, commands):
             if command is not None:
                 v.sim.command = command
@@ -220,21 +239,27 @@ class FlightRunner:
         self.round.next_step()
 
     @staticmethod
-    def _odometry(v: VehicleRun, k: int, stamp: int):
-        """Odometry k as the nodes read it (the simulator's odometry sensor: noise and biases of
-        the disturbance profile). The lockstep nodes take the odometry of step k as the step:
-        a profile whose odometry is late, slower than the steps or out cannot be flown."""
+    def _measure(v: VehicleRun, k: int, stamp: int) -> tuple[OdometryState, ImuSample]:
+        """The odometry sim_status k names (the newest the odometry sensor published: noise,
+        bias, latency, rate and outage of the profile) and the IMU reading of step k, as the
+        nodes read them."""
         measured = v.odometry.measure(k, v.sim.state, stamp)
-        if measured is None or measured[1] != stamp:
-            raise ValueError(f'odometry of step {k} is late or missing (odom_latency, '
-                             'odom_rate, odom_outage): the lockstep nodes need it every step')
-        return state_of(stamp, *frames.model_state_to_ros(measured[0]))
+        if measured is not None:
+            z, z_stamp = measured
+            v.odom = state_of(z_stamp, *frames.model_state_to_ros(z))
+        if v.odom is None:
+            raise ValueError(f'no odometry published by step {k} (odom_outage at the start?): '
+                             'the lockstep nodes wait for one')
+        r = v.imu.measure(k, v.sim.state, v.sim.specific_force)
+        return v.odom, ImuSample.of_fields(r.orientation, r.angular_velocity,
+                                           r.linear_acceleration)
 
-    def _plan(self, v: VehicleRun, k: int, position: np.ndarray,
-              cloud: Optional[np.ndarray]) -> Optional[np.ndarray]:
+    @staticmethod
+    def _plan(v: VehicleRun, k: int, position: np.ndarray,
+              scan: Optional[tuple]) -> Optional[np.ndarray]:
         """The planner node's step k: its newest path of this step, or None."""
-        stamp = k * self.dt_ns
-        v.planner.take_step_inputs([] if cloud is None else [(stamp, cloud, position)], position)
+        clouds = [] if scan is None else [(k, scan[0], scan[2])]      # (step, points, origin)
+        v.planner.take_step_inputs(clouds, position)
         outcomes: list[Outcome] = []
         if k == 0:
             refused = v.planner.set_goal(np.asarray(v.spec.goal, dtype=float))
@@ -251,19 +276,20 @@ class FlightRunner:
                 path = o.waypoints
         return path
 
-    def _control(self, v: VehicleRun, odom, cloud: Optional[np.ndarray],
-                 path: Optional[np.ndarray]) -> Optional[np.ndarray]:
+    def _control(self, v: VehicleRun, k: int, odom: OdometryState, imu: Optional[ImuSample],
+                 scan: Optional[tuple], path: Optional[np.ndarray]) -> Optional[np.ndarray]:
         """The NMPC node's step k; the command as the simulator takes it (None: refused)."""
         loop = v.loop
-        if cloud is not None:
-            loop.obstacles.add_sensed(cloud)
+        if scan is not None:
+            memory = loop.obstacles
+            memory.add_sensed(scan[1], None if memory.map is None else scan[2])
         if v.rejoin is not None:
             waypoints, position, velocity = v.rejoin
             v.rejoin = None
             loop.take_up(loop.path_preparer(position, velocity)(waypoints))
         if path is not None:
             loop.take_up(loop.path_preparer(odom.position, odom.velocity)(path))
-        out = loop.step(odom.x, odom.position, odom.velocity, odom.yaw)
+        out = loop.step_odometry(odom, k * self.dt_ns, imu)
         thrust = out.thrust                 # always finite (ControlLoop's safety layer)
         v.reached = out.status == NmpcStatus.GOAL_REACHED
         solve = float(out.result.solve_time_ms) if out.result is not None else 0.0

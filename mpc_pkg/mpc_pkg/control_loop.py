@@ -138,6 +138,7 @@ class ControlLoop:
         self.lost_steps = 0                             # steps without odometry so far
         self.measured_position: Optional[np.ndarray] = None   # of the last odometry (map)
         self.state_time: Optional[float] = None         # time of the estimator's state [s]
+        self.measured_ns: Optional[int] = None          # odometry stamp the last step used
         self.estimator_ms = 0.0                         # the estimator's share of a step [ms]
 
     def set_values(self, values) -> None:
@@ -307,6 +308,23 @@ class ControlLoop:
         self.thrust_applied = np.asarray(thrust, dtype=float)
         return StepOutput(self.thrust_applied, int(status), message,
                           ref.positions[0], self.predicted, result, event)
+
+    def step_odometry(self, odom, now_ns: int, imu: Optional[ImuSample] = None,
+                      age: Optional[float] = None) -> StepOutput:
+        """The step of the node (and of the headless runner) at `now_ns` [ns] from the newest
+        odometry `odom` (``core_pkg.ros_io.odometry.OdometryState``), `age` [s] old (None,
+        lockstep: t_k minus its stamp): beyond odom_timeout the odometry-loss failsafe
+        (``step_lost`` with the step's `imu`, None: none), else ``step`` from it, a new
+        measurement when its stamp is not the one the last step used (else run at now_ns)."""
+        if age is None:
+            age = max(0.0, (now_ns - odom.stamp_ns) * 1e-9)
+        if age > self.values.odom_timeout:
+            return self.step_lost(imu, age, now_ns * 1e-9)
+        new = odom.stamp_ns != self.measured_ns
+        out = self.step(odom.x, odom.position, odom.velocity, odom.yaw, new,
+                        (odom.stamp_ns if new else now_ns) * 1e-9)
+        self.measured_ns = odom.stamp_ns
+        return out
 
     def _tilt(self, disturbance: Optional[np.ndarray]) -> tuple[float, float]:
         """The reference attitude: level, or with estimation the equilibrium tilt against the

@@ -173,6 +173,20 @@ class ImuSample:
                    None if specific_force_flu is None else frames.flu_to_frd(
                        specific_force_flu))
 
+    @classmethod
+    def of_fields(cls, quaternion, rates_flu, specific_force_flu, usable: bool = True,
+                  specific_given: bool = True) -> Optional['ImuSample']:
+        """The sample of sensor_msgs/Imu's fields (float64 arrays, as ``from_ros``), None when
+        it has no usable orientation or rates (`usable` False: a covariance of -1 says there is
+        none) or non-finite ones; a specific force not given (-1) or non-finite is left out.
+        The NMPC node reads its imu this way, the headless runner the simulator's readings."""
+        q, w, a = (np.asarray(v, dtype=float) for v in (quaternion, rates_flu,
+                                                        specific_force_flu))
+        if not usable or not (np.all(np.isfinite(q)) and np.all(np.isfinite(w))) \
+                or np.linalg.norm(q) < 1e-9:
+            return None
+        return cls.from_ros(q, w, a if specific_given and np.all(np.isfinite(a)) else None)
+
 
 def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi

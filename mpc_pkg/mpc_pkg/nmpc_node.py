@@ -76,20 +76,12 @@ HORIZON_MARKER_PERIOD = 0.1   # wall seconds between two ~/markers/horizon (publ
 
 def imu_sample(msg: Imu) -> Optional[ImuSample]:
     """sensor_msgs/Imu (orientation of base_link in map ENU, rates and specific force in
-    base_link FLU) in the model frames; None when it has no usable orientation or rates (an
-    orientation covariance of -1 says there is none) or non-finite values. A specific force
-    marked absent (covariance -1) or non-finite is left out."""
-    q = np.array([msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w])
-    w = np.array([msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z])
-    a = np.array([msg.linear_acceleration.x, msg.linear_acceleration.y,
-                  msg.linear_acceleration.z])
-    if msg.orientation_covariance[0] == -1.0 or msg.angular_velocity_covariance[0] == -1.0 \
-            or not (np.all(np.isfinite(q)) and np.all(np.isfinite(w))) \
-            or np.linalg.norm(q) < 1e-9:
-        return None
-    specific = (a if msg.linear_acceleration_covariance[0] != -1.0 and np.all(np.isfinite(a))
-                else None)
-    return ImuSample.from_ros(q, w, specific)
+    base_link FLU) in the model frames (``ImuSample.of_fields``: None when unusable)."""
+    o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    return ImuSample.of_fields(
+        [o.x, o.y, o.z, o.w], [w.x, w.y, w.z], [a.x, a.y, a.z],
+        msg.orientation_covariance[0] != -1.0 and msg.angular_velocity_covariance[0] != -1.0,
+        msg.linear_acceleration_covariance[0] != -1.0)
 
 
 class NmpcNode(ManagedNode):
@@ -203,7 +195,6 @@ class NmpcNode(ManagedNode):
         self.imu: Optional[ImuSample] = None
         self.imu_ns: Optional[int] = None             # stamp of the newest imu received
         self.imu_received_ns: Optional[int] = None    # node clock when it came
-        self.measured_ns: Optional[int] = None        # odometry stamp the last step used
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep:
             # best effort: accepts reliable and best-effort publishers (a lost marker costs a
@@ -448,20 +439,12 @@ class NmpcNode(ManagedNode):
         stamped now)."""
         self._finish_job()
         now_ns = step_ns if step_ns is not None else self.get_clock().now().nanoseconds
-        age = (max(0.0, (now_ns - odom.stamp_ns) * 1e-9) if self.lockstep
-               else self._odom_age() if step_ns is None else 0.0)
-        if age > self.params.values.odom_timeout:
-            out: StepOutput = self.loop.step_lost(self.imu if self._imu_fresh() else None, age,
-                                                  now_ns * 1e-9)
-            if not self.stale_reported:
-                self.get_logger().warning(f'no odometry for {age:.2f} s: STALE_INPUT, '
-                                          'odometry-loss failsafe (level, hold altitude)')
-                self.stale_reported = True
-        else:
-            new = odom.stamp_ns != self.measured_ns
-            out = self.loop.step(odom.x, odom.position, odom.velocity, odom.yaw, new,
-                                 (odom.stamp_ns if new else now_ns) * 1e-9)
-            self.measured_ns = odom.stamp_ns
+        age = None if self.lockstep else self._odom_age() if step_ns is None else 0.0
+        out: StepOutput = self.loop.step_odometry(odom, now_ns,
+                                                  self.imu if self._imu_fresh() else None, age)
+        if self.loop.lost_target is not None and not self.stale_reported:
+            self.get_logger().warning(f'{out.message}: STALE_INPUT, odometry-loss failsafe')
+            self.stale_reported = True
         if self.lockstep:
             self.gate.solved()
         self.solved_ns = step_ns

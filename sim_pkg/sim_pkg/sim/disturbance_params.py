@@ -19,7 +19,7 @@ import yaml
 
 from core_pkg.model.quadrotor_model import QuadrotorParams
 from core_pkg.schema import param, specs, value_errors
-from sim_pkg.sim.imu import ImuNoise
+from sim_pkg.sim.imu import ImuNoise, ImuSensor
 from sim_pkg.sim.odometry_noise import OdometryNoise, OdometrySensor
 from sim_pkg.sim.plant import PlantParams
 from sim_pkg.sim.wind import Gust, WindParams
@@ -207,3 +207,9 @@ def odometry_sensor(p, vehicle: int) -> OdometrySensor:
 def imu_noise(p) -> ImuNoise:
     return ImuNoise(p.imu_accel_noise, p.imu_gyro_noise, p.imu_attitude_noise,
                     p.imu_accel_bias_walk, p.imu_gyro_bias_walk)
+
+
+def imu_sensor(p, vehicle: int) -> ImuSensor:
+    """Vehicle `vehicle`'s IMU of the simulator's parameters `p` (its noise, its seed): the
+    node's (sim_outputs) and the headless runner's (campaign_pkg)."""
+    return ImuSensor(imu_noise(p), p.dt, p.disturbance_seed, vehicle)

@@ -12,8 +12,8 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Header
 
 from core_pkg.ros_io.odometry import odometry_msg, stamp_ns
-from sim_pkg.sim.disturbance_params import imu_noise, odometry_sensor
-from sim_pkg.sim.imu import ImuReading, ImuSensor
+from sim_pkg.sim.disturbance_params import imu_noise, imu_sensor, odometry_sensor
+from sim_pkg.sim.imu import ImuReading
 
 TOPICS = ('odom', 'imu', 'true_odom', 'wind', 'true_disturbance')
 
@@ -50,7 +50,7 @@ class VehicleOutputs:
         self.frame_id, self.child_frame_id = p.frame_id, p.child_frame_id
         self.imu_noise = imu_noise(p)
         self.odometry = odometry_sensor(p, index)
-        self.imu = ImuSensor(self.imu_noise, p.dt, p.disturbance_seed, index)
+        self.imu = imu_sensor(p, index)
         self.odom_stamp, self.odom_count = None, 0
         self.imu_stamp, self.imu_count = None, 0
 
