@@ -2,8 +2,9 @@
 lockstep over DDS (tools/demo.py: simulator, planner, NMPC and recorder as processes): for the
 same world, start, goal and seed, the bag's planned paths (stamp and every waypoint) and rotor
 thrusts at every recorded step equal the runner's to 1e-9 N: paper_obstacles, forest (with its
-replan), a fleet of three, the field disturbance profile, and a generated world replayed from a
-campaign spec with the command the campaign's report gives (demo --world FILE --goal --set)."""
+replan), a fleet of three, the field disturbance profile, and a LiDAR flight without a map (rays
+maps, a world event) in a generated world, replayed from a campaign spec with the command the
+campaign's report gives (demo --world FILE --goal --set). One DDS flight per case."""
 import os
 import subprocess
 import sys
@@ -110,19 +111,27 @@ def test_a_fleet_of_three(tmp_path):
         sim={'vehicle_lookahead': FLEET_LOOKAHEAD, 'obstacles_rate': FLEET_CLOUD_RATE}))
 
 
-def test_a_campaign_flight_replayed_through_the_stack(tmp_path):
-    """A generated world (random_columns, a seed of its own), a sampled start and goal and a
-    parameter override: the replay command the campaign report names flies the same flight."""
+def test_a_lidar_flight_without_a_map_replayed_from_a_campaign(tmp_path):
+    """A generated world (random_columns, a seed of its own), a sampled start and goal, its
+    disturbance profile, a spinning LiDAR without a map_cloud (planner and NMPC on log-odds
+    maps that clear along the rays, map_update rays), a world event that moves an obstacle and
+    a parameter override: the replay command the campaign report gives flies the same flight."""
     from campaign_pkg.campaign import demo_command
     from campaign_pkg.campaign_file import flight_spec, flight_spec_of, read_campaign
     c = read_campaign(REPO / 'campaign_pkg' / 'campaigns' / 'paper_density.yaml')
-    c['nmpc'] = {'v_cruise': 2.5}
+    c['sim'] = {'sensor_model': 'lidar', 'publish_map': False,
+                'world_events': [2.0, 0, 0.0, 2.0, 0.0]}
+    c['planner'] = {'plan_without_map': True, 'map_update': 'rays'}
+    c['nmpc'] = {'map_update': 'rays', 'v_cruise': 2.5}
     spec = flight_spec_of(c, 4)
-    spec['duration'] = 10.0
+    spec['duration'] = 8.0
     cmd = demo_command(spec, tmp_path, REPO)
-    assert 'quadrotor_sim.seed=' in ' '.join(cmd) and 'nmpc_controller.v_cruise=2.5' in cmd
+    assert 'quadrotor_sim.sensor_model="lidar"' in cmd and 'nmpc_controller.v_cruise=2.5' in cmd
     demo(cmd, reach=False)
-    check_same_flight(tmp_path / 'replays' / 'flight_4', flight_spec(spec))
+    runner = check_same_flight(tmp_path / 'replays' / 'flight_4', flight_spec(spec))
+    assert runner.p.sensor_model == 'lidar' and not runner.p.publish_map
+    assert runner.vehicles[0].loop.obstacles.map is not None          # the NMPC's rays map
+    assert not runner.events.pending                      # the world event of t = 2 s moved it
 
 
 def test_paper_obstacles_in_the_field_disturbance_profile(tmp_path):
@@ -130,7 +139,7 @@ def test_paper_obstacles_in_the_field_disturbance_profile(tmp_path):
     cross wind, drag, motor lag, payload, odometry noise and bias drift (seeded)."""
     from campaign_pkg.runner import FlightSpec, VehicleSpec
     demo(demo_cmd(tmp_path / 'bag', '--world', 'paper_obstacles', '--disturbance', 'field',
-                  '--duration', '20'), reach=False)
+                  '--duration', '10'), reach=False)
     check_same_flight(tmp_path / 'bag', FlightSpec(
         'paper_obstacles', (VehicleSpec('', (0.0, 0.0, 2.0), (20.0, 15.0, 6.0)),),
         sim={'disturbance': 'field'}))

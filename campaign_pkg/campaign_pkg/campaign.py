@@ -231,8 +231,17 @@ def demo_command(spec: dict, out: Path, repo: Path) -> list[str]:
     for node, part in (('quadrotor_sim', 'sim'), ('hlt_planner', 'planner'),
                        ('nmpc_controller', 'nmpc')):
         for name, value in sorted(spec[part].items()):
-            cmd += ['--set', f'{node}.{name}={json.dumps(value)}']
+            cmd += ['--set', f'{node}.{name}={json.dumps(_one_type(value))}']
     return cmd
+
+
+def _one_type(value):
+    """A list of numbers with a float among them as floats: a ROS parameter array has one
+    type (``[2.0, 0, 1.5]`` is refused by rcl), the schema reads either."""
+    if isinstance(value, (list, tuple)) and any(isinstance(v, float) for v in value) \
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        return [float(v) for v in value]
+    return value
 
 
 def _replay_world(spec: dict, out: Path) -> str:
