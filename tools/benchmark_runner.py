@@ -12,10 +12,18 @@
    and simulated seconds per wall second (Ray's and the workers' start-up included), i.e. the
    scaling with workers.
 
-Runs alternate (DDS, runner) so a change of load hits both; the load average is printed with
-every number. The machine is shared: compare the ratios of one session, not across sessions.
+4. With ``--baseline DIR`` (a checkout of another commit, e.g. ``git worktree add DIR REV``):
+   the runner of that checkout's sources and of this one, alternating, each in a fresh
+   process (`--runs` flights after a warm-up): CPU s per flight side by side, their ratio, and
+   whether the two flights' rotor thrusts are the same to the bit (a speed-up must not change
+   the flight).
+
+Runs alternate (DDS, runner; baseline, this) so a change of load hits both; the load average is
+printed with every number. The machine is shared: compare the ratios of one session, not across
+sessions.
 
     python tools/benchmark_runner.py --runs 3 --workers 1 2 --flights 40
+    python tools/benchmark_runner.py --no-dds --runs 3 --baseline /tmp/base
 """
 from __future__ import annotations
 
@@ -61,6 +69,56 @@ def runner_speed() -> tuple[float, float, int]:
     return sim / runner.wall, sim / cpu, steps
 
 
+_FLIGHTS = """
+import hashlib, json, sys, time
+import numpy as np
+from campaign_pkg.runner import FlightRunner, FlightSpec, VehicleSpec
+spec = FlightSpec('paper_obstacles', (VehicleSpec('', %r, %r),))
+FlightRunner(spec).run()
+cpu = []
+for _ in range(%d):
+    runner = FlightRunner(spec)
+    c0 = time.process_time()
+    runner.run()
+    cpu.append(time.process_time() - c0)
+thrust = np.array([s.thrust for s in runner.vehicles[0].steps])
+print(json.dumps({'cpu': cpu, 'steps': len(thrust),
+                  'digest': hashlib.sha1(thrust.tobytes()).hexdigest()}))
+"""
+
+
+def checkout_flights(checkout: Path, runs: int) -> dict:
+    """CPU s of `runs` headless paper_obstacles flights flown by the sources of `checkout` (its
+    packages first on PYTHONPATH), the steps and a digest of the rotor thrusts."""
+    paths = [str(checkout / p) for p in ('core_pkg', 'sim_pkg', 'planner_pkg', 'mpc_pkg',
+                                         'campaign_pkg')]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(paths + [os.environ.get('PYTHONPATH',
+                                                                              '')]))
+    out = subprocess.run([sys.executable, '-c', _FLIGHTS % (START, GOAL, runs)], env=env,
+                         check=True, capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def baseline_side_by_side(baseline: Path, runs: int) -> None:
+    """--baseline: this checkout's runner against `baseline`'s, alternating."""
+    both: dict = {'baseline': [], 'this': []}
+    digests = {}
+    for i in range(runs):
+        for name, checkout in (('baseline', baseline), ('this', REPO)):
+            r = checkout_flights(checkout, 1)
+            both[name] += r['cpu']
+            digests[name] = r['digest']
+            sim = (r['steps'] - 1) * DT
+            print(f'{name} ({checkout}) run {i + 1}: {r["cpu"][0]:.3f} CPU s per flight, '
+                  f'{sim / r["cpu"][0]:.1f}x real time per core; load '
+                  f'{os.getloadavg()[0]:.2f}', flush=True)
+    old, new = (statistics.median(both[k]) for k in ('baseline', 'this'))
+    same = digests['baseline'] == digests['this']
+    print(f'baseline {old:.3f} s, this {new:.3f} s CPU per paper_obstacles flight (median of '
+          f'{runs}): {old / new:.2f}x faster; rotor thrusts '
+          f"{'the same to the bit' if same else 'DIFFERENT'}")
+
+
 def ray_throughput(workers: int, flights: int, folder: Path) -> tuple[float, float]:
     """(flights per wall s, simulated s per wall s) of a campaign of `flights` paper_obstacles
     flights on `workers` local Ray workers."""
@@ -88,6 +146,7 @@ def main() -> int:
     ap.add_argument('--no-dds', action='store_true', help='the runner only')
     ap.add_argument('--workers', type=int, nargs='*', default=[])
     ap.add_argument('--flights', type=int, default=40)
+    ap.add_argument('--baseline', type=Path, help='a checkout to compare the runner with')
     args = ap.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     folder = Path(tempfile.mkdtemp(prefix='benchmark_runner_'))
@@ -114,6 +173,8 @@ def main() -> int:
               f'processes), {d_wall:.2f}x wall on {os.cpu_count()} cores (median of '
               f'{len(dds)}): the runner needs {d_cpu and cpu / d_cpu:.1f}x less CPU per '
               f'simulated second, and is {wall / d_wall:.1f}x faster in wall time')
+    if args.baseline:
+        baseline_side_by_side(args.baseline, args.runs)
     for w in args.workers:
         rate, sim = ray_throughput(w, args.flights, folder)
         print(f'Ray, {w} worker(s), {args.flights} paper_obstacles flights: {rate:.3f} '

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -223,7 +223,8 @@ class FlightRunner:
             if due:
                 static, sensed, origin = sensed_clouds(self.sensor, self.world, sims, i, p,
                                                        self.radius, self.fleet)
-                scan = (as_received(static), as_received(sensed), origin)
+                received = as_received(static)          # alone the two are one cloud
+                scan = (received, received if sensed is static else as_received(sensed), origin)
             odom, imu = self._measure(v, k, stamp)
             path = self._plan(v, k, odom.position, scan)
             commands.append(self._control(v, k, odom, imu, scan, path))
@@ -239,10 +240,11 @@ class FlightRunner:
         self.round.next_step()
 
     @staticmethod
-    def _measure(v: VehicleRun, k: int, stamp: int) -> tuple[OdometryState, ImuSample]:
+    def _measure(v: VehicleRun, k: int, stamp: int) -> tuple[OdometryState, Callable]:
         """The odometry sim_status k names (the newest the odometry sensor published: noise,
-        bias, latency, rate and outage of the profile) and the IMU reading of step k, as the
-        nodes read them."""
+        bias, latency, rate and outage of the profile) and the IMU reading of step k (its
+        seeded noise drawn every step, in order; the reading made, as the NMPC reads it, only
+        when the odometry is lost), as the nodes read them."""
         measured = v.odometry.measure(k, v.sim.state, stamp)
         if measured is not None:
             z, z_stamp = measured
@@ -250,9 +252,12 @@ class FlightRunner:
         if v.odom is None:
             raise ValueError(f'no odometry published by step {k} (odom_outage at the start?): '
                              'the lockstep nodes wait for one')
-        r = v.imu.measure(k, v.sim.state, v.sim.specific_force)
-        return v.odom, ImuSample.of_fields(r.orientation, r.angular_velocity,
-                                           r.linear_acceleration)
+        draws, sim = v.imu.draw(k), v.sim
+
+        def imu() -> Optional[ImuSample]:          # called within step k (state k)
+            r = v.imu.reading(draws, sim.state, sim.specific_force)
+            return ImuSample.of_fields(r.orientation, r.angular_velocity, r.linear_acceleration)
+        return v.odom, imu
 
     @staticmethod
     def _plan(v: VehicleRun, k: int, position: np.ndarray,
@@ -276,7 +281,7 @@ class FlightRunner:
                 path = o.waypoints
         return path
 
-    def _control(self, v: VehicleRun, k: int, odom: OdometryState, imu: Optional[ImuSample],
+    def _control(self, v: VehicleRun, k: int, odom: OdometryState, imu: Callable,
                  scan: Optional[tuple], path: Optional[np.ndarray]) -> Optional[np.ndarray]:
         """The NMPC node's step k; the command as the simulator takes it (None: refused)."""
         loop = v.loop

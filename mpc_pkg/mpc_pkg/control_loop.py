@@ -139,6 +139,7 @@ class ControlLoop:
         self.measured_position: Optional[np.ndarray] = None   # of the last odometry (map)
         self.state_time: Optional[float] = None         # time of the estimator's state [s]
         self.measured_ns: Optional[int] = None          # odometry stamp the last step used
+        self._psi: Optional[tuple] = None               # (yaw_enu, its model heading psi)
         self.estimator_ms = 0.0                         # the estimator's share of a step [ms]
 
     def set_values(self, values) -> None:
@@ -309,17 +310,19 @@ class ControlLoop:
         return StepOutput(self.thrust_applied, int(status), message,
                           ref.positions[0], self.predicted, result, event)
 
-    def step_odometry(self, odom, now_ns: int, imu: Optional[ImuSample] = None,
+    def step_odometry(self, odom, now_ns: int,
+                      imu: Optional[ImuSample] | Callable[[], Optional[ImuSample]] = None,
                       age: Optional[float] = None) -> StepOutput:
         """The step of the node (and of the headless runner) at `now_ns` [ns] from the newest
         odometry `odom` (``core_pkg.ros_io.odometry.OdometryState``), `age` [s] old (None,
         lockstep: t_k minus its stamp): beyond odom_timeout the odometry-loss failsafe
-        (``step_lost`` with the step's `imu`, None: none), else ``step`` from it, a new
-        measurement when its stamp is not the one the last step used (else run at now_ns)."""
+        (``step_lost`` with the step's `imu`, None: none; a function giving it: called only
+        then), else ``step`` from it, a new measurement when its stamp is not the one the last
+        step used (else run at now_ns)."""
         if age is None:
             age = max(0.0, (now_ns - odom.stamp_ns) * 1e-9)
         if age > self.values.odom_timeout:
-            return self.step_lost(imu, age, now_ns * 1e-9)
+            return self.step_lost(imu() if callable(imu) else imu, age, now_ns * 1e-9)
         new = odom.stamp_ns != self.measured_ns
         out = self.step(odom.x, odom.position, odom.velocity, odom.yaw, new,
                         (odom.stamp_ns if new else now_ns) * 1e-9)
@@ -332,8 +335,10 @@ class ControlLoop:
         then do not pull against the tilt the force needs)."""
         if disturbance is None:
             return 0.0, 0.0
-        psi = model_reference(np.zeros((1, 3)), np.zeros((1, 3)), self.yaw_enu)[0, PSI]
-        return equilibrium_tilt(disturbance[:3], psi, self.params)
+        if self._psi is None or self._psi[0] != self.yaw_enu:    # the heading held: once
+            self._psi = (self.yaw_enu, model_reference(np.zeros((1, 3)), np.zeros((1, 3)),
+                                                       self.yaw_enu)[0, PSI])
+        return equilibrium_tilt(disturbance[:3], self._psi[1], self.params)
 
     def _estimated(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The estimator's state (NED/FRD) and its position and velocity in map (ENU)."""

@@ -75,6 +75,8 @@ def keep_slots(previous: Optional[np.ndarray], points: np.ndarray) -> np.ndarray
     the best guess there). The set of points, so the OCP, is unchanged: only the warm start."""
     if previous is None or previous.shape != points.shape:
         return points
+    if np.array_equal(points, previous):
+        return points                   # the same points in the same rows (the loop's result)
     same = np.all(points[:, None, :] == previous[None, :, :], axis=2)   # (new, old)
     out = np.empty_like(points)
     new = np.ones(len(points), dtype=bool)

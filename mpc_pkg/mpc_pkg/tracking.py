@@ -110,6 +110,7 @@ class ObstacleMemory:
         self.spacing = spacing              # thinning of the sensed cloud [m]
         self.resolution = resolution        # voxel of the smoothing map [m]
         self.sensed = np.zeros((0, 3))      # latest obstacles cloud, thinned
+        self._columns: Optional[tuple] = None   # (sensed, its x, y, z columns) for nearest()
         self.known = np.zeros((0, 3))       # every point ever received, at resolution / 2
         self._keys: Optional[np.ndarray] = np.zeros(0, dtype=np.int64)   # of known, sorted
         # map_update rays: the log-odds map (None: points)
@@ -163,15 +164,28 @@ class ObstacleMemory:
             fresh = self._keys[at] != keys
         if np.any(fresh):
             self.known = np.vstack([self.known, new[fresh]])
-            self._keys = np.sort(np.concatenate([self._keys, keys[fresh]]))
+            added = np.sort(keys[fresh])          # merged into the sorted keys, not re-sorted
+            self._keys = np.insert(self._keys, np.searchsorted(self._keys, added), added)
 
     def nearest(self, along: np.ndarray, k: int) -> np.ndarray:
-        """The k sensed points nearest to the trajectory `along` (n, 3) (every 5th point)."""
+        """The k sensed points nearest to the trajectory `along` (n, 3) (every 5th point).
+        The distances are norm(pts - a) to each of those points, their minimum, computed per
+        coordinate column (sqrt of the smallest dx^2 + dy^2 + dz^2: the same numbers as the
+        (n, m, 3) norm, without building it)."""
         pts = self.sensed
         if len(pts) <= k:
             return pts
-        d = np.min(np.linalg.norm(pts[:, None, :] - along[None, ::5, :], axis=2), axis=1)
-        return pts[np.argpartition(d, k)[:k]]
+        if self._columns is None or self._columns[0] is not pts:
+            self._columns = (pts, np.ascontiguousarray(pts.T))
+        x, y, z = self._columns[1]
+        best = None
+        for a in np.asarray(along, dtype=float)[::5]:
+            dx, dy, dz = x - a[0], y - a[1], z - a[2]
+            s = dx * dx
+            s += dy * dy
+            s += dz * dz
+            best = s if best is None else np.minimum(best, s, out=best)
+        return pts[np.argpartition(np.sqrt(best), k)[:k]]
 
     def nearest_distance(self, position: np.ndarray) -> float:
         """Distance to the nearest sensed point [m], inf without any."""

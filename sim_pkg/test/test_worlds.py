@@ -85,6 +85,26 @@ def test_world_distance_is_min_over_obstacles_and_inf_when_empty():
     assert not empty.is_occupied([0.5, 0.5, 0.5])[0]
 
 
+def test_world_distance_of_one_point_is_the_minimum_over_every_obstacle():
+    """distance() skips obstacles whose bounding box is farther than the nearest surface found:
+    the value is exactly the minimum over every obstacle (signed_distance), inside or out, and
+    follows a moved obstacle (a world event)."""
+    rng = np.random.default_rng(5)
+    obstacles = [Box(rng.uniform(-8, 8, 3), rng.uniform(0.5, 4, 3), yaw=float(rng.uniform(0, 3)))
+                 for _ in range(4)]
+    obstacles += [Sphere(rng.uniform(-8, 8, 3), float(rng.uniform(0.5, 2))) for _ in range(3)]
+    obstacles += [Cylinder(rng.uniform(-8, 8, 2), float(rng.uniform(0.3, 2)), -1.0, 5.0)
+                  for _ in range(3)]
+    world = world_of(*obstacles)
+    inside = [(*ob.center, 2.0) if isinstance(ob, Cylinder) else ob.center for ob in obstacles]
+    points = np.vstack([rng.uniform(-12, 12, (400, 3)), np.array(inside, dtype=float)])
+    for _ in range(2):
+        for q in points:
+            want = min(float(ob.signed_distance(q[None, :])[0]) for ob in world.obstacles)
+            assert world.distance(q) == want == float(world.signed_distance(q)[0])
+        world.replace_obstacle(0, Sphere((0.0, 0.0, 0.0), 3.0))
+
+
 @pytest.mark.parametrize('ob', [
     Box((1, 2, 3), (2, 4, 6)), Box((0, 0, 1), (3, 1, 2), yaw=0.7), Sphere((1, 0, 2), 1.5),
     Cylinder((2, -1), 0.8, 1.0, 4.0),

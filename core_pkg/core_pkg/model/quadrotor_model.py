@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Optional
 
 import numpy as np
 import yaml
@@ -105,9 +105,12 @@ def _elements(vector, size: int) -> list:
 
 def rotation_world_to_body(phi, theta, psi, lib: _Backend = NUMERIC) -> list[list]:
     """R(phi, theta, psi) of Eq. (2): maps NED world vectors to FRD body vectors (ZYX Euler)."""
-    cf, sf = lib.cos(phi), lib.sin(phi)
-    ct, st = lib.cos(theta), lib.sin(theta)
-    cp, sp = lib.cos(psi), lib.sin(psi)
+    return _rotation(lib.cos(phi), lib.sin(phi), lib.cos(theta), lib.sin(theta), lib.cos(psi),
+                     lib.sin(psi))
+
+
+def _rotation(cf, sf, ct, st, cp, sp) -> list[list]:
+    """R of Eq. (2) from the cosines and sines of phi, theta, psi."""
     return [[ct * cp, ct * sp, -st],
             [st * cp * sf - sp * cf, st * sp * sf + cp * cf, ct * sf],
             [st * cp * cf + sp * sf, st * sp * cf - cp * sf, ct * cf]]
@@ -116,9 +119,11 @@ def rotation_world_to_body(phi, theta, psi, lib: _Backend = NUMERIC) -> list[lis
 def euler_rate_matrix(phi, theta, lib: _Backend = NUMERIC) -> list[list]:
     """W of Eq. (2): eta_dot = W omega. The standard ZYX matrix (sec(theta) in the last row;
     the paper prints sin(theta) there, a typo). Singular at theta = +-pi/2."""
-    cf, sf = lib.cos(phi), lib.sin(phi)
-    tt = lib.tan(theta)
-    sec = 1.0 / lib.cos(theta)
+    return _euler_rate(lib.cos(phi), lib.sin(phi), lib.tan(theta), 1.0 / lib.cos(theta))
+
+
+def _euler_rate(cf, sf, tt, sec) -> list[list]:
+    """W of Eq. (2) from cos phi, sin phi, tan theta and sec theta."""
     return [[1.0, sf * tt, cf * tt],
             [0.0, cf, -sf],
             [0.0, sf * sec, cf * sec]]
@@ -132,48 +137,84 @@ def state_derivative(x, thrust, params: QuadrotorParams, lib: _Backend = NUMERIC
     v_dot as R(phi, theta, psi) @ force / m (body FRD); `torque` [N m] (3) in body FRD, added to
     tau before J^-1.
     """
-    px, py, pz, vx, vy, vz, phi, theta, psi, wx, wy, wz = _elements(x, STATE_SIZE)
-    f1, f2, f3, f4 = _elements(thrust, INPUT_SIZE)
+    return lib.stack(_derivative(
+        _elements(x, STATE_SIZE), _elements(thrust, INPUT_SIZE), params, lib,
+        None if force is None else _elements(force, 3),
+        None if torque is None else _elements(torque, 3)))
+
+
+def _derivative(x: list, thrust: list, params: QuadrotorParams, lib: _Backend,
+                fe: Optional[list], te: Optional[list]) -> list:
+    """Eq. (5) on scalars (the 12 state and 4 thrust elements): ``state_derivative``'s body,
+    shared with the float RK4 of ``rk4_step``."""
+    px, py, pz, vx, vy, vz, phi, theta, psi, wx, wy, wz = x
+    f1, f2, f3, f4 = thrust
     m, g = params.mass, params.gravity
     L, c = params.arm_length, params.gamma
     jx, jy, jz = params.jx, params.jy, params.jz
 
-    r = rotation_world_to_body(phi, theta, psi, lib)
+    cf, sf, ct = lib.cos(phi), lib.sin(phi), lib.cos(theta)
+    r = _rotation(cf, sf, ct, lib.sin(theta), lib.cos(psi), lib.sin(psi))
+    r0, r1, r2 = r
     # p_dot = R^T v (body velocity to NED world velocity)
-    pdot = [r[0][i] * vx + r[1][i] * vy + r[2][i] * vz for i in range(3)]
+    pdot = [r0[0] * vx + r1[0] * vy + r2[0] * vz,
+            r0[1] * vx + r1[1] * vy + r2[1] * vz,
+            r0[2] * vx + r1[2] * vy + r2[2] * vz]
     # v_dot = -omega x v + g R e + e T / m, with T = -(F1 + F2 + F3 + F4) along FRD z
     thrust_acc = -(f1 + f2 + f3 + f4) / m
-    vdot = [-(wy * vz - wz * vy) + g * r[0][2],
-            -(wz * vx - wx * vz) + g * r[1][2],
-            -(wx * vy - wy * vx) + g * r[2][2] + thrust_acc]
-    if force is not None:
-        fe = _elements(force, 3)
+    vdot = [-(wy * vz - wz * vy) + g * r0[2],
+            -(wz * vx - wx * vz) + g * r1[2],
+            -(wx * vy - wy * vx) + g * r2[2] + thrust_acc]
+    if fe is not None:
         vdot = [vdot[i] + (r[i][0] * fe[0] + r[i][1] * fe[1] + r[i][2] * fe[2]) / m
                 for i in range(3)]
-    w = euler_rate_matrix(phi, theta, lib)
-    etadot = [w[i][0] * wx + w[i][1] * wy + w[i][2] * wz for i in range(3)]
+    w0, w1, w2 = _euler_rate(cf, sf, lib.tan(theta), 1.0 / ct)
+    etadot = [w0[0] * wx + w0[1] * wy + w0[2] * wz,
+              w1[0] * wx + w1[1] * wy + w1[2] * wz,
+              w2[0] * wx + w2[1] * wy + w2[2] * wz]
     # omega_dot = J^-1 (-omega x J omega + tau), tau from Eq. (3)
     tau1 = L * (-f2 + f4)
     tau2 = L * (f1 - f3)
     tau3 = c * (-f1 + f2 - f3 + f4)
-    if torque is not None:
-        te = _elements(torque, 3)
+    if te is not None:
         tau1, tau2, tau3 = tau1 + te[0], tau2 + te[1], tau3 + te[2]
     wdot = [(-(wy * jz * wz - wz * jy * wy) + tau1) / jx,
             (-(wz * jx * wx - wx * jz * wz) + tau2) / jy,
             (-(wx * jy * wy - wy * jx * wx) + tau3) / jz]
-    return lib.stack(pdot + vdot + etadot + wdot)
+    return pdot + vdot + etadot + wdot
 
 
 def rk4_step(x, thrust, dt: float, params: QuadrotorParams, substeps: int = 1,
              lib: _Backend = NUMERIC, force=None, torque=None):
     """Advance x by dt [s] with the thrusts and the external force (world NED) and torque (body
-    FRD) held (zero-order hold), `substeps` classic RK4 steps."""
+    FRD) held (zero-order hold), `substeps` classic RK4 steps. Numerically (NUMERIC) on
+    Python floats: the same IEEE operations, in the same order, as on arrays (bit for bit),
+    without an array per stage (the simulator's and the headless runner's inner loop)."""
     h = dt / substeps
+    if lib is NUMERIC and substeps >= 1:
+        return np.array(_rk4_floats(
+            _elements(x, STATE_SIZE), _elements(thrust, INPUT_SIZE), h, substeps, params,
+            None if force is None else _elements(force, 3),
+            None if torque is None else _elements(torque, 3)), dtype=float)
     for _ in range(substeps):
         k1 = state_derivative(x, thrust, params, lib, force, torque)
         k2 = state_derivative(x + (h / 2.0) * k1, thrust, params, lib, force, torque)
         k3 = state_derivative(x + (h / 2.0) * k2, thrust, params, lib, force, torque)
         k4 = state_derivative(x + h * k3, thrust, params, lib, force, torque)
         x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+def _rk4_floats(x: list, thrust: list, h: float, substeps: int, params: QuadrotorParams,
+                fe: Optional[list], te: Optional[list]) -> list:
+    """``rk4_step``'s stages on lists of floats: x + (h / 2) k1, ..., then
+    x + (h / 6) (k1 + 2 k2 + 2 k3 + k4), element by element in the array code's order."""
+    half, sixth = h / 2.0, h / 6.0
+    for _ in range(substeps):
+        k1 = _derivative(x, thrust, params, NUMERIC, fe, te)
+        k2 = _derivative([a + half * b for a, b in zip(x, k1)], thrust, params, NUMERIC, fe, te)
+        k3 = _derivative([a + half * b for a, b in zip(x, k2)], thrust, params, NUMERIC, fe, te)
+        k4 = _derivative([a + h * b for a, b in zip(x, k3)], thrust, params, NUMERIC, fe, te)
+        x = [a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+             for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
     return x

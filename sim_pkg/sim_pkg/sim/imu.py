@@ -62,14 +62,26 @@ class ImuSensor:
     def measure(self, k: int, x: np.ndarray, specific_force_frd: np.ndarray) -> ImuReading:
         if self.last is not None and self.last[0] == k:
             return self.last[1]
+        reading = self.reading(self.draw(k), x, specific_force_frd)
+        self.last = (k, reading)
+        return reading
+
+    def draw(self, k: int) -> np.ndarray:
+        """Step k's noise draws (15), the bias walked by them: what every step must take in
+        order, whether or not its reading is wanted (the headless runner reads one only when
+        the odometry is lost)."""
         draws = self.rng.standard_normal(15)
         if k > 0:
             self.bias = self.bias + self.walk * draws[:6]
+        return draws
+
+    def reading(self, draws: np.ndarray, x: np.ndarray,
+                specific_force_frd: np.ndarray) -> ImuReading:
+        """The reading of state x and the specific force with `draws` (``draw``) and the bias
+        as they were then."""
         white = self.white * draws[6:]
         euler = np.asarray(x[EULER], dtype=float) + white[6:]
-        reading = ImuReading(
+        return ImuReading(
             frames.euler_ned_frd_to_quaternion_enu_flu(*euler),
             frames.frd_to_flu(x[RATES]) + self.bias[3:] + white[3:6],
             frames.frd_to_flu(specific_force_frd) + self.bias[:3] + white[:3])
-        self.last = (k, reading)
-        return reading

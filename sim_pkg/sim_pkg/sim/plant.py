@@ -84,7 +84,7 @@ class Plant:
     def __init__(self, params: PlantParams, dt: float, substeps: int, thrust0) -> None:
         self.params = params
         self.body = params.model()
-        self.h = dt / substeps
+        self.dt, self.h = dt, dt / substeps
         self.substeps = substeps
         self.rotor = np.asarray(thrust0, dtype=float).reshape(INPUT_SIZE).copy()
         self.gain = np.asarray(params.thrust_gain, dtype=float)
@@ -115,6 +115,11 @@ class Plant:
         """x after one step dt with `command` [N] held and the wind (map ENU) [m/s] held; the
         motors follow exactly (each substep integrates their mean thrust), drag is held over a
         substep (evaluated at its start)."""
+        if self.decay == 0.0 and not self.params.has_drag:
+            # the thrusts held over the whole step: the substeps in one RK4 call (the same
+            # h = dt / substeps, the same operations: bit for bit)
+            self.rotor = command
+            return rk4_step(x, self.rotor_thrusts(), self.dt, self.body, self.substeps)
         for _ in range(self.substeps):
             if self.decay == 0.0:
                 self.rotor = command

@@ -7,7 +7,7 @@ it to the clearance: ``QuadrotorSimulator(ground_is_obstacle=True)``); ``bounds_
 """
 from __future__ import annotations
 
-from typing import Any, Union
+from typing import Any, Optional, Union
 
 import numpy as np
 
@@ -39,6 +39,7 @@ class World:
         self._surface: dict[tuple[int, float], np.ndarray] = {}
         self._all_surface: dict[float, np.ndarray] = {}
         self.revision = 0        # counts changes of the obstacles (world events)
+        self._boxes: Optional[tuple] = None     # (obstacles, box lo (M, 3), hi) for distance()
 
     def __repr__(self) -> str:
         return f'World({self.name!r}, {len(self.obstacles)} obstacles)'
@@ -69,8 +70,25 @@ class World:
         return out
 
     def distance(self, p: Any) -> float:
-        """Signed distance (m) of one point (3,)."""
-        return float(self.signed_distance(p)[0])
+        """Signed distance (m) of one point (3,): ``signed_distance``'s minimum, taking the
+        obstacles nearest first by their bounding boxes and none whose box is farther than the
+        nearest surface found (a box's distance bounds its solid's from below; the same
+        minimum, without every obstacle at every step)."""
+        c = _as_points(p)[0]
+        if len(self.obstacles) < 2 or not np.all(np.isfinite(c)):
+            return float(self.signed_distance(c)[0])
+        if self._boxes is None or self._boxes[0] is not self.obstacles:
+            boxes = [ob.aabb() for ob in self.obstacles]
+            self._boxes = (self.obstacles, np.array([b[0] for b in boxes], dtype=float),
+                           np.array([b[1] for b in boxes], dtype=float))
+        _, lo, hi = self._boxes
+        bound = np.linalg.norm(np.maximum(np.maximum(lo - c, c - hi), 0.0), axis=1)
+        best = np.inf
+        for k in np.argsort(bound, kind='stable'):
+            if bound[k] > best + 1e-9:
+                break
+            best = min(best, float(self.obstacles[k].signed_distance(c[None, :])[0]))
+        return float(best)
 
     def is_occupied(self, points: Any) -> np.ndarray:
         """(N,) bool: point inside or on any obstacle."""
