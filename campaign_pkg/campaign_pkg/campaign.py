@@ -7,8 +7,10 @@
 ``run``: ``ray.init()`` on this machine (all cores, or ``--workers N``), or ``--address`` for a
 running cluster (``ray start --head`` / ``ray up``). One flight per Ray task (no retries: a
 flight is a pure function of its spec, so a retry would only repeat a failure), at most one
-per CPU in flight, each with the campaign's ``wall_limit``: a task still running then is
-cancelled (its worker killed) and recorded as 'hung'; a task whose worker died is 'crashed', a
+per CPU in flight, each with the campaign's ``wall_limit`` counted from when it started on its
+worker (a small Ray actor takes the starts; a worker's start-up and the queue do not count): a
+task still running then is cancelled (its worker killed) and recorded as 'hung' (one never
+started within ``START_GRACE`` s more too); a task whose worker died is 'crashed', a
 task that raised is 'failed' (with the error); the campaign goes on. Every result is appended to
 DIR/results.jsonl (the spec, the outcome, the scores) and DIR/results.csv (the scores, flat) as
 it finishes, so an interrupted campaign resumes where it stopped (flights already in
@@ -33,6 +35,7 @@ from campaign_pkg.runner import FlightRunner
 from campaign_pkg.scoring import score_flight
 
 RESULTS, TABLE = 'results.jsonl', 'results.csv'
+START_GRACE = 300.0     # wall s a submitted flight may take to start before it counts as hung
 COLUMNS = ('id', 'outcome', 'world', 'density', 'vehicles', 'success', 'goal_reached',
            'collisions', 'min_clearance', 'tracking_p50', 'tracking_p95', 'tracking_max',
            'flight_time', 'length_ratio_straight', 'length_ratio_planned', 'planning_ms_max',
@@ -54,6 +57,27 @@ def fly_spec(spec: dict) -> dict:
     runner = FlightRunner(flight_spec(spec))
     runner.run()
     return score_flight(runner)
+
+
+def _flown_task(spec: dict, starts) -> dict:
+    """The Ray task: say it started (``Starts``), then fly the spec."""
+    starts.mark.remote(spec['id'])
+    return fly_spec(spec)
+
+
+class Starts:
+    """A Ray actor: the ids of the flights whose task has started on a worker."""
+
+    def __init__(self) -> None:
+        self.started: list[int] = []
+
+    def mark(self, index: int) -> None:
+        self.started.append(index)
+
+    def take(self) -> list[int]:
+        """The ids marked since the last call."""
+        out, self.started = self.started, []
+        return out
 
 
 def read_results(out: Path) -> list[dict]:
@@ -149,13 +173,15 @@ def run_campaign(c: dict, out: Path, address: Optional[str] = None,
     if not todo:
         return read_results(out)
     results = ResultFile(out)
-    fly = ray.remote(max_retries=0)(fly_spec)
+    fly = ray.remote(max_retries=0)(_flown_task)
     if address:
         ray.init(address=address, log_to_driver=False)
     else:
         ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
     try:
         capacity = max(1, int(ray.cluster_resources().get('CPU', 1)))
+        starts = ray.remote(num_cpus=0)(Starts).remote()
+        started: dict = {}                           # flight id -> when its start was seen
         running: dict = {}                           # ObjectRef -> (spec, submitted)
         while (todo or running) and not stop():
             while todo and len(running) < capacity:
@@ -169,7 +195,7 @@ def run_campaign(c: dict, out: Path, address: Optional[str] = None,
                     results.write(record(None, index, 'failed', f'spec: {exc}'))
                     progress.count('failed')
                     continue
-                running[fly.remote(spec)] = (spec, time.monotonic())
+                running[fly.remote(spec, starts)] = (spec, time.monotonic())
             ready, _ = ray.wait(list(running), num_returns=1, timeout=0.2)
             for ref in ready:
                 spec, _t = running.pop(ref)
@@ -177,12 +203,18 @@ def run_campaign(c: dict, out: Path, address: Optional[str] = None,
                 results.write(done_record)
                 progress.count(done_record['outcome'])
             now = time.monotonic()
+            for index in ray.get(starts.take.remote()):
+                started.setdefault(index, now)
+            limit = float(c['wall_limit'])
             for ref, (spec, submitted) in list(running.items()):
-                if now - submitted > float(c['wall_limit']):
+                began = started.get(spec['id'])
+                if (now - began > limit) if began is not None \
+                        else (now - submitted > limit + START_GRACE):
                     ray.cancel(ref, force=True)
                     del running[ref]
-                    results.write(record(spec, spec['id'], 'hung',
-                                         f"no result within wall_limit {c['wall_limit']} s"))
+                    results.write(record(spec, spec['id'], 'hung', (
+                        f'no result within wall_limit {limit} s of its start' if began is not None
+                        else f'not started within {limit + START_GRACE} s')))
                     progress.count('hung')
             progress.show()
         progress.show(force=True)

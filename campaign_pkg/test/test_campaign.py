@@ -1,8 +1,8 @@
 """A small campaign on a local Ray cluster of 2 workers: 22 short flights in generated worlds,
 one made to crash (its worker process exits) and one made to hang (cancelled at the wall
-limit); the campaign goes on, every flight is recorded once in results.jsonl and results.csv
-with its outcome, a flight's scores are those of its spec flown alone, and an interrupted
-campaign resumes with only the missing flights."""
+limit, counted from its start on a worker); the campaign goes on, every flight is recorded
+once in results.jsonl and results.csv with its outcome, a flight's scores are those of its
+spec flown alone, and an interrupted campaign resumes with only the missing flights."""
 import csv
 import io
 import json
@@ -33,12 +33,13 @@ def test_a_campaign_with_a_crash_and_a_hang_on_two_workers(tmp_path):
     records = run_campaign(c, out, workers=2, stream=progress)
     assert sorted(r['id'] for r in records) == list(range(22))
     by_id = {r['id']: r for r in records}
-    assert by_id[3]['outcome'] == 'crashed' and 'Worker' in by_id[3]['error']
-    assert by_id[5]['outcome'] == 'hung' and 'wall_limit' in by_id[5]['error']
+    outcomes = {i: (r['outcome'], r['error'][:200]) for i, r in by_id.items()}
+    assert by_id[3]['outcome'] == 'crashed' and 'Worker' in by_id[3]['error'], outcomes
+    assert by_id[5]['outcome'] == 'hung' and 'wall_limit' in by_id[5]['error'], outcomes
     flown = [r for r in records if r['id'] not in (3, 5)]
     assert all(r['outcome'] == 'ok' for r in flown), [r['error'] for r in flown]
     assert sum(r['scores']['success'] for r in flown) >= 10
-    assert '22/22 flights, 2 not flown' in progress.getvalue()
+    assert '22/22 flights, 2 not flown' in progress.getvalue(), progress.getvalue()[-300:]
     rows = list(csv.DictReader(open(out / TABLE)))
     assert sorted(int(r['id']) for r in rows) == list(range(22))
     assert {r['id']: r['outcome'] for r in rows}['3'] == 'crashed'
