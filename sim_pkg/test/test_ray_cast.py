@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from sim_pkg.sim.sensors.ray_cast import RayCaster, voxel_ranges
+from sim_pkg.sim.sensors.ray_cast import RayCaster
+from sim_pkg.sim.sensors.voxel_cast import MAX_LEVEL, OCCUPIED, skip_grid, voxel_ranges
 from sim_pkg.sim.worlds import Box, Cylinder, Sphere, VoxelSet, World
 
 
@@ -110,6 +111,86 @@ def test_voxel_dda_hits_faces_and_agrees_with_its_voxels_as_boxes():
         assert np.isfinite(want).sum() > 100
         assert np.array_equal(np.isfinite(got), np.isfinite(want))
         assert np.allclose(got[np.isfinite(got)], want[np.isfinite(want)], atol=1e-9)
+
+
+def test_skip_grid_names_the_largest_empty_aligned_block():
+    """skip[c] = 255 on an occupied voxel, else the largest L <= MAX_LEVEL whose aligned block
+    of 2^L voxels per edge around c is empty: checked block by block against the occupancy."""
+    rng = np.random.default_rng(2)
+    occ = np.zeros((37, 20, 45), dtype=bool)
+    occ[tuple(rng.integers(0, (37, 20, 45), (25, 3)).T)] = True
+    skip = skip_grid(VoxelSet(occ, 0.5))
+    assert skip.shape == (64, 64, 64)            # padded to whole 64-voxel blocks, free
+    padded = np.zeros(skip.shape, dtype=bool)
+    padded[:37, :20, :45] = occ
+    for c in rng.integers(0, skip.shape, (400, 3)).tolist() + np.argwhere(occ).tolist():
+        if padded[tuple(c)]:
+            assert skip[tuple(c)] == OCCUPIED
+            continue
+        def empty(level):
+            lo = (np.array(c) >> level) << level
+            return not padded[tuple(slice(a, a + (1 << level)) for a in lo)].any()
+        want = max(L for L in range(MAX_LEVEL + 1) if empty(L))
+        assert skip[tuple(c)] == want, (c, skip[tuple(c)], want)
+
+
+def dda_reference(vs: VoxelSet, o: np.ndarray, d: np.ndarray, max_range: float) -> float:
+    """The cell-by-cell 3-D DDA (Amanatides & Woo 1987) of one ray from inside the grid, in
+    plain Python: the entry range of the first occupied voxel (ties: x before y before z)."""
+    r, shape = vs.resolution, vs.occupancy.shape
+    cell = [int(math.floor(o[k] / r)) for k in range(3)]
+    step = [int(np.sign(d[k])) for k in range(3)]
+    t_max = [((cell[k] + (step[k] > 0)) * r - o[k]) / d[k] if step[k] else math.inf
+             for k in range(3)]
+    t_delta = [r / abs(d[k]) if step[k] else math.inf for k in range(3)]
+    t = 0.0
+    while t <= max_range and all(0 <= cell[k] < shape[k] for k in range(3)):
+        if vs.occupancy[tuple(cell)]:
+            return t
+        k = min(range(3), key=lambda a: t_max[a])
+        t = t_max[k]
+        cell[k] += step[k]
+        t_max[k] += t_delta[k]
+    return math.inf
+
+
+def test_voxel_skipping_is_exact_on_ties_and_far_rays():
+    """Empty-space skipping in a sparse 80^3 world (jumps of up to 64 voxels) against the
+    voxels as boxes for random rays, from inside and outside the grid, ranges 3 and 60 m; and
+    against the cell-by-cell DDA for rays along the axes and diagonals from voxel corners and
+    faces (ties of the slab exits: such a ray that only touches a voxel's edge or corner, or
+    runs along its face, meets it or not as the DDA's order of steps says, not as a closed
+    box would)."""
+    rng = np.random.default_rng(11)
+    occ = np.zeros((80, 80, 80), dtype=bool)
+    occ[tuple(rng.integers(0, 80, (3000, 3)).T)] = True
+    occ[40:44, 40:44, 40:44] = False
+    vs = VoxelSet(occ, 0.5)
+    boxes = World('b', [0, 0, 0], [40, 40, 40],
+                  tuple(Box(tuple((i + 0.5) * 0.5), (0.5, 0.5, 0.5)) for i in np.argwhere(occ)))
+    dirs = rng.standard_normal((4000, 3))
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    caster = RayCaster(boxes)
+    hits = 0
+    for origin in ([20.1, 20.2, 20.3], [-3.0, 17.0, 45.0]):
+        for max_range in (3.0, 60.0):
+            got = voxel_ranges(vs, np.asarray(origin), dirs, max_range)
+            want = caster.cast(origin, dirs, max_range)
+            assert np.array_equal(np.isfinite(got), np.isfinite(want)), origin
+            assert np.allclose(got[np.isfinite(got)], want[np.isfinite(want)], atol=1e-9)
+            hits += np.isfinite(got).sum()
+    assert hits > 1000
+    axes = np.array([[x, y, z] for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1)
+                     if (x, y, z) != (0, 0, 0)], dtype=float)
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    hits = 0
+    for origin in ([20.0, 20.0, 20.0], [20.25, 20.0, 21.1], [20.25, 20.75, 21.25]):
+        o = np.asarray(origin)
+        got = voxel_ranges(vs, o, axes, 60.0)
+        want = [dda_reference(vs, o, d, 60.0) for d in axes]
+        assert np.allclose(got, want, atol=1e-9, rtol=0.0), (origin, got, want)
+        hits += np.isfinite(got).sum()
+    assert hits > 10
 
 
 def test_caster_uses_the_voxel_sets_of_a_world():

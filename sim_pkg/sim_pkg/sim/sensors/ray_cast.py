@@ -4,9 +4,9 @@ surface along each ray from one origin, for the simulator's range sensors.
 Frame: map (REP-103 ENU), metres. All rays of a cast start at one origin (the sensor's);
 directions are unit vectors. A convex primitive gives each ray the interval [t_in, t_out] of the
 line inside it: the slab test in the box's own (yawed) frame, the quadratic for the sphere and
-the cylinder's side intersected with the slab of its caps. A voxel set is walked cell by cell
-(3-D DDA, Amanatides & Woo 1987). The range is t_in, or 0 when the origin is inside a solid; a
-surface farther than ``max_range`` is no return (``inf``).
+the cylinder's side intersected with the slab of its caps. A voxel set is walked with
+empty-space skipping (voxel_cast.py), exact as the cell-by-cell 3-D DDA. The range is t_in, or 0
+when the origin is inside a solid; a surface farther than ``max_range`` is no return (``inf``).
 
 Only the (primitive, ray) pairs that can meet are solved: the rays are binned by azimuth (one
 int16 radix sort), a primitive's footprint circle seen from the origin names the bins it spans,
@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from sim_pkg.sim.worlds.primitives import Box, Cylinder, Sphere
+from sim_pkg.sim.sensors.voxel_cast import voxel_ranges
 from sim_pkg.sim.worlds.voxel_set import VoxelSet
 
 NO_RETURN = np.inf      # range of a ray that meets no surface within max_range
@@ -231,38 +232,3 @@ class RayCaster:
         z0, z1 = _slab(np.full(len(d), o[2]), d[:, 2], self.cyl_z[j, 0], self.cyl_z[j, 1])
         return _entry(np.maximum(s0, z0), np.minimum(s1, z1))
 
-
-def voxel_ranges(vs: VoxelSet, origin: np.ndarray, dirs: np.ndarray, max_range: float
-                 ) -> np.ndarray:
-    """(N,) range to the first occupied voxel of ``vs`` along each ray (inf: none within
-    max_range): the ray is clipped to the grid, then every ray steps to its next cell boundary
-    together (3-D DDA); a hit is the entry range of the occupied cell (faces are occupied)."""
-    r = vs.resolution
-    shape = np.asarray(vs.occupancy.shape)
-    out = np.full(len(dirs), np.inf)
-    t0, t1 = _slabs(np.broadcast_to(origin - 0.5 * vs.extent, dirs.shape), dirs,
-                    np.broadcast_to(0.5 * vs.extent, dirs.shape))
-    t = np.maximum(t0, 0.0)
-    limit = np.minimum(t1, max_range)
-    idx = np.flatnonzero(t <= limit)
-    if not len(idx):
-        return out
-    d, t, limit = dirs[idx], t[idx], limit[idx]
-    cell = np.clip(np.floor((origin + t[:, None] * d) / r).astype(np.int64), 0, shape - 1)
-    step = np.sign(d).astype(np.int64)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        t_max = np.where(step != 0, ((cell + (step > 0)) * r - origin) / d, np.inf)
-        t_delta = np.where(step != 0, r / np.abs(d), np.inf)
-    rows = np.arange(len(idx))
-    while len(idx):
-        hit = vs.occupancy[cell[:, 0], cell[:, 1], cell[:, 2]]
-        out[idx[hit]] = t[hit]
-        axis = np.argmin(t_max, axis=1)
-        rows = rows[:len(idx)]
-        t = t_max[rows, axis]
-        cell[rows, axis] += step[rows, axis]
-        t_max[rows, axis] += t_delta[rows, axis]
-        go = (~hit & (t <= limit) & np.all((cell >= 0) & (cell < shape), axis=1))
-        idx, t, limit = idx[go], t[go], limit[go]
-        cell, step, t_max, t_delta = cell[go], step[go], t_max[go], t_delta[go]
-    return out
