@@ -5,6 +5,7 @@ import numpy as np
 from core_pkg.geometry.clearing_map import ClearingMap, ball_counts
 from core_pkg.geometry.log_odds import LogOddsGrid
 from core_pkg.geometry.occupancy_map import ObstacleMap
+from core_pkg.geometry.segment_check import segment_free
 
 
 def scratch_inflation(m: ClearingMap) -> np.ndarray:
@@ -65,3 +66,27 @@ def test_known_map_points_and_unknown_space():
     m.integrate(np.array([1.2, 1.2, 1.2]), np.array([[8.7, 1.2, 1.2]]))
     assert m.segment_free(np.array([1.2, 1.2, 1.2]), np.array([7.2, 1.2, 1.2]))
     assert not m.segment_free(np.array([1.2, 1.2, 1.2]), np.array([1.2, 3.2, 1.2]))
+
+
+def test_never_observed_voxels_near_the_vehicle_block():
+    """near_unknown_blocked: the inflated grid plus the never-observed voxels whose centre lies
+    within the radius of the position (its own voxel aside); observed free voxels, far unknown
+    ones and the map's own inflated grid stay as they were."""
+    g = LogOddsGrid([0, 0, 0], (20, 20, 8), 0.5)
+    m = ClearingMap(g, d_safe=0.5)
+    p = np.array([2.25, 5.25, 2.25])                   # a voxel centre
+    m.integrate(p, np.array([[9.25, 5.25, 2.25]]))    # one ray along +x, a return at 9.25
+    before = np.array(m.inflated().occupied)
+    grid = m.near_unknown_blocked(p, 1.5)
+    centres = m.origin + (np.argwhere(np.ones(g.shape)) + 0.5) * 0.5
+    near = (np.linalg.norm(centres - p, axis=1) <= 1.5).reshape(g.shape)
+    own = tuple(np.floor((p - m.origin) / 0.5).astype(int))
+    expect = before | (near & ~g.known())
+    expect[own] = before[own]
+    assert np.array_equal(grid.occupied, expect)
+    assert g.known()[own] and not grid.occupied[own]
+    assert not grid.occupied[5, 10, 4] and grid.occupied[4, 12, 4]   # seen free / unseen
+    assert np.array_equal(m.inflated().occupied, before)             # the map's grid unchanged
+    assert m.segment_free(p, p + [0.0, 1.0, 0.0])                   # the map itself: free
+    assert segment_free(grid, p, p + [1.0, 0.0, 0.0])               # along the seen ray
+    assert not segment_free(grid, p, p + [0.0, 1.0, 0.0])           # into the unseen

@@ -121,7 +121,8 @@ class ObstacleMemory:
         """An obstacles cloud; with a log-odds map and the cloud's sensor `origin` [m, map],
         its rays update the map, and `sensed` becomes the cloud's returns (exact surface points)
         and the centres of the voxels occupied now within its reach that hold none of them
-        (what is out of view, e.g. beside a depth camera), thinned."""
+        (what is out of view, e.g. beside a depth camera), thinned to the point nearest the
+        sensor per voxel."""
         if self.map is None or origin is None:
             self.sensed = thin(points, self.spacing)
             self.add_known(points)
@@ -142,6 +143,9 @@ class ObstacleMemory:
         voxels = np.ravel_multi_index(np.floor((near - g.origin) / g.resolution).astype(
             np.int64).T, g.shape)
         near = np.vstack([points[now], near[~np.isin(voxels, flat[now])]])
+        # each thinning voxel keeps its point nearest the vehicle: the one the OCP must respect
+        near = near[np.argsort(np.einsum('ij,ij->i', near - origin, near - origin),
+                               kind='stable')]
         self.sensed = thin(near, self.spacing)
 
     def add_known(self, points: np.ndarray) -> None:

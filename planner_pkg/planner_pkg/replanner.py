@@ -31,7 +31,8 @@ from core_pkg import schema
 from core_pkg.geometry import errors
 from core_pkg.geometry.grid import OccupancyGrid
 from core_pkg.geometry.occupancy_map import ObstacleMap
-from core_pkg.geometry.segment_check import nearest_segment
+from core_pkg.geometry.clearing_map import ClearingMap
+from core_pkg.geometry.segment_check import nearest_segment, path_free
 from planner_pkg.cloud_voxels import VoxelBatch
 from planner_pkg.connectivity import factor_for
 from planner_pkg.goals import finite_point, point_refusal
@@ -44,13 +45,25 @@ from planner_pkg.planner_params import PlannerParameters
 SHORTCUT_SCANS = 5     # scans between two shortcut plans (a plan costs milliseconds)
 
 
+def planning_grid(obstacle_map: ObstacleMap, params: PlannerParameters,
+                  start: np.ndarray) -> OccupancyGrid:
+    """The inflated grid a plan uses: with map_update rays and unknown_space free, the
+    never-observed voxels within known_radius of `start` (the vehicle) block too, so the sensor's
+    blind zones next to it are not planned through (not in the check of the remaining path,
+    which would replan at every scan as the unseen part of a path comes near)."""
+    if (isinstance(obstacle_map, ClearingMap) and params.unknown_space == 'free'
+            and params.known_radius > 0.0):
+        return obstacle_map.near_unknown_blocked(start, params.known_radius)
+    return obstacle_map.inflated()
+
+
 def plan_on_map(obstacle_map: ObstacleMap, params: PlannerParameters, start: np.ndarray,
                 goal: np.ndarray, algorithm: Optional[str] = None) -> Outcome:
     """One plan from `start` to `goal` [m, map] on `obstacle_map` (inflated by its d_safe) with
     `algorithm` (None: the parameter's), its result checked segment by segment on the map. Pure:
     the map is only read. `start` and `goal` are finite and within max_extent (``goals``)."""
     p = params
-    grid = obstacle_map.inflated()
+    grid = planning_grid(obstacle_map, p, start)
     algorithm = algorithm or p.algorithm
     hlt = ({'levels': p.levels, 'cluster_size': p.cluster_size}
            if algorithm == 'hlt_star' else {})
@@ -62,7 +75,7 @@ def plan_on_map(obstacle_map: ObstacleMap, params: PlannerParameters, start: np.
         inside = bool(grid.contains_points(np.asarray(start)[None])[0])
         return Outcome(error_code(exc, inside), str(exc))
     waypoints = np.asarray(result.waypoints, dtype=float)
-    if not obstacle_map.path_free(waypoints):
+    if not path_free(grid, waypoints):
         return Outcome(Code.NO_PATH, 'planned path fails the exact segment check on the '
                                      'current map; not published')
     snapped = [w for w, s in (('start', result.start_snapped),

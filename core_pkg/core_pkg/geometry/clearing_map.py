@@ -175,6 +175,33 @@ class ClearingMap(ObstacleMap):
     def _mark_known(self, origin: np.ndarray, radius: float) -> None:
         """Known space comes from the rays here, not from a radius around the sensor."""
 
+    def near_unknown_blocked(self, position: np.ndarray, radius: float) -> OccupancyGrid:
+        """The inflated grid with the never-observed voxels whose centre lies within `radius`
+        [m] of `position` [m, map] blocked too (the voxel holding `position` excepted): the
+        sensor's blind zones next to the vehicle (above and below a LiDAR's fan, beside a
+        camera's cone) are not flown into before they are seen. Read-only, not cached."""
+        grid = self._current()
+        p = np.asarray(position, dtype=float).reshape(3)
+        res, top = self.resolution, np.array(self.shape)
+        lo = np.clip(np.floor((p - radius - self.origin) / res).astype(int), 0, top)
+        hi = np.clip(np.ceil((p + radius - self.origin) / res).astype(int), 0, top)
+        if np.any(hi <= lo):
+            return self.inflated()
+        axes = [self.origin[k] + (np.arange(lo[k], hi[k]) + 0.5) * res - p[k] for k in range(3)]
+        near = (axes[0][:, None, None] ** 2 + axes[1][None, :, None] ** 2
+                + axes[2][None, None, :] ** 2) <= radius * radius
+        window = tuple(slice(a, b) for a, b in zip(lo, hi))
+        blind = near & (self.log_odds.log_odds[window] == 0.0)
+        own = np.floor((p - self.origin) / res).astype(int) - lo
+        if np.all((own >= 0) & (own < hi - lo)):
+            blind[tuple(own)] = False
+        if not blind.any():
+            return self.inflated()
+        blocked = np.array(grid.occupied)
+        blocked[window] |= blind
+        return OccupancyGrid(blocked, self.origin, res, known=grid.known,
+                             unknown_is_occupied=grid.unknown_is_occupied, copy=False)
+
     @property
     def nbytes(self) -> int:
         """Bytes held by the map's arrays (log-odds, counts, occupancy, inflated grid)."""
