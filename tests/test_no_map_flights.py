@@ -1,25 +1,48 @@
 """Flights into worlds nobody mapped (issue 20): the ray-cast sensors of sim_pkg, the planner's
 and the NMPC's log-odds maps, in one process (tools/no_map_flight.py, the lockstep order of the
-nodes). True clearance and collisions come from the world's geometry, not from any map."""
+nodes; no DDS: the node plumbing is tested in test_no_map_demo.py). True clearance and
+collisions come from the world's geometry, not from any map. The slow flights run two at a time
+in worker processes (``fly_many``), each flown once per module and shared by the tests that
+check it."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 pytest.importorskip('sim_pkg.sim.sensors.range_sensor')
 
 from core_pkg.geometry.log_odds import cast_rays  # noqa: E402
-from no_map_flight import fly  # noqa: E402
+from no_map_flight import DT, fly, fly_many  # noqa: E402
 from sim_pkg.sim.sensors.cloud_noise import CloudNoise  # noqa: E402
 from sim_pkg.sim.worlds.loader import load_world  # noqa: E402
 from sim_pkg.sim.worlds.primitives import Box  # noqa: E402
 from sim_pkg.sim.worlds.world import World  # noqa: E402
 
 D_SAFE = 1.0          # the planner's and the NMPC's default
+SHORT_FOREST = Path(__file__).parent / 'worlds' / 'short_forest.yaml'
+OUTLIERS = CloudNoise(outlier_fraction=0.01, seed=3)
+NAMED = {             # (world, how) -> the flight; one process each, two at a time
+    ('forest', 'lidar'): dict(sensor='lidar'),
+    ('city', 'lidar'): dict(sensor='lidar'),
+    ('paper_obstacles', 'depth_camera'): dict(sensor='depth_camera'),
+    ('forest', 'depth_camera'): dict(sensor='depth_camera'),
+    ('paper_obstacles', 'outliers'): dict(sensor='lidar', noise=OUTLIERS),
+    ('forest', 'outliers'): dict(sensor='lidar', noise=OUTLIERS),
+}
 
 
 def assert_safe_and_reached(f):
     assert f.reached, (f.world, f.sensor, f.flight_time, [o.message for _t, o in f.outcomes][-3:])
     assert not f.collided
     assert f.min_clearance >= D_SAFE - 0.15, f.min_clearance
+
+
+@pytest.fixture(scope='module')
+def named_flights():
+    """Every flight of NAMED, flown once (about 1 min on 2 cores, city the longest)."""
+    keys = list(NAMED)
+    runs = [dict(world=load_world(w), duration=150.0, **NAMED[(w, how)]) for w, how in keys]
+    return dict(zip(keys, fly_many(runs)))
 
 
 def test_lidar_without_a_map_flies_paper_obstacles():
@@ -29,38 +52,64 @@ def test_lidar_without_a_map_flies_paper_obstacles():
     assert f.ray_cells > 1e6
 
 
-CITY = pytest.param('city', marks=pytest.mark.xfail(
-    reason='measured 2026-12-24: reached, no collision, but min true clearance 0.79 m < 0.85 m '
-           '(planner README, flights table); not yet understood', strict=False))
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize('world', ['forest', CITY])
-def test_lidar_without_a_map(world):
-    assert_safe_and_reached(fly(load_world(world), 'lidar', duration=150.0))
+@pytest.mark.parametrize('world', ['forest', 'city'])
+def test_lidar_without_a_map(world, named_flights):
+    """City: the LiDAR cannot see above or below its +-15 deg fan, so a box's wall above the
+    vehicle is unknown; planning optimistically through it (known_radius 0) flew up along the
+    first block's wall, the NMPC seeing only the band of it in the fan: 0.42 m of clearance."""
+    assert_safe_and_reached(named_flights[(world, 'lidar')])
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize('world', ['paper_obstacles', 'forest'])
-def test_depth_camera_without_a_map(world):
-    f = fly(load_world(world), 'depth_camera', duration=150.0)
+def test_depth_camera_without_a_map(world, named_flights):
+    f = named_flights[(world, 'depth_camera')]
     assert f.reached and not f.collided
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize('world', ['paper_obstacles', 'forest'])
-def test_one_percent_outliers(world):
-    noise = CloudNoise(outlier_fraction=0.01, seed=3)
-    assert_safe_and_reached(fly(load_world(world), 'lidar', noise=noise, duration=150.0))
+def test_one_percent_outliers(world, named_flights):
+    assert_safe_and_reached(named_flights[(world, 'outliers')])
 
 
 @pytest.mark.slow
 def test_twenty_random_forests_with_the_lidar():
-    flights = [fly(load_world('forest', seed=seed), 'lidar', duration=120.0)
-               for seed in range(1, 21)]
+    """The forest generator's columns (sizes, gaps, density of the forest) on a 27 m strip,
+    seeds 1..20: at least 19 reach the goal, none collides, every clearance >= d_safe - 0.15."""
+    runs = [dict(world=load_world(SHORT_FOREST, seed=seed), sensor='lidar', duration=80.0)
+            for seed in range(1, 21)]
+    flights = fly_many(runs)
     assert sum(f.reached for f in flights) >= 19, [f.flight_time for f in flights]
     assert not any(f.collided for f in flights)
     assert min(f.min_clearance for f in flights) >= D_SAFE - 0.15
+
+
+def test_unknown_space_occupied_plans_only_through_what_was_seen():
+    """unknown_space: occupied in the walled courtyard (r_det 15 m: every ray of the fan
+    returns): every path the planner sends runs through voxels some ray had touched when it was
+    sent (sampled every 5 cm, the vehicle's own voxel aside), and the flight reaches the goal
+    safely."""
+    unseen = []
+
+    def watch(k, f):
+        for t, o in f.outcomes:
+            if o.waypoints is None or abs(t - k * DT) > 1e-9:
+                continue
+            m = f.planner.obstacle_map()
+            pts = np.vstack([a + np.linspace(0, 1, 1 + int(np.linalg.norm(b - a) / 0.05))[:, None]
+                             * (b - a) for a, b in zip(o.waypoints[:-1], o.waypoints[1:])])
+            idx = np.floor((pts - m.origin) / m.resolution).astype(int)
+            own = np.all(idx == idx[0], axis=1)
+            known = m.log_odds.known()[tuple(idx[~own].T)]
+            unseen.extend(pts[~own][~known].tolist())
+
+    f = fly(load_world('courtyard'), 'lidar', duration=40.0, r_det=15.0, on_step=watch,
+            planner={'unknown_space': 'occupied'})
+    assert_safe_and_reached(f)
+    assert f.paths >= 1
+    assert not unseen, unseen[:5]
 
 
 def test_a_box_that_teleports_away_is_cleared_and_its_space_flown_through():

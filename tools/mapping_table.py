@@ -1,11 +1,13 @@
 """The README table of flights into unmapped worlds: world x sensor -> success, flight time,
 flown length against the known-map flight, min true clearance, planner map cells and memory.
 
-Every flight is ``no_map_flight.fly`` (in-process cores, lockstep order); the known-map row is
-the paper's mode (map_cloud + surface sensor). Prints a markdown table and the load average
-(the machine is shared: times are simulated, only `wall` depends on the load).
+Every flight is ``no_map_flight.fly`` (in-process cores, lockstep order; ``--workers``
+flights at a time in their own processes); the known-map row is the paper's mode (map_cloud +
+surface sensor). The courtyard rows fly the LiDAR (r_det 15 m: every ray of its fan returns
+from the walls) with ``unknown_space: occupied`` and ``free``. Prints a markdown table and the
+load average (the machine is shared: times are simulated, only `wall` depends on the load).
 
-    python tools/mapping_table.py                    # paper_obstacles, forest, city
+    python tools/mapping_table.py                    # paper_obstacles, forest, city, courtyard
     python tools/mapping_table.py --random 20        # + forest seeds 1..20 with the LiDAR
 """
 from __future__ import annotations
@@ -14,7 +16,7 @@ import argparse
 import datetime
 import os
 
-from no_map_flight import fly
+from no_map_flight import fly_many
 from sim_pkg.sim.sensors.cloud_noise import CloudNoise
 from sim_pkg.sim.worlds.loader import load_world
 
@@ -22,6 +24,10 @@ RUNS = (('known map', {'known_map': True}), ('lidar', {'sensor': 'lidar'}),
         ('depth_camera', {'sensor': 'depth_camera'}),
         ('lidar, 1 % outliers', {'sensor': 'lidar',
                                  'noise': CloudNoise(outlier_fraction=0.01, seed=1)}))
+COURTYARD = (('known map', {'known_map': True}),
+             ('lidar, unknown occupied', {'sensor': 'lidar', 'r_det': 15.0,
+                                          'planner': {'unknown_space': 'occupied'}}),
+             ('lidar, unknown free', {'sensor': 'lidar', 'r_det': 15.0}))
 
 
 def row(world: str, label: str, f, baseline) -> str:
@@ -35,7 +41,8 @@ def row(world: str, label: str, f, baseline) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--worlds', default='paper_obstacles,forest,city')
+    ap.add_argument('--worlds', default='paper_obstacles,forest,city,courtyard')
+    ap.add_argument('--workers', type=int, default=2, help='flights at a time (processes)')
     ap.add_argument('--random', type=int, default=0, help='forest seeds 1..N with the LiDAR')
     args = ap.parse_args()
     print(f'{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, load average '
@@ -43,23 +50,22 @@ def main() -> None:
     print('| world | sensor | result | flight time [s] | flown length [m] (÷ known map) | '
           'min clearance [m] | map cells | map memory | paths | wall [s] |')
     print('|---|---|---|---|---|---|---|---|---|---|')
-    for name in [w for w in args.worlds.split(',') if w]:
-        baseline = None
-        for label, kwargs in RUNS:
-            f = fly(load_world(name), duration=150.0, **kwargs)
-            baseline = f if label == 'known map' else baseline
-            print(row(name, label, f, baseline), flush=True)
-    if args.random:
-        ok = collided = 0
-        worst = float('inf')
-        for seed in range(1, args.random + 1):
-            f = fly(load_world('forest', seed=seed), 'lidar', duration=120.0)
-            ok += f.reached
-            collided += f.collided
-            worst = min(worst, f.min_clearance)
-            print(row(f'forest seed {seed}', 'lidar', f, None), flush=True)
-        print(f'\nrandom forests: {ok} / {args.random} reached, {collided} collided, min '
-              f'clearance {worst:.2f} m')
+    runs = [(name, label, dict(world=load_world(name), duration=150.0, **kwargs))
+            for name in [w for w in args.worlds.split(',') if w]
+            for label, kwargs in (COURTYARD if name == 'courtyard' else RUNS)]
+    runs += [(f'forest seed {seed}', 'lidar', dict(world=load_world('forest', seed=seed),
+                                                   sensor='lidar', duration=120.0))
+             for seed in range(1, args.random + 1)]
+    flights = fly_many([kwargs for _n, _l, kwargs in runs], args.workers)
+    baseline = {}
+    for (name, label, _kw), f in zip(runs, flights):
+        baseline.setdefault(name, f if label == 'known map' else None)
+        print(row(name, label, f, baseline[name]), flush=True)
+    forests = [f for (name, _l, _kw), f in zip(runs, flights) if name.startswith('forest seed')]
+    if forests:
+        print(f'\nrandom forests: {sum(f.reached for f in forests)} / {len(forests)} reached, '
+              f'{sum(f.collided for f in forests)} collided, min clearance '
+              f'{min(f.min_clearance for f in forests):.2f} m')
     print(f'load average {os.getloadavg()[0]:.1f} at the end')
 
 

@@ -12,7 +12,9 @@ the baseline the path length is compared with. Frames: map (ENU), metres, second
 """
 from __future__ import annotations
 
+import multiprocessing
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from typing import Callable, Optional
 
@@ -26,7 +28,7 @@ from mpc_pkg.nmpc import NmpcController
 from mpc_pkg.nmpc_config import NmpcStatus
 from mpc_pkg.nmpc_params import NmpcParameters
 from planner_pkg.planner_params import PlannerParameters
-from planner_pkg.replanner import Replanner
+from planner_pkg.replanner import Outcome, Replanner
 from sim_pkg.sim.sensors.cloud_noise import CloudNoise
 from sim_pkg.sim.sensors.range_sensor import RangeSensor, SensorConfig
 from sim_pkg.sim.simulator import QuadrotorSimulator
@@ -160,3 +162,22 @@ def fly(world, sensor: str = 'lidar', noise: CloudNoise = CloudNoise(), duration
     out.ray_cells = replanner.ray_cells
     out.wall_time = time.perf_counter() - t0
     return out
+
+
+def slim(f: Flight) -> Flight:
+    """The flight without the live planner, controller and scan (for another process): the
+    outcomes keep their code, message and waypoints."""
+    return replace(f, planner=None, loop=None, scan=None,
+                   outcomes=[(t, Outcome(o.code, o.message, o.waypoints)) for t, o in f.outcomes])
+
+
+def _fly_slim(kwargs: dict) -> Flight:
+    return slim(fly(**kwargs))
+
+
+def fly_many(runs: list[dict], workers: int = 2) -> list[Flight]:
+    """``fly(**kwargs)`` for each of `runs` in `workers` fresh processes (spawned: each
+    compiles or loads its NMPC once), in order; each flight is deterministic, so the results
+    are those of flying them one after the other."""
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as pool:
+        return list(pool.map(_fly_slim, runs))

@@ -167,15 +167,15 @@ def isolated(points: np.ndarray, cell: float, min_neighbours: int) -> np.ndarray
     k -= k.min(axis=0) - 1                            # >= 1: the neighbours stay >= 0
     span = k.max(axis=0) + 2
     key = (k[:, 0] * span[1] + k[:, 1]) * span[2] + k[:, 2]
-    uniq, counts = np.unique(key, return_counts=True)
-    total = np.zeros(len(pts), dtype=np.int64)
+    uniq, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
+    total = np.zeros(len(uniq), dtype=np.int64)      # per voxel: points in it and around it
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
             for dz in (-1, 0, 1):
-                q = key + (dx * span[1] + dy) * span[2] + dz
+                q = uniq + (dx * span[1] + dy) * span[2] + dz
                 i = np.minimum(np.searchsorted(uniq, q), len(uniq) - 1)
                 total += np.where(uniq[i] == q, counts[i], 0)
-    return total - 1 < min_neighbours
+    return total[inverse.reshape(-1)] - 1 < min_neighbours
 
 
 class LogOddsGrid:
