@@ -71,7 +71,7 @@ def test_known_map_points_and_unknown_space():
 def test_never_observed_voxels_near_the_vehicle_block():
     """near_unknown_blocked: the inflated grid plus the never-observed voxels whose centre lies
     within the radius of the position (its own voxel aside); observed free voxels, far unknown
-    ones and the map's own inflated grid stay as they were."""
+    ones and the map's own inflated grid stay as they were; before any scan, nothing blocks."""
     g = LogOddsGrid([0, 0, 0], (20, 20, 8), 0.5)
     m = ClearingMap(g, d_safe=0.5)
     p = np.array([2.25, 5.25, 2.25])                   # a voxel centre
@@ -90,3 +90,5 @@ def test_never_observed_voxels_near_the_vehicle_block():
     assert m.segment_free(p, p + [0.0, 1.0, 0.0])                   # the map itself: free
     assert segment_free(grid, p, p + [1.0, 0.0, 0.0])               # along the seen ray
     assert not segment_free(grid, p, p + [0.0, 1.0, 0.0])           # into the unseen
+    fresh = ClearingMap(LogOddsGrid([0, 0, 0], (20, 20, 8), 0.5), d_safe=0.5)
+    assert fresh.near_unknown_blocked(p, 1.5) is fresh.inflated()    # no scan yet: as before

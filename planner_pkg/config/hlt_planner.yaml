@@ -28,6 +28,7 @@
     min_altitude: 0.0
     plan_without_map: false
     unknown_space: free
+    known_radius: 1.5
     r_det: 10.0
     replan_on_obstacles: true
     shortcut_gain: 1.0

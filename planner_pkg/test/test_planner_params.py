@@ -39,7 +39,8 @@ def test_bad_values_are_refused_with_a_reason(values, reason):
 
 def test_live_parameters():
     assert {'d_safe', 'algorithm', 'snap_radius', 'time_limit', 'replan_on_obstacles',
-            'plan_without_map', 'shortcut_gain'} == schema.live_names(PlannerParameters)
+            'plan_without_map', 'shortcut_gain', 'known_radius'} == schema.live_names(
+        PlannerParameters)
 
 
 def test_result_codes_match_the_message_constants():

@@ -8,15 +8,16 @@ import numpy as np
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import SHORTCUT_SCANS, Code, Replanner
 
-RAYS = replace(PlannerParameters(), map_update='rays', plan_without_map=True)
+# known_radius 0: these scans have gaps next to the start (its own test is the last one)
+RAYS = replace(PlannerParameters(), map_update='rays', plan_without_map=True, known_radius=0.0)
 
 
-def first_hits(origin, boxes, r_max=20.0, n_az=180, n_el=31):
-    """Returns of a scanner at `origin`: for rays over azimuth 360 deg x elevation -45..45 deg,
-    the nearest intersection with the axis-aligned boxes (lo, hi) and the ground z = 0 within
-    r_max (slab test)."""
+def first_hits(origin, boxes, r_max=20.0, n_az=180, n_el=31, el_max=45.0):
+    """Returns of a scanner at `origin`: for rays over azimuth 360 deg x elevation -el_max..
+    el_max deg, the nearest intersection with the axis-aligned boxes (lo, hi) and the ground
+    z = 0 within r_max (slab test)."""
     az = np.linspace(0, 2 * np.pi, n_az, endpoint=False)
-    el = np.radians(np.linspace(-45, 45, n_el))
+    el = np.radians(np.linspace(-el_max, el_max, n_el))
     az, el = np.meshgrid(az, el)
     d = np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], -1).reshape(-1, 3)
     t = np.full(len(d), np.inf)
@@ -159,3 +160,30 @@ def test_a_query_beyond_the_box_plans_on_the_rays_and_leaves_the_log_odds_as_the
     assert r.map is flight and r.memory._log_odds is log_odds
     assert np.array_equal(log_odds.log_odds, values)
     assert np.array_equal(flight.bounds_min, box[0]) and np.array_equal(flight.bounds_max, box[1])
+
+
+def test_unseen_voxels_next_to_the_vehicle_block_the_plan():
+    """known_radius: after one scan of a +-15 deg fan (a LiDAR's) the goal lies steeply above;
+    with 1.5 m every path point within 1.5 m of the start lies in a voxel a ray touched (the
+    start's own aside), with 0 the straight climb runs through the unseen voxels above."""
+    start, goal = np.array([2.1, 10.1, 3.1]), np.array([6.1, 10.1, 9.1])
+    back = ([21.0, 0.0, 0.0], [22.0, 20.0, 12.0])
+
+    def unseen_near_start(known_radius):
+        r = Replanner(replace(RAYS, known_radius=known_radius))
+        r.set_position(start)
+        r.add_sensed_points(first_hits(start, [back], n_az=720, n_el=61, el_max=15.0), start)
+        r.set_goal(goal)
+        path = r.step()[0].waypoints
+        m = r.obstacle_map()
+        pts = np.vstack([a + np.linspace(0, 1, 200)[:, None] * (b - a)
+                         for a, b in zip(path[:-1], path[1:])])
+        pts = pts[np.linalg.norm(pts - start, axis=1) <= 1.5]
+        idx = np.floor((pts - m.origin) / m.resolution).astype(int)
+        idx = idx[~np.all(idx == np.floor((start - m.origin) / m.resolution), axis=1)]
+        return int(np.count_nonzero(~m.log_odds.known()[tuple(idx.T)])), len(idx)
+
+    blind, near = unseen_near_start(1.5)
+    assert near > 0 and blind == 0
+    blind, near = unseen_near_start(0.0)
+    assert blind > 0

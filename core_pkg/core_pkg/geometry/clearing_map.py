@@ -179,7 +179,8 @@ class ClearingMap(ObstacleMap):
         """The inflated grid with the never-observed voxels whose centre lies within `radius`
         [m] of `position` [m, map] blocked too (the voxel holding `position` excepted): the
         sensor's blind zones next to the vehicle (above and below a LiDAR's fan, beside a
-        camera's cone) are not flown into before they are seen. Read-only, not cached."""
+        camera's cone) are not flown into before they are seen. Before any ray touched a voxel
+        within `radius` it is the inflated grid itself. Read-only, not cached."""
         grid = self._current()
         p = np.asarray(position, dtype=float).reshape(3)
         res, top = self.resolution, np.array(self.shape)
@@ -191,7 +192,10 @@ class ClearingMap(ObstacleMap):
         near = (axes[0][:, None, None] ** 2 + axes[1][None, :, None] ** 2
                 + axes[2][None, None, :] ** 2) <= radius * radius
         window = tuple(slice(a, b) for a, b in zip(lo, hi))
-        blind = near & (self.log_odds.log_odds[window] == 0.0)
+        unseen = self.log_odds.log_odds[window] == 0.0
+        if np.all(unseen | ~near):      # no scan near here yet: nothing tells blind from seen
+            return self.inflated()
+        blind = near & unseen
         own = np.floor((p - self.origin) / res).astype(int) - lo
         if np.all((own >= 0) & (own < hi - lo)):
             blind[tuple(own)] = False
