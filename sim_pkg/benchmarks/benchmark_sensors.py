@@ -9,7 +9,8 @@ and city, against two baselines timed side by side at the same poses, interleave
 
 Then the Warframe voxel maps (``../shared/benchmarks/warframe`` or WARFRAME_DIR, 1 m voxels;
 skipped when absent): the scan against ``dda``, the cell-by-cell 3-D DDA it replaced (one cell
-per ray per numpy step), asserted equal at every pose; poses anywhere in the grid, 0.5 m clear.
+per ray per numpy step), asserted equal at every pose; poses anywhere in the grid, 0.5-3 m from
+the nearest voxel (something in view: surfaces next to the sensor are the costly rays).
 
 Poses: ``--poses`` seeded random poses in each world's flight volume, 1.5-6 m up, at least
 0.5 m clear of the obstacles, random heading, tilted up to 10 deg. Times are wall
@@ -44,10 +45,11 @@ WARFRAME = Path(os.environ.get('WARFRAME_DIR', Path(__file__).resolve().parents[
 MODELS = ('lidar', 'depth_camera')
 
 
-def poses(world, n: int, seed: int = 0, heights=(1.5, 6.0)) -> list[np.ndarray]:
+def poses(world, n: int, seed: int = 0, heights=(1.5, 6.0), within: float = math.inf
+          ) -> list[np.ndarray]:
     """``n`` seeded model states (12,) in the world's flight volume, ``heights`` m up (None:
-    anywhere) and at least 0.5 m clear of the obstacles, random heading, tilted up to 10 deg
-    about a random axis."""
+    anywhere) and 0.5 m to ``within`` m clear of the obstacles, random heading, tilted up to
+    10 deg about a random axis."""
     rng = np.random.default_rng(seed)
     lo, hi = world.bounds_min.copy(), world.bounds_max.copy()
     if heights is not None:
@@ -55,7 +57,7 @@ def poses(world, n: int, seed: int = 0, heights=(1.5, 6.0)) -> list[np.ndarray]:
     out = []
     while len(out) < n:
         p = rng.uniform(lo, hi)
-        if world.distance(p) < 0.5:
+        if not 0.5 <= world.distance(p) <= within:
             continue
         axis = rng.standard_normal(3)
         axis *= math.sin(0.5 * math.radians(rng.uniform(0.0, 10.0))) / np.linalg.norm(axis)
@@ -136,7 +138,7 @@ def voxel_table(args, maps: list[str]) -> None:
         world = load_world(str(WARFRAME / f'{name}.3dmap'))
         vs = next(o for o in world.obstacles if isinstance(o, VoxelSet))
         build = timed(lambda: skip_grid(vs))[0]
-        states = poses(world, args.poses, heights=None)
+        states = poses(world, args.poses, heights=None, within=3.0)
         for model in MODELS:
             sensor = RangeSensor(SensorConfig(model, ground=False))
             for x in states:     # warm up; the skipping cast equals the DDA
