@@ -42,7 +42,11 @@ ROS_SIDE = ('_node.py', 'ros_io/parameters.py', 'ros_io/point_cloud.py', 'ros_io
             'ros_io/markers.py', 'ros_io/managed.py', 'ros_io/trajectory_msg.py', 'bag/ros.py',
             'analysis/plot_run.py', 'fly_to_server.py', 'nmpc_messages.py',
             'sim/sim_outputs.py',      # the simulator node's publishers, split off the node
-            'planner_outputs.py')      # the planner node's publishers and messages
+            'planner_outputs.py',      # the planner node's publishers and messages
+            'nmpc_outputs.py',         # the NMPC node's publishers
+            'sim/vehicle.py',          # a simulated vehicle's topics and sim_status
+            'sim/sim_monitor.py')      # the simulator's /diagnostics and markers
+NODE_MAX_LINES = 350                   # a node converts messages, holds parameters and timers
 
 
 def modules(package: str) -> list[Path]:
@@ -148,3 +152,12 @@ def test_campaign_pkg_flies_without_ros():
     for path in modules('campaign_pkg'):
         for name in imports(path):
             assert not is_ros(name), f'{path}: imports {name}'
+
+
+def test_no_node_file_is_over_350_lines():
+    """Thin nodes: the logic of a ``*_node.py`` belongs in rclpy-free modules by responsibility,
+    its messages in the ROS-side ones above."""
+    long = {p.relative_to(REPO).as_posix(): n for package in PACKAGES for p in modules(package)
+            if p.name.endswith('_node.py')
+            and (n := len(p.read_text().splitlines())) > NODE_MAX_LINES}
+    assert long == {}, f'node files over {NODE_MAX_LINES} lines: {long}'

@@ -2,16 +2,20 @@
 no policy). Frames: map (ENU) for every pose and vector, base_link for the rotor thrusts."""
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
 from geometry_msgs.msg import PoseStamped, Vector3
 from msgs_pkg.msg import MpcStatus
 from nav_msgs.msg import Path
+from sensor_msgs.msg import Imu
 from std_msgs.msg import Header
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from core_pkg.ros_io.path_msg import path_from_points
 from core_pkg.ros_io.trajectory_msg import trajectory_msg
 from mpc_pkg.control_loop import StepOutput
+from mpc_pkg.disturbance_estimator import ImuSample
 from mpc_pkg.tracking import PreparedPath
 from mpc_pkg.trajectory import at_rest, sample_reference
 
@@ -58,3 +62,13 @@ def taken_up(prepared: PreparedPath, hold: bool, yaw: float, dt: float, header: 
         float(c) for c in prepared.waypoints[-1])
     goal.pose.orientation.w = 1.0
     return trajectory, path_from_points(shown, header), shown, goal
+
+
+def imu_sample(msg: Imu) -> Optional[ImuSample]:
+    """sensor_msgs/Imu (orientation of base_link in map ENU, rates and specific force in
+    base_link FLU) in the model frames (``ImuSample.of_fields``: None when unusable)."""
+    o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+    return ImuSample.of_fields(
+        [o.x, o.y, o.z, o.w], [w.x, w.y, w.z], [a.x, a.y, a.z],
+        msg.orientation_covariance[0] != -1.0 and msg.angular_velocity_covariance[0] != -1.0,
+        msg.linear_acceleration_covariance[0] != -1.0)

@@ -7,7 +7,7 @@ import pytest
 from sensor_msgs.msg import Imu
 
 from core_pkg.model import frames
-from mpc_pkg.nmpc_node import imu_sample
+from mpc_pkg.nmpc_messages import imu_sample
 
 
 def imu(euler=(0.1, -0.2, 0.3), rates_flu=(0.01, 0.02, 0.03), accel_flu=(0.0, 0.0, 9.81)):

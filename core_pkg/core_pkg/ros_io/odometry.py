@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Header
 
@@ -41,6 +42,11 @@ class OdometryState:
 def stamp_ns(stamp) -> int:
     """builtin_interfaces/Time as integer nanoseconds."""
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def time_msg(ns: int) -> Time:
+    """Integer nanoseconds as builtin_interfaces/Time (the inverse of ``stamp_ns``)."""
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def odometry_msg(x, stamp, frame_id: str = 'map', child_frame_id: str = 'base_link') -> Odometry:

@@ -5,9 +5,11 @@ true clearance and collisions.
 Thin by design: the physics is ``simulator.QuadrotorSimulator``, the command policy
 ``command_gate``, the offboard-loss failsafe ``failsafe``, the geometry ``worlds`` (and its
 ``events``), the obstacle sensor ``sensors``, the parameters ``sim_params``, the fleet
-``fleet``. Topics are relative, so ``-r __ns:=/drone1`` namespaces everything; with
-``vehicles`` each vehicle has its topics under ``<name>/`` and they share ``/clock`` (in
-lockstep the fleet steps once every vehicle has answered the step).
+``fleet``; a vehicle's topics and its sim_status are ``vehicle``, /diagnostics and markers
+``sim_monitor``, who may command ``command_sources``. Topics are relative, so ``-r
+__ns:=/drone1`` namespaces everything; with ``vehicles`` each vehicle has its topics under
+``<name>/`` and they share ``/clock`` (in lockstep the fleet steps once every vehicle has
+answered the step).
 """
 from __future__ import annotations
 
@@ -15,107 +17,29 @@ import time
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Point
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
-from visualization_msgs.msg import MarkerArray
 
-from msgs_pkg.msg import RotorThrust, SimStatus
-from core_pkg import marker_geometry
-from core_pkg.ros_io import diagnostics_msg, markers
-from core_pkg.health import PERIOD, Health, Input
+from msgs_pkg.msg import RotorThrust
 from core_pkg.lockstep import Action, StepRound
 from core_pkg.ros_io.node_main import run_node
-from core_pkg.ros_io.odometry import stamp_ns
+from core_pkg.ros_io.odometry import stamp_ns, time_msg
 from core_pkg.ros_io.parameters import NodeParameters
 from core_pkg.ros_io.point_cloud import xyz_to_cloud
-from sim_pkg.sim.command_gate import ACCEPTED, FOREIGN, WRONG_FRAME, CommandGate
-from sim_pkg.sim.failsafe import Failsafe
-from sim_pkg.sim.fleet import nearest_vehicles, sensed_clouds, simulator_starts, topic_prefix
-from sim_pkg.sim.sim_health import SimCounters, SimHealth
+from sim_pkg.sim.command_gate import ACCEPTED, FOREIGN, WRONG_FRAME
+from sim_pkg.sim.command_sources import publishers
+from sim_pkg.sim.fleet import nearest_vehicles, sensed_clouds, simulator_starts
 from sim_pkg.sim.sensor_params import sensor_config, sensor_from_params
-from sim_pkg.sim.sim_outputs import VehicleOutputs
+from sim_pkg.sim.sim_monitor import SimMonitor
 from sim_pkg.sim.sim_params import SimParameters
 from sim_pkg.sim.simulator import QuadrotorSimulator
+from sim_pkg.sim.vehicle import Vehicle
 from sim_pkg.sim.worlds.events import WorldEvents, parse_world_events
 
-COMMAND_TOPIC = 'rotor_thrusts'
 GRAPH_PERIOD = 0.5      # wall seconds between checks of who publishes rotor_thrusts
-COMMAND_QUEUE = 100     # depth of the rotor_thrusts subscription
-UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'     # rmw's node name of an endpoint not yet attributed
-MARKER_PERIOD = 0.5     # wall seconds between two ~/markers/obstacles (the newest cloud)
-MARKER_VOXEL = 0.5      # m: the marker clouds are thinned to one point per voxel
-
-
-def _time_msg(t_ns: int) -> Time:
-    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
-
-
-def _node_matches(source: str, name: str, namespace: str) -> bool:
-    """command_source 'name' matches the node name in any namespace, '/ns/name' only there."""
-    if '/' not in source:
-        return source == name
-    return source.rstrip('/') == (namespace.rstrip('/') + '/' + name)
-
-
-def _node_label(name: str, namespace: str) -> str:
-    """'/ns/name'; an endpoint whose node discovery has not named yet (rmw reports
-    _NODE_NAME_UNKNOWN_) is refused as foreign until it is known."""
-    if name == UNKNOWN_NODE:
-        return 'a node not yet discovered'
-    return f"{namespace.rstrip('/')}/{name}"
-
-
-class Vehicle:
-    """One simulated vehicle: its simulator, command gate, failsafe, counters and topics (under
-    ``<name>/``, or today's names for the default vehicle '')."""
-
-    def __init__(self, node: 'QuadrotorSimNode', index: int, name: str,
-                 sim: QuadrotorSimulator) -> None:
-        p = node.params.values
-        self.index, self.name, self.sim = index, name, sim
-        self.gate = CommandGate(p.command_timeout)
-        self.failsafe = Failsafe(sim.params)
-        self.pending = None              # lockstep: the command answering this step
-        self.obstacles_stamp = Time()
-        self.obstacles_count = 0
-        self.sensor_origin = np.zeros(3)        # where the newest cloud was sensed from [m, map]
-        self.command_publishers: list[str] = []
-        self.foreign_publishers: list[str] = []
-        self.vehicle_distance = float('inf')     # centre distance to the nearest other [m]
-        self.nearest_vehicle = ''
-        self.vehicle_collision = False
-        self.vehicle_collisions = 0
-        prefix = topic_prefix(name)
-        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        # latched: a (re)started consumer has the cloud sim_status names (docs/lockstep.md)
-        cloud = QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.outputs = VehicleOutputs(node, prefix, p, index)     # odom, imu, ground truth
-        self.status_pub = node.create_publisher(SimStatus, prefix + 'sim_status', reliable)
-        self.cloud_pub = node.create_publisher(PointCloud2, prefix + 'obstacles', cloud)
-        # fleet: the cloud without the other vehicles, for the planner (its map keeps every
-        # sensed voxel, so moving vehicles would leave trails in it)
-        self.static_cloud_pub = (node.create_publisher(PointCloud2, prefix + 'static_obstacles',
-                                                       cloud) if name else None)
-        self.map_pub = node.create_publisher(PointCloud2, prefix + 'map_cloud', latched)
-        # Best effort receives from both reliable and best-effort publishers; the deep queue
-        # keeps the controller's command from being pushed out by a flood of other commands.
-        self.command_sub = node.create_subscription(
-            RotorThrust, prefix + COMMAND_TOPIC, lambda msg: node._on_command(self, msg),
-            QoSProfile(depth=COMMAND_QUEUE, reliability=ReliabilityPolicy.BEST_EFFORT))
-
-    @property
-    def label(self) -> str:
-        """The vehicle in log lines: '' for the default one, else 'drone1: '."""
-        return f'{self.name}: ' if self.name else ''
 
 
 class QuadrotorSimNode(Node):
@@ -131,7 +55,8 @@ class QuadrotorSimNode(Node):
         self._apply_world_events(0.0)
         self.sensor = sensor_from_params(p, p.ground_is_obstacle)
         self.dt_ns = int(round(p.dt * 1e9))
-        self.vehicles = [Vehicle(self, k, name, QuadrotorSimulator.of(p, self.world, at, yaw, k))
+        self.vehicles = [Vehicle(self, k, name, QuadrotorSimulator.of(p, self.world, at, yaw, k),
+                                 self._on_command)
                          for k, (name, at, yaw) in enumerate(simulator_starts(p, self.world.start))]
         self.round = StepRound([v.name for v in self.vehicles])
         self.step_began = time.monotonic()   # wall time the current step was first published
@@ -146,7 +71,7 @@ class QuadrotorSimNode(Node):
             self.create_timer(p.dt, self._real_time_step, clock=steady)
         self.create_timer(min(0.02, p.lockstep_timeout / 4.0), self._watchdog, clock=steady)
         self.create_timer(GRAPH_PERIOD, self._check_publishers, clock=steady)
-        self._setup_health(p, steady)
+        self.monitor = SimMonitor(self, self.vehicles, self.round, p, self.lockstep)
 
         self.map_stamp, self.map_count = Time(), 0     # named in every sim_status
         if p.publish_map:
@@ -195,7 +120,7 @@ class QuadrotorSimNode(Node):
 
     # --- commands and stepping -------------------------------------------------------------
     def _on_command(self, v: Vehicle, msg: RotorThrust) -> None:
-        v.health.heard(COMMAND_TOPIC, stamp_ns(msg.header.stamp), self._now_ns())
+        self.monitor.command(v, msg.header.stamp)
         if self.count_publishers(v.command_sub.topic_name) != len(v.command_publishers):
             self._check_vehicle_publishers(v)
         step_stamp = stamp_ns(self.stamp) if self.lockstep else None
@@ -245,11 +170,10 @@ class QuadrotorSimNode(Node):
     def _check_vehicle_publishers(self, v: Vehicle) -> None:
         """Who publishes the vehicle's rotor_thrusts: warn about a second publisher and, with a
         command_source, name the foreign ones."""
-        infos = self.get_publishers_info_by_topic(v.command_sub.topic_name)
-        names = sorted(_node_label(i.node_name, i.node_namespace) for i in infos)
         source = self.params.values.command_source
-        foreign = sorted(_node_label(i.node_name, i.node_namespace) for i in infos
-                         if source and not _node_matches(source, i.node_name, i.node_namespace))
+        names, foreign = publishers([(i.node_name, i.node_namespace) for i in
+                                     self.get_publishers_info_by_topic(v.command_sub.topic_name)],
+                                    source)
         if len(names) > 1 and names != v.command_publishers:
             self.get_logger().warn(f'{v.label}{len(names)} publishers on rotor_thrusts: '
                                    f"{', '.join(names)}; any of them can command the rotors "
@@ -365,7 +289,7 @@ class QuadrotorSimNode(Node):
 
     def _stamp(self) -> Time:
         if self.lockstep:
-            return _time_msg(self.vehicles[0].sim.counters.steps * self.dt_ns)
+            return time_msg(self.vehicles[0].sim.counters.steps * self.dt_ns)
         return self.get_clock().now().to_msg()
 
     def _publish_state(self) -> None:
@@ -382,8 +306,11 @@ class QuadrotorSimNode(Node):
             if due:
                 self._publish_cloud(v, stamp)
             odom = v.outputs.publish(v.sim, stamp)
-            v.status_pub.publish(self._status(v, stamp, late))
-            self._heard_outputs(v, stamp, odom)
+            v.status_pub.publish(v.status(
+                Header(stamp=stamp, frame_id=self.params.values.frame_id), self.round,
+                self.map_stamp, self.map_count, min(u.vehicle_distance for u in self.vehicles),
+                late))
+            self.monitor.outputs(v, stamp, odom)
 
     def _publish_cloud(self, v: Vehicle, stamp: Time) -> None:
         """The vehicle's obstacles cloud: the world's surface points within r_det and, in a
@@ -401,31 +328,7 @@ class QuadrotorSimNode(Node):
             v.obstacles_count += 1          # not again for a re-announced step
         v.obstacles_stamp = stamp
         v.sensor_origin = origin
-        self._cloud_published(v, pts, stamp)
-
-    def _status(self, v: Vehicle, stamp: Time, late: list[str]) -> SimStatus:
-        c, g = v.sim.counters, v.gate.counters
-        fleet = min(u.vehicle_distance for u in self.vehicles)
-        return SimStatus(
-            header=Header(stamp=stamp, frame_id=self.params.values.frame_id), step=c.steps,
-            clearance=float(v.sim.clearance), in_collision=bool(v.sim.in_collision),
-            collision_count=c.collisions, rejected_commands=c.rejected_commands + g.wrong_frame,
-            clamped_commands=c.clamped_commands, ignored_commands=g.ignored,
-            foreign_commands=g.foreign, command_publishers=len(v.command_publishers),
-            command_lost=v.gate.lost, command_losses=g.losses,
-            lockstep_timeouts=self.round.timeouts[v.index],
-            lockstep_holds=self.round.holds[v.index],
-            applied_thrust=[float(f) for f in v.sim.command],
-            obstacles_stamp=v.obstacles_stamp, obstacles_count=v.obstacles_count,
-            map_stamp=self.map_stamp, map_count=self.map_count,
-            sensor_origin=Point(x=float(v.sensor_origin[0]), y=float(v.sensor_origin[1]),
-                                z=float(v.sensor_origin[2])),
-            odom_stamp=v.outputs.odom_stamp or Time(), odom_count=v.outputs.odom_count,
-            imu_stamp=v.outputs.imu_stamp or Time(), imu_count=v.outputs.imu_count,
-            vehicle=v.name, vehicle_distance=v.vehicle_distance,
-            nearest_vehicle=v.nearest_vehicle, vehicle_collision=v.vehicle_collision,
-            vehicle_collision_count=v.vehicle_collisions, fleet_min_distance=fleet,
-            waiting_for=late)
+        self.monitor.cloud(v, pts, stamp)
 
     def _publish_map_cloud(self, spacing: float) -> None:
         """The whole map once, latched, on every vehicle's map_cloud (one message)."""
@@ -436,74 +339,7 @@ class QuadrotorSimNode(Node):
             v.map_pub.publish(msg)
         self.map_stamp, self.map_count = msg.header.stamp, 1
         self.get_logger().info(f'map_cloud: {len(pts)} points at {spacing} m spacing')
-        self._publish_map_markers(pts)
-
-    # --- diagnostics and markers (interfaces C and D) ----------------------------------------
-    def _setup_health(self, p: SimParameters, steady: Clock) -> None:
-        """One DiagnosticStatus per vehicle (named '<node>' for the default one, '<node>:
-        <vehicle>' in a fleet); one obstacles marker per vehicle (ns 'obstacles' or
-        '<vehicle>/obstacles') on ~/markers/obstacles."""
-        stale = p.lockstep_timeout if self.lockstep else p.command_timeout
-        node = self.get_fully_qualified_name()
-        for v in self.vehicles:
-            v.health = Health(f'{node}: {v.name}' if v.name else node, v.name or 'sim',
-                              {COMMAND_TOPIC: Input(stale_after=stale)},
-                              ['odom', 'sim_status', 'obstacles'])
-            v.marker_cloud = None              # the newest obstacles cloud not yet drawn
-        self.sim_health = SimHealth()
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, diagnostics_msg.TOPIC,
-                                                     diagnostics_msg.QOS)
-        self.obstacle_markers_pub = self.create_publisher(MarkerArray, '~/markers/obstacles',
-                                                          markers.QOS)
-        self.map_markers_pub = self.create_publisher(MarkerArray, '~/markers/map',
-                                                     markers.LATCHED)
-        self.create_timer(PERIOD, self._publish_diagnostics, clock=steady)
-        self.create_timer(MARKER_PERIOD, self._publish_obstacle_markers, clock=steady)
-
-    def _now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
-
-    def _cloud_published(self, v: Vehicle, pts: np.ndarray, stamp: Time) -> None:
-        v.marker_cloud = pts
-        v.health.heard('obstacles', stamp_ns(stamp), self._now_ns())
-
-    def _heard_outputs(self, v: Vehicle, stamp: Time, odom: bool) -> None:
-        now, t = self._now_ns(), stamp_ns(stamp)
-        if odom:
-            v.health.heard('odom', t, now)
-        v.health.heard('sim_status', t, now)
-
-    def _publish_diagnostics(self) -> None:
-        reports = []
-        for v in self.vehicles:
-            c, g = v.sim.counters, v.gate.counters
-            counters = SimCounters(
-                clearance=float(v.sim.clearance), in_collision=bool(v.sim.in_collision),
-                collisions=c.collisions, rejected=c.rejected_commands + g.wrong_frame,
-                foreign=g.foreign, ignored=g.ignored, command_lost=v.gate.lost,
-                lockstep_holds=self.round.holds[v.index], steps=c.steps)
-            reports.append(v.health.report(self._now_ns(), self.sim_health.checks(counters),
-                                           SimHealth.values(counters)))
-        self.diagnostics_pub.publish(diagnostics_msg.diagnostic_array(reports))
-
-    def _publish_obstacle_markers(self) -> None:
-        drawn = []
-        for v in self.vehicles:
-            if v.marker_cloud is None:
-                continue
-            pts, v.marker_cloud = marker_geometry.thin(v.marker_cloud, MARKER_VOXEL)[0], None
-            header = Header(stamp=v.obstacles_stamp, frame_id=self.params.values.frame_id)
-            drawn.append(markers.points(header, topic_prefix(v.name) + 'obstacles', pts, 0.15,
-                                        marker_geometry.OBSTACLES))
-        if drawn:
-            self.obstacle_markers_pub.publish(markers.marker_array(drawn))
-
-    def _publish_map_markers(self, pts: np.ndarray) -> None:
-        centres, voxel = marker_geometry.thin(pts, MARKER_VOXEL)
-        header = Header(stamp=self.stamp, frame_id=self.params.values.frame_id)
-        self.map_markers_pub.publish(markers.marker_array([markers.cube_list(
-            header, 'map', centres, voxel, marker_geometry.MAP)]))
-
+        self.monitor.map_markers(pts, self.stamp)
 
 def main(args=None) -> None:
     run_node(QuadrotorSimNode, args)
