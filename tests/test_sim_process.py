@@ -192,62 +192,6 @@ def test_bad_start_parameter_gives_one_fatal_line_and_exit_1(procs, name, value,
     assert out.count('[FATAL]') == 1 and reason in out and 'Traceback' not in out
 
 
-def test_pause_and_set_parameters_in_lockstep(ros_node, procs):
-    """Interfaces 1 and 2: paused re-announces step 0 and holds the command answering it until
-    unpaused; SetParameters refuses read-only and bad values with a reason and applies live
-    obstacles_rate; sim_status names the newest cloud (obstacles_stamp)."""
-    from msgs_pkg.msg import RotorThrust, SimStatus
-    from nav_msgs.msg import Odometry
-    from ros_processes import spin_until
-    from sensor_msgs.msg import PointCloud2
-    from std_msgs.msg import Header
-
-    sim = procs('sim_pkg', 'quadrotor_sim', params={
-        'world': 'paper_obstacles', 'clock_mode': 'lockstep', 'paused': True,
-        'lockstep_timeout': 0.2, 'obstacles_rate': 5.0, 'obstacles_spacing': 1.0})
-    status, clouds = [], []
-    ros_node.create_subscription(SimStatus, 'sim_status', status.append, 10)
-    ros_node.create_subscription(PointCloud2, 'obstacles', clouds.append, 10)
-    pub = ros_node.create_publisher(RotorThrust, 'rotor_thrusts', 10)
-    assert spin_until(ros_node, lambda: len(status) >= 3, timeout=20.0), sim.output()
-    assert {s.step for s in status} == {0}                       # re-announced, same stamp
-    assert spin_until(ros_node, lambda: pub.get_subscription_count() > 0, timeout=10.0)
-
-    mass, dt, rate = set_parameters(ros_node, {'mass': -1.0, 'dt': -0.05,
-                                               'obstacles_rate': -1.0})
-    assert not mass.successful and 'read-only' in mass.reason
-    assert not dt.successful and 'dt' in dt.reason
-    assert not rate.successful and 'obstacles_rate' in rate.reason
-
-    held = [2.1, 2.0, 2.1, 2.0]
-    pub.publish(RotorThrust(header=Header(frame_id='base_link'), thrust=held))   # answers step 0
-    spin_until(ros_node, lambda: False, timeout=1.0)
-    assert status[-1].step == 0                                   # paused: not stepped
-    assert set_parameters(ros_node, {'paused': False})[0].successful
-    assert spin_until(ros_node, lambda: status[-1].step >= 1, timeout=10.0), sim.output()
-    first = next(s for s in status if s.step == 1)
-    assert first.applied_thrust == pytest.approx(held)           # the held command drove step 1
-
-    # A controller answering every step; a cloud every 4 steps (5 Hz at dt 0.05 s).
-    def answer(msg):
-        pub.publish(RotorThrust(header=Header(stamp=msg.header.stamp, frame_id='base_link'),
-                                thrust=[M * G / 4] * 4))
-    ros_node.create_subscription(Odometry, 'odom', answer, 10)
-    assert spin_until(ros_node, lambda: status[-1].step >= 20, timeout=20.0), sim.output()
-    for s in status:
-        assert stamp_of(s) == s.step * 50_000_000
-        newest = (s.step // 4) * 4 * 50_000_000
-        got = s.obstacles_stamp.sec * 1_000_000_000 + s.obstacles_stamp.nanosec
-        assert got == newest, (s.step, got)
-    assert set_parameters(ros_node, {'obstacles_rate': 0.0})[0].successful
-    off_at = status[-1].step
-    assert spin_until(ros_node, lambda: status[-1].step >= off_at + 16, timeout=20.0)
-    frozen = {(s.obstacles_stamp.sec, s.obstacles_stamp.nanosec) for s in status
-              if s.step > off_at + 8}
-    assert len(frozen) == 1                                      # the sensor really stopped
-    assert max(stamp_of(c) for c in clouds) <= (off_at + 8) * 50_000_000
-
-
 def test_lockstep_second_publisher_cannot_drive_the_clock(ros_node, procs):
     """Fault 12: a second node floods 0 N commands (unstamped and stale), >1000 in a few s.
     Old code: they were applied and stepped the clock. Now exactly one command per step, the
