@@ -29,11 +29,17 @@ sim: {}                             # parameter overrides of quadrotor_sim, hlt_
 planner: {}                         #   nmpc_controller (names of their schemas)
 nmpc: {}
 sweep: {nmpc.v_cruise: [1.0, 2.0]}  # optional: one value drawn per flight for each key
+variants:                           # optional: one drawn per flight (weight: draws, default 1),
+  - {name: surface}                 #   its overrides on top (a sensor set-up is several nodes')
+  - name: lidar_no_map
+    weight: 1
+    sim: {sensor_model: lidar, publish_map: false}
+    planner: {plan_without_map: true, map_update: rays}
+    nmpc: {map_update: rays}
 faults: {crash: [3], hang: [5]}     # tests only: flights made to crash or to hang
 ```
 
-``disturbance`` and ``sensor_model`` (simulator parameters of other streams) go under ``sim``
-or ``sweep`` once the simulator has them; the schema refuses them before.
+A parameter the schemas lack is refused before any flight (never flown without it).
 A spec is a plain dict (JSON): ``flight_spec(spec)`` gives the runner's FlightSpec. Generated
 worlds travel in the spec as YAML text, so any worker can fly it.
 """
@@ -52,7 +58,8 @@ from sim_pkg.sim.worlds import load_world
 from sim_pkg.sim.worlds.primitives import WorldFormatError
 
 KEYS = {'name', 'seed', 'flights', 'duration', 'wall_limit', 'worlds', 'sampling', 'fleet', 'sim',
-        'planner', 'nmpc', 'sweep', 'faults'}
+        'planner', 'nmpc', 'sweep', 'variants', 'faults'}
+VARIANT_KEYS = {'name', 'weight', 'sim', 'planner', 'nmpc'}
 SAMPLING = {'clearance': 1.5, 'altitude': [1.5, 6.0], 'min_distance': 10.0,
             'max_distance': float('inf'), 'separation': 3.0, 'margin': 2.0}
 TRIES = 2000                         # rejection-sampling draws per start or goal
@@ -76,7 +83,8 @@ def read_campaign(path: str | Path) -> dict:
     if unknown:
         raise CampaignError(f'{path}: unknown keys {sorted(unknown)} (allowed: {sorted(KEYS)})')
     c = {'name': path.stem, 'seed': 0, 'flights': 10, 'duration': 60.0, 'wall_limit': 120.0,
-         'fleet': [1], 'sim': {}, 'planner': {}, 'nmpc': {}, 'sweep': {}, 'faults': {}, **doc}
+         'fleet': [1], 'sim': {}, 'planner': {}, 'nmpc': {}, 'sweep': {}, 'variants': [],
+         'faults': {}, **doc}
     c['sampling'] = {**SAMPLING, **(doc.get('sampling') or {})}
     if not c.get('worlds'):
         raise CampaignError(f'{path}: no worlds')
@@ -89,6 +97,11 @@ def read_campaign(path: str | Path) -> dict:
         if key.split('.')[0] not in ('sim', 'planner', 'nmpc') or '.' not in key:
             raise CampaignError(f'{path}: sweep key {key!r} is not sim.NAME, planner.NAME or '
                                 'nmpc.NAME')
+    for i, v in enumerate(c['variants']):
+        if not isinstance(v, dict) or 'name' not in v or set(v) - VARIANT_KEYS \
+                or not (isinstance(v.get('weight', 1), int) and v.get('weight', 1) >= 1):
+            raise CampaignError(f'{path}: variants[{i}] needs a name, an integer weight >= 1 '
+                                f'and only {sorted(VARIANT_KEYS)}: {v}')
     c['source'] = str(path.resolve())
     return c
 
@@ -153,6 +166,12 @@ def flight_spec_of(c: dict, index: int) -> dict:
         value = values[int(rng.integers(len(values)))]
         spec[part][name] = value
         spec['labels'][key] = value
+    if c.get('variants'):
+        drawn = [v for v in c['variants'] for _ in range(int(v.get('weight', 1)))]
+        variant = drawn[int(rng.integers(len(drawn)))]
+        for part in ('sim', 'planner', 'nmpc'):
+            spec[part].update(variant.get(part) or {})
+        spec['labels']['variant'] = variant['name']
     for fault, ids in c['faults'].items():
         if index in ids:
             spec['fault'] = fault

@@ -53,15 +53,43 @@ def _by(records: list[dict], key: str) -> dict:
     return dict(sorted(groups.items(), key=lambda kv: str(kv[0])))
 
 
+def _rates(groups: dict) -> list[tuple]:
+    """(value, successes, flights, Wilson low, high) per group."""
+    rows = []
+    for value, group in groups.items():
+        ok = sum(r['outcome'] == 'ok' and r['scores']['success'] for r in group)
+        rows.append((value, ok, len(group), *wilson_interval(ok, len(group))))
+    return rows
+
+
+def _group_tables(records: list[dict], plotted: str) -> list[str]:
+    """Markdown tables of the success rate by every other label the campaign varies (the
+    variant, the density, the disturbance profile) and by variant x profile."""
+    lines = []
+    for key in ('variant', 'density', *WIND_KEYS):
+        groups = _by(records, key)
+        if key == plotted or len(groups) < 2:
+            continue
+        lines += ['', f'By {key}:', '', '| value | successes | flights | Wilson 95 % |',
+                  '|---|---|---|---|']
+        lines += [f'| {v} | {ok} | {n} | {100 * lo:.0f} to {100 * hi:.0f} % |'
+                  for v, ok, n, lo, hi in _rates(groups)]
+    wind = next((k for k in WIND_KEYS if _by(records, k)), None)
+    if wind and len(_by(records, 'variant')) > 1:
+        lines += ['', f'By variant and {wind}:', '', '| variant | profile | successes | '
+                  'flights | Wilson 95 % |', '|---|---|---|---|---|']
+        for variant, group in _by(records, 'variant').items():
+            lines += [f'| {variant} | {v} | {ok} | {n} | {100 * lo:.0f} to {100 * hi:.0f} % |'
+                      for v, ok, n, lo, hi in _rates(_by(group, wind))]
+    return lines
+
+
 def _success_plot(plt, records: list[dict], out: Path) -> tuple[Path, str, str, list]:
     key = next((k for k in WIND_KEYS if _by(records, k)), 'density')
     groups = _by(records, key)
     if key in WIND_KEYS:
         groups = dict(sorted(groups.items(), key=lambda kv: _wind_speed(key, kv[0])))
-    rows = []
-    for value, group in groups.items():
-        ok = sum(r['outcome'] == 'ok' and r['scores']['success'] for r in group)
-        rows.append((value, ok, len(group), *wilson_interval(ok, len(group))))
+    rows = _rates(groups)
     fig, ax = plt.subplots(figsize=(6, 3.5))
     if rows:
         xs = np.arange(len(rows))
@@ -166,15 +194,19 @@ def write_report(out: Path, records: list[dict], title: str = '') -> Path:
              '| value | successes | flights | Wilson 95 % |', '|---|---|---|---|']
     lines += [f"| {_tick(key, v).replace(chr(10), ' ')} | {ok} | {n} | {100 * lo:.0f} to "
               f'{100 * hi:.0f} % |' for v, ok, n, lo, hi in rows]
+    lines += _group_tables(records, key)
     if dist_png is not None:
         lines += ['', '## Distributions', '', f'![distributions]({dist_png.name})']
     lines += ['', '## The worst ten flights', '', f'![worst]({worst_png.name})', '',
-              '| flight | world | outcome | success | least clearance [m] | collisions | '
-              'tracking p95 [m] | error | replay |', '|---|---|---|---|---|---|---|---|---|']
+              '| flight | world | variant, profile | outcome | success | least clearance [m] | '
+              'collisions | tracking p95 [m] | error | replay |',
+              '|---|---|---|---|---|---|---|---|---|---|']
     for r in bad:
         sc = r.get('scores') or {}
-        world = (r.get('spec') or {}).get('labels', {}).get('world', '')
-        lines.append(f"| {r['id']} | {world} | {r['outcome']} | {sc.get('success', '')} | "
+        labels = (r.get('spec') or {}).get('labels', {})
+        kind = ', '.join(str(labels[k]) for k in ('variant', *WIND_KEYS) if k in labels)
+        lines.append(f"| {r['id']} | {labels.get('world', '')} | {kind} | {r['outcome']} | "
+                     f"{sc.get('success', '')} | "
                      f"{_fmt(sc.get('min_clearance', ''))} | {sc.get('collisions', '')} | "
                      f"{_fmt(sc.get('tracking_p95', ''), 3)} | {r['error'][:80]} | "
                      f"`{replay_line(out, r['id'])}` |")

@@ -86,3 +86,31 @@ def test_an_unknown_parameter_override_is_refused_by_the_schema(campaign):
     campaign['sim'] = {'disturbance': 'gusts'}
     with pytest.raises(ValueError, match='disturbance'):
         flight_spec(flight_spec_of(campaign, 0)).sim_parameters()
+
+
+def test_variants_are_drawn_by_weight_and_set_several_nodes(tmp_path):
+    """A variant sets parameters of several nodes at once (a LiDAR without a map: simulator,
+    planner and NMPC), drawn per flight in proportion to its weight, labelled; bad ones refused."""
+    doc = {**CAMPAIGN, 'fleet': [1], 'faults': {}, 'variants': [
+        {'name': 'surface'},
+        {'name': 'lidar_no_map', 'weight': 3, 'sim': {'sensor_model': 'lidar',
+                                                      'publish_map': False},
+         'planner': {'plan_without_map': True, 'map_update': 'rays'},
+         'nmpc': {'map_update': 'rays'}}]}
+    path = tmp_path / 'v.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    c = read_campaign(path)
+    specs = [flight_spec_of(c, i) for i in range(200)]
+    lidar = [s for s in specs if s['labels']['variant'] == 'lidar_no_map']
+    assert 0.65 < len(lidar) / len(specs) < 0.85                    # weight 3 of 4
+    for s in specs:
+        flown = flight_spec(s)
+        p, planner = flown.sim_parameters(), flown.planner_parameters(flown.vehicles[0])
+        is_lidar = s['labels']['variant'] == 'lidar_no_map'
+        assert (p.sensor_model == 'lidar') == is_lidar and p.publish_map != is_lidar
+        assert (planner.map_update == 'rays') == is_lidar == planner.plan_without_map
+        assert (flown.nmpc_parameters().map_update == 'rays') == is_lidar
+    for bad in ({'sim': {}}, {'name': 'x', 'weight': 0}, {'name': 'x', 'sensor': 'lidar'}):
+        path.write_text(yaml.safe_dump({**doc, 'variants': [bad]}))
+        with pytest.raises(CampaignError, match='variants'):
+            read_campaign(path)
