@@ -237,8 +237,8 @@ class NmpcController:
         self._rows = near
         d = None
         if disturbance is not None:
-            d = np.nan_to_num(np.asarray(disturbance, dtype=float).reshape(-1), nan=0.0,
-                              posinf=0.0, neginf=0.0)
+            d = np.asarray(disturbance, dtype=float).reshape(-1)
+            d = np.where(np.isfinite(d), d, 0.0)          # non-finite entries count as zero
             if d.shape != (DISTURBANCE_SIZE,):
                 raise ValueError(f'disturbance must have {DISTURBANCE_SIZE} entries, got '
                                  f'shape {d.shape}')

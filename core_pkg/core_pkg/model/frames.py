@@ -18,10 +18,14 @@ ENU_FROM_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 FLU_FROM_FRD = np.diag([1.0, -1.0, -1.0])
 
 
+_SWAP_XY = [1, 0, 2]
+
+
 def ned_to_enu(v) -> np.ndarray:
     """World vector(s) (..., 3) from NED to ENU (also ENU to NED: the map is an involution)."""
-    v = np.asarray(v, dtype=float)
-    return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
+    out = np.asarray(v, dtype=float)[..., _SWAP_XY]       # a new array: (y, x, z)
+    out[..., 2] = -out[..., 2]
+    return out
 
 
 enu_to_ned = ned_to_enu
@@ -29,8 +33,11 @@ enu_to_ned = ned_to_enu
 
 def frd_to_flu(v) -> np.ndarray:
     """Body vector(s) (..., 3) from FRD to FLU (also FLU to FRD)."""
-    v = np.asarray(v, dtype=float)
-    return np.stack([v[..., 0], -v[..., 1], -v[..., 2]], axis=-1)
+    out = np.array(v, dtype=float)                        # a copy
+    if out.shape[-1:] != (3,):
+        raise IndexError(f'expected vectors of 3, got shape {out.shape}')
+    out[..., 1:] = -out[..., 1:]
+    return out
 
 
 flu_to_frd = frd_to_flu
