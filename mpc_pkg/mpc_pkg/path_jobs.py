@@ -57,9 +57,14 @@ class PathJobs:
             or self.waiting_rejoin is not None
 
     def path(self, data: bytes) -> int:
-        """A serialized planned_path waits (superseding an older one); its stamp [ns] (0 when
-        unreadable: the worker reports it, a step naming it times out)."""
+        """A serialized planned_path waits (superseding an older one); its stamp (``stamp``)."""
         self.waiting_path = data
+        return self.stamp(data)
+
+    @staticmethod
+    def stamp(data: bytes) -> int:
+        """The stamp [ns] of a serialized planned_path (0 when unreadable: the worker reports
+        it, a step naming it times out)."""
         try:
             return path_stamp(data)
         except PathFormatError:
