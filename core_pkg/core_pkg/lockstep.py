@@ -1,7 +1,7 @@
 """The lockstep protocol (docs/lockstep.md) as data and pure functions, without ROS.
 
-Step k is announced by the simulator's ``sim_status`` k (stamp t_k = k dt, published last),
-which names the step's inputs (``Announcement``). The consumers wait for what it names, in
+Step k is announced by the simulator's ``sim_status`` k (stamp t_k = k dt, published after
+the step's inputs), which names them (``Announcement``). The consumers wait for what it names, in
 simulated-time order, whatever the order the messages arrive in:
 
 - the planner (``PlannerSync``): the named odometry, every cloud up to the named one, the named
