@@ -6,12 +6,11 @@ obstacle memory of ``tracking``, the NMPC, the safety layer); this node converts
 (REP-103 map/ENU, base_link/FLU; ``core_pkg.ros_io``), holds the parameters
 (``nmpc_params.NmpcParameters``) and decides when a step runs (mpc_pkg/README.md, "When a step
 runs"): in real time a timer every dt; with use_sim_time and lockstep_sync once step k has what
-its sim_status names and (path mode) the planner's ack of step k-1 (a path planned at step k is
-flown from step k+1; ``core_pkg.lockstep.ControllerGate``; docs/lockstep.md), the command stamped
-t_k; with use_sim_time alone one solve per new odometry stamp. A step asked again gets the same
-answer again. Its parts: the publishers ``nmpc_outputs``, the path smoothing worker
-``path_jobs``, odometry and IMU between steps and the watchdog ``odometry_watch``, where clouds
-are sensed from ``cloud_origins``.
+its sim_status names and (path mode) the planner's ack of step k-1 (``ControllerGate``;
+docs/lockstep.md), the command stamped t_k; with use_sim_time alone one solve per new odometry
+stamp. A step asked again gets the same answer again. Its parts: the publishers
+``nmpc_outputs``, the path smoothing worker ``path_jobs``, odometry and IMU between steps and the
+watchdog ``odometry_watch``, where clouds are sensed from ``cloud_origins``.
 
 Managed (lifecycle) node: parameters are declared and checked at construction (a bad one: one
 [FATAL] line, exit 1); configure builds (or loads from the cache) the compiled NMPC and makes
@@ -173,25 +172,13 @@ class NmpcNode(ManagedNode):
         self._try_lockstep()
 
     def _on_path(self, data: bytes) -> None:
-        """planned_path, serialized (raw: the worker reads it, ``path_jobs``); in lockstep the gate
-        keeps it for the step that flies it (``_offer_path``)."""
+        """planned_path, serialized (raw: the worker reads it, ``path_jobs``)."""
         self.out.heard('planned_path', None)
-        if self.params.values.mode != 'path':
-            return
-        if self.lockstep:
-            self.gate.path_received(PathJobs.stamp(data), data)
-            self._offer_path()
-        else:
-            self.gate.path_received(self.jobs.path(data))
+        if self.params.values.mode == 'path':   # lockstep: the gate keeps it for its step
+            self.gate.path_received(self.jobs.path(data, wait=not self.lockstep),
+                                    data if self.lockstep else None)
             self._start_job()
-
-    def _offer_path(self) -> None:
-        """Lockstep: smooth the path the pending step flies from, when it is new (the gate picks
-        it by the planner's ack of the step before: docs/lockstep.md)."""
-        data = self.gate.take_path()
-        if data is not None:
-            self.jobs.path(data)             # a path waiting before is superseded
-        self._start_job()
+            self._try_lockstep()
 
     def _rejoin(self, waypoints: np.ndarray, position, velocity) -> None:
         """ControlLoop after an odometry jump: re-join the path from the new estimate."""
@@ -242,14 +229,13 @@ class NmpcNode(ManagedNode):
                 # so a subscriber that joined late (a recorder) has the step too
                 self.out.repeat(msg.header.stamp)
             return
-        self._offer_path()
+        self._start_job()
         self._try_lockstep()
 
     def _on_planner_status(self, msg: PlannerStatus) -> None:
         self.out.heard('planner_status', msg.header.stamp)
         if msg.step_ack:
             self.gate.acknowledged(ack(msg))
-            self._offer_path()
             self._try_lockstep()
 
     def _on_imu(self, msg: Imu) -> None:
@@ -297,6 +283,7 @@ class NmpcNode(ManagedNode):
         if not self.lockstep or not self.commanding:
             return
         self._finish_job()
+        self.jobs.offer(self.gate.take_path())  # the path this step flies from, when new
         self._start_job()                    # a path waiting for the step's map or cloud
         timeout = self.params.values.sync_timeout
         verdict, missing = self.gate.poll(time.monotonic(), timeout, self.jobs.busy)

@@ -293,8 +293,7 @@ class QuadrotorSimNode(Node):
         return self.get_clock().now().to_msg()
 
     def _publish_state(self) -> None:
-        """One step's publications (docs/lockstep.md): /clock, per vehicle obstacles (when due),
-        odom (when due), imu and sim_status; then the ground truth, nobody's input."""
+        """A step's messages (docs/lockstep.md): /clock, per vehicle the inputs, sim_status; the truth."""
         self.waiting_since = time.monotonic()
         stamp = self.stamp
         if self.clock_pub is not None:
