@@ -293,7 +293,7 @@ class QuadrotorSimNode(Node):
         return self.get_clock().now().to_msg()
 
     def _publish_state(self) -> None:
-        """A step's messages (docs/lockstep.md): /clock, per vehicle the inputs, sim_status; the truth."""
+        """A step: /clock, per vehicle its inputs then sim_status; the truth last (lockstep.md)."""
         self.waiting_since = time.monotonic()
         stamp = self.stamp
         if self.clock_pub is not None:
