@@ -167,8 +167,8 @@ class NmpcNode(ManagedNode):
         pts = read_cloud(msg, self.frame_id, 'map_cloud', self.get_logger())
         if pts is not None:
             self.loop.obstacles.add_known(pts)
-        # handled, even when refused: a step waits for the map, not for a readable one
-        self.gate.map_handled(stamp_ns(msg.header.stamp))
+        for handled in (self.origins, self.gate):  # even when refused: a step waits for the map
+            handled.map_handled(stamp_ns(msg.header.stamp))
         self._try_lockstep()
 
     def _on_path(self, data: bytes) -> None:
@@ -221,8 +221,8 @@ class NmpcNode(ManagedNode):
     def _on_sim_status(self, msg: SimStatus) -> None:
         self.out.heard('sim_status', msg.header.stamp)
         step = announcement(msg)
-        if step.obstacles is not None and step.sensor_origin is not None:
-            self.origins.origin(step.obstacles, step.sensor_origin)
+        if step.obstacles is not None:
+            self.origins.origin(step.obstacles, step.sensor_origin, step.map)
         if self.gate.announce(step):
             if self.commanding:
                 # a re-announced step (a paused or waiting simulator): the same answer again,
