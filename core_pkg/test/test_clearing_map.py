@@ -68,27 +68,33 @@ def test_known_map_points_and_unknown_space():
     assert not m.segment_free(np.array([1.2, 1.2, 1.2]), np.array([1.2, 3.2, 1.2]))
 
 
-def test_never_observed_voxels_near_the_vehicle_block():
+def test_never_observed_voxels_near_the_vehicle_and_a_return_block():
     """near_unknown_blocked: the inflated grid plus the never-observed voxels whose centre lies
-    within the radius of the position (its own voxel aside); observed free voxels, far unknown
-    ones and the map's own inflated grid stay as they were; before any scan, nothing blocks."""
+    within the radius of the position (its own voxel aside) and of an occupied voxel (a
+    return); observed free voxels, far unknown ones and the map's own inflated grid stay as
+    they were; before any scan, or with no return near, nothing blocks."""
     g = LogOddsGrid([0, 0, 0], (20, 20, 8), 0.5)
     m = ClearingMap(g, d_safe=0.5)
     p = np.array([2.25, 5.25, 2.25])                   # a voxel centre
-    m.integrate(p, np.array([[9.25, 5.25, 2.25]]))    # one ray along +x, a return at 9.25
+    m.integrate(p, np.array([[9.25, 5.25, 2.25]]))    # one ray along +x, a return 7 m away
+    assert m.near_unknown_blocked(p, 1.5) is m.inflated()            # open space: no zone
+    m.integrate(p, np.array([[3.75, 5.25, 2.25]]))    # a return 1.5 m along +x
     before = np.array(m.inflated().occupied)
     grid = m.near_unknown_blocked(p, 1.5)
     centres = m.origin + (np.argwhere(np.ones(g.shape)) + 0.5) * 0.5
     near = (np.linalg.norm(centres - p, axis=1) <= 1.5).reshape(g.shape)
+    by_return = (np.linalg.norm(centres - [3.75, 5.25, 2.25], axis=1) <= 1.5).reshape(g.shape)
     own = tuple(np.floor((p - m.origin) / 0.5).astype(int))
-    expect = before | (near & ~g.known())
+    assert g.occupied()[7, 10, 4] and np.count_nonzero(g.occupied()) == 2
+    expect = before | (near & by_return & ~g.known())
     expect[own] = before[own]
     assert np.array_equal(grid.occupied, expect)
     assert g.known()[own] and not grid.occupied[own]
-    assert not grid.occupied[5, 10, 4] and grid.occupied[4, 12, 4]   # seen free / unseen
+    assert grid.occupied[5, 12, 4] and not grid.occupied[3, 12, 4]  # unseen: 1.41 / 2.24 m from it
+    assert not grid.occupied[5, 10, 4]                              # seen free, on the ray
     assert np.array_equal(m.inflated().occupied, before)             # the map's grid unchanged
     assert m.segment_free(p, p + [0.0, 1.0, 0.0])                   # the map itself: free
-    assert segment_free(grid, p, p + [1.0, 0.0, 0.0])               # along the seen ray
-    assert not segment_free(grid, p, p + [0.0, 1.0, 0.0])           # into the unseen
+    assert segment_free(grid, p, p + [0.5, 0.0, 0.0])               # along the seen ray
+    assert not segment_free(grid, p, p + [1.0, 1.0, 0.0])           # into the unseen
     fresh = ClearingMap(LogOddsGrid([0, 0, 0], (20, 20, 8), 0.5), d_safe=0.5)
     assert fresh.near_unknown_blocked(p, 1.5) is fresh.inflated()    # no scan yet: as before

@@ -58,9 +58,9 @@ class PlannerParameters(MapUpdateParameters):
                                'a sensing position, rays: touched by a ray',
                                choices=UNKNOWN_SPACE)
     known_radius: float = param(1.5, 'map_update rays, unknown_space free: never-observed '
-                                'cells within this of the vehicle still block the plan (the '
-                                "sensor's blind zones next to it are not flown into unseen); 0: "
-                                'off',
+                                'cells within this of the vehicle and of a return are avoided '
+                                "by the plan when a path avoids them (the sensor's blind zones "
+                                'next to it are not flown into unseen); 0: off',
                                 'm', low=0.0, live=True)
     r_det: float = param(10.0, 'sensor range: cells within it of the vehicle count as observed '
                          '(map_update points)', 'm', low=0.0)

@@ -9,6 +9,9 @@ happened as ``Outcome``s (a new path to publish and/or a result code), in this o
   arrives (an empty map_cloud is a map: empty space);
 - a new goal (or a live change of d_safe / algorithm with a goal active): plan from the
   position; every result is validated against the current inflated map before it is returned;
+- a goal whose plan failed (no path flown yet): planned again when the map changed (a voxel
+  became occupied or was cleared; rays: at most every ``SHORTCUT_SCANS`` scans), e.g. while
+  the vehicle hovers after NO_PATH and scans come in;
 - sensed obstacles that block the rest of the path: PATH_BLOCKED, then a replan;
 - ``map_update: rays``: voxels cleared since the last plan may open a shorter route: every
   ``SHORTCUT_SCANS`` scans (if any voxel was cleared meanwhile) a plan is made, and flown
@@ -42,28 +45,49 @@ from planner_pkg.planner_map import PlannerMap
 from planner_pkg.planner_params import PlannerParameters
 
 
-SHORTCUT_SCANS = 5     # scans between two shortcut plans (a plan costs milliseconds)
+SHORTCUT_SCANS = 5     # scans between two shortcut plans or retries (a plan costs ms)
 
 
-def planning_grid(obstacle_map: ObstacleMap, params: PlannerParameters,
-                  start: np.ndarray) -> OccupancyGrid:
-    """The inflated grid a plan uses: with map_update rays and unknown_space free, the
-    never-observed voxels within known_radius of `start` (the vehicle) block too, so the sensor's
-    blind zones next to it are not planned through (not in the check of the remaining path,
-    which would replan at every scan as the unseen part of a path comes near)."""
+def blind_zone_grid(obstacle_map: ObstacleMap, params: PlannerParameters,
+                    start: np.ndarray) -> Optional[OccupancyGrid]:
+    """The inflated grid with the sensor's blind zone next to `start` (the vehicle) blocked
+    (map_update rays, unknown_space free, known_radius > 0: the never-observed voxels within
+    known_radius of it that lie within known_radius of a voxel the sensor returned from), or
+    None when that rule does not apply. Not in the check of the remaining path, which would
+    replan at every scan as the unseen part of a path comes near."""
     if (isinstance(obstacle_map, ClearingMap) and params.unknown_space == 'free'
             and params.known_radius > 0.0):
-        return obstacle_map.near_unknown_blocked(start, params.known_radius)
-    return obstacle_map.inflated()
+        grid = obstacle_map.near_unknown_blocked(start, params.known_radius)
+        return None if grid is obstacle_map.inflated() else grid
+    return None
 
 
 def plan_on_map(obstacle_map: ObstacleMap, params: PlannerParameters, start: np.ndarray,
                 goal: np.ndarray, algorithm: Optional[str] = None) -> Outcome:
     """One plan from `start` to `goal` [m, map] on `obstacle_map` (inflated by its d_safe) with
     `algorithm` (None: the parameter's), its result checked segment by segment on the map. Pure:
-    the map is only read. `start` and `goal` are finite and within max_extent (``goals``)."""
+    the map is only read. `start` and `goal` are finite and within max_extent (``goals``).
+    The blind zone (``blind_zone_grid``) is a preference: when no path avoids it, the plan is
+    made on the inflated grid alone and its message says so."""
+    blind = blind_zone_grid(obstacle_map, params, start)
+    if blind is not None:
+        out = _plan_on_grid(blind, params, start, goal, algorithm)
+        if out.ok:
+            return out
+        fallback = _plan_on_grid(obstacle_map.inflated(), params, start, goal, algorithm)
+        if not fallback.ok:
+            return fallback
+        return Outcome(fallback.code, f'{fallback.message}; through the blind zone within '
+                                      f'known_radius {params.known_radius:g} m (no path '
+                                      f'avoids it: {out.message})', fallback.waypoints,
+                       fallback.result, fallback.grid)
+    return _plan_on_grid(obstacle_map.inflated(), params, start, goal, algorithm)
+
+
+def _plan_on_grid(grid: OccupancyGrid, params: PlannerParameters, start: np.ndarray,
+                  goal: np.ndarray, algorithm: Optional[str]) -> Outcome:
+    """One plan on the inflated `grid`, checked segment by segment on it."""
     p = params
-    grid = planning_grid(obstacle_map, p, start)
     algorithm = algorithm or p.algorithm
     hlt = ({'levels': p.levels, 'cluster_size': p.cluster_size}
            if algorithm == 'hlt_star' else {})
@@ -106,6 +130,7 @@ class Replanner:
         self._waiting_reported = False
         self._scans = 0                  # rays: scans since the last plan (or shortcut check)
         self._cleared = False            # and whether they cleared any voxel
+        self._unplanned = False          # the goal's last plan failed and no path is flown
 
     # --- the map, as the node and the benchmarks read it ------------------------------------
     @property
@@ -257,6 +282,10 @@ class Replanner:
         if self._plan_pending:
             self._plan_pending = self._map_dirty = False
             return [self._plan()]
+        if (self._unplanned and (self._map_dirty or self._cleared)
+                and self._scans >= (SHORTCUT_SCANS if self.rays else 0)):
+            self._map_dirty = False
+            return [self._plan()]
         if self._map_dirty:
             self._map_dirty = False
             if (self.path is not None and self.params.replan_on_obstacles
@@ -308,7 +337,8 @@ class Replanner:
                               self.memory.flight_map)
         if out.waypoints is not None:
             self.path = out.waypoints
-            self._scans, self._cleared = 0, False
+        self._scans, self._cleared = 0, False
+        self._unplanned = self.path is None
         return out
 
     def _plan_from(self, start: np.ndarray, goal: np.ndarray, algorithm: Optional[str],

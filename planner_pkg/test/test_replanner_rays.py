@@ -8,7 +8,7 @@ import numpy as np
 from planner_pkg.planner_params import PlannerParameters
 from planner_pkg.replanner import SHORTCUT_SCANS, Code, Replanner
 
-# known_radius 0: these scans have gaps next to the start (its own test is the last one)
+# known_radius 0: these scans have gaps next to the start (its own tests are the last ones)
 RAYS = replace(PlannerParameters(), map_update='rays', plan_without_map=True, known_radius=0.0)
 
 
@@ -163,16 +163,18 @@ def test_a_query_beyond_the_box_plans_on_the_rays_and_leaves_the_log_odds_as_the
 
 
 def test_unseen_voxels_next_to_the_vehicle_block_the_plan():
-    """known_radius: after one scan of a +-15 deg fan (a LiDAR's) the goal lies steeply above;
-    with 1.5 m every path point within 1.5 m of the start lies in a voxel a ray touched (the
-    start's own aside), with 0 the straight climb runs through the unseen voxels above."""
+    """known_radius (city, LiDAR, no map): after one scan of a +-15 deg fan the goal lies
+    steeply above, a tall wall 1.2 m aside, seen only in the band of the fan. With 1.5 m no
+    path point within 1.5 m of the start lies in a blind voxel (never observed, within 1.5 m
+    of a return: the wall above and below the band); with 0 the straight climb runs through
+    them."""
     start, goal = np.array([2.1, 10.1, 3.1]), np.array([6.1, 10.1, 9.1])
-    back = ([21.0, 0.0, 0.0], [22.0, 20.0, 12.0])
+    wall = ([-5.0, 11.3, 0.0], [12.0, 12.3, 14.0])
 
-    def unseen_near_start(known_radius):
+    def blind_near_start(known_radius):
         r = Replanner(replace(RAYS, known_radius=known_radius))
         r.set_position(start)
-        r.add_sensed_points(first_hits(start, [back], n_az=720, n_el=61, el_max=15.0), start)
+        r.add_sensed_points(first_hits(start, [wall], n_az=720, n_el=61, el_max=15.0), start)
         r.set_goal(goal)
         path = r.step()[0].waypoints
         m = r.obstacle_map()
@@ -181,9 +183,75 @@ def test_unseen_voxels_next_to_the_vehicle_block_the_plan():
         pts = pts[np.linalg.norm(pts - start, axis=1) <= 1.5]
         idx = np.floor((pts - m.origin) / m.resolution).astype(int)
         idx = idx[~np.all(idx == np.floor((start - m.origin) / m.resolution), axis=1)]
-        return int(np.count_nonzero(~m.log_odds.known()[tuple(idx.T)])), len(idx)
+        returns = m.origin + (np.argwhere(m.log_odds.occupied()) + 0.5) * m.resolution
+        centres = m.origin + (idx + 0.5) * m.resolution
+        near = (np.linalg.norm(centres[:, None] - returns[None], axis=2) <= 1.5).any(axis=1)
+        unseen = ~m.log_odds.known()[tuple(idx.T)]
+        return int(np.count_nonzero(unseen & near)), len(idx)
 
-    blind, near = unseen_near_start(1.5)
+    blind, near = blind_near_start(1.5)
     assert near > 0 and blind == 0
-    blind, near = unseen_near_start(0.0)
+    blind, near = blind_near_start(0.0)
     assert blind > 0
+
+
+def test_open_space_without_returns_is_no_blind_zone():
+    """Flight 181 of paper_density: rays without a return observe nothing, so in open space
+    nearly all of the ball of known_radius is never observed; blocking it made each plan leave
+    through the few voxels the rays to a column had seen (up, down, toward the column), and
+    the newly seen column blocked it again. The blind zone is only where a return is within
+    known_radius: with a lone column 2 m aside, the path to a goal 10 m ahead is straight."""
+    start, goal = np.array([2.1, 10.1, 3.1]), np.array([12.1, 10.1, 3.1])
+    column = ([1.6, 12.1, 0.0], [2.6, 13.1, 8.0])
+    r = Replanner(replace(RAYS, known_radius=1.5))
+    r.set_position(start)
+    r.add_sensed_points(first_hits(start, [column], n_az=720, n_el=61, el_max=15.0), start)
+    r.set_goal(goal)
+    out = r.step()[0]
+    assert out.code == Code.SUCCESS and 'blind zone' not in out.message
+    assert len(out.waypoints) == 2 and np.isclose(length(out.waypoints), 10.0)
+
+
+def test_a_goal_in_the_blind_zone_is_planned_through_it_and_said_so():
+    """Flight 353 of paper_density hovered after NO_PATH at step 0: no path avoided its blind
+    zone. The zone is a preference: here the goal, 1 m above the start, lies in it (never
+    observed, 1.46 m from the returns of a wall 1.2 m ahead, so within known_radius of both);
+    without a path around it the plan goes through it and the message says so."""
+    start, goal = np.array([2.1, 10.1, 3.1]), np.array([2.1, 10.1, 4.1])
+    wall = ([3.3, 0.0, 0.0], [4.3, 20.0, 12.0])
+    r = Replanner(replace(RAYS, known_radius=1.5, snap_radius=0.0))
+    r.set_position(start)
+    r.add_sensed_points(first_hits(start, [wall], n_az=720, n_el=61, el_max=15.0), start)
+    m = r.obstacle_map()
+    cell = tuple(np.floor((goal - m.origin) / m.resolution).astype(int))
+    assert not m.log_odds.known()[cell] and not m.inflated().occupied[cell]
+    r.set_goal(goal)
+    out = r.step()[0]
+    assert out.ok and 'through the blind zone' in out.message
+    assert len(out.waypoints) == 2 and np.isclose(length(out.waypoints), 1.0)
+
+
+def test_a_failed_plan_is_retried_when_the_map_changes():
+    """A vehicle that found no path hovers while scans come in: once they clear a way (here
+    the east wall of the room around it, gone), the goal is planned again without a new goal
+    (SHORTCUT_SCANS scans after the change at most)."""
+    start, goal = np.array([5.0, 10.0, 3.0]), np.array([18.0, 10.0, 3.0])
+    room = [([2.5, 7.5, 0.0], [3.0, 12.5, 6.5]), ([2.5, 7.5, 0.0], [7.5, 8.0, 6.5]),
+            ([2.5, 12.0, 0.0], [7.5, 12.5, 6.5]), ([2.5, 7.5, 6.0], [7.5, 12.5, 6.5])]
+    east = ([7.0, 7.5, 0.0], [7.5, 12.5, 6.5])
+    back = ([21.0, 0.0, 0.0], [22.0, 20.0, 8.0])
+    r = Replanner(RAYS)
+    r.set_position(start)
+    for _ in range(10):
+        r.add_sensed_points(first_hits(start, room + [east], n_el=61, el_max=89.0), start)
+    r.set_goal(goal)
+    first = r.step()[0]
+    assert not first.ok and first.waypoints is None
+    flown, scans = None, 0
+    while flown is None and scans < 40:
+        r.add_sensed_points(first_hits(start, room + [back], n_az=720, n_el=121, el_max=89.0),
+                            start)
+        scans += 1
+        flown = next((o for o in r.step() if o.waypoints is not None), None)
+    assert flown is not None and flown.ok and scans <= 5 + SHORTCUT_SCANS
+    assert r.obstacle_map().path_free(flown.waypoints)

@@ -25,7 +25,7 @@ import numpy as np
 
 from core_pkg.geometry.grid import OccupancyGrid
 from core_pkg.geometry.log_odds import LogOddsGrid
-from core_pkg.geometry.occupancy_map import ObstacleMap
+from core_pkg.geometry.occupancy_map import ObstacleMap, ball_offsets
 
 
 def ball_counts(occupied: np.ndarray, ball: np.ndarray) -> np.ndarray:
@@ -195,7 +195,7 @@ class ClearingMap(ObstacleMap):
         unseen = self.log_odds.log_odds[window] == 0.0
         if np.all(unseen | ~near):      # no scan near here yet: nothing tells blind from seen
             return self.inflated()
-        blind = near & unseen
+        blind = near & unseen & self._near_occupied(lo, hi, radius)
         own = np.floor((p - self.origin) / res).astype(int) - lo
         if np.all((own >= 0) & (own < hi - lo)):
             blind[tuple(own)] = False
@@ -205,6 +205,18 @@ class ClearingMap(ObstacleMap):
         blocked[window] |= blind
         return OccupancyGrid(blocked, self.origin, res, known=grid.known,
                              unknown_is_occupied=grid.unknown_is_occupied, copy=False)
+
+    def _near_occupied(self, lo: np.ndarray, hi: np.ndarray, radius: float) -> np.ndarray:
+        """Which voxels of the window [lo, hi) lie within `radius` [m] (centre to centre) of an
+        occupied voxel (one the sensor returned from): ``ball_counts`` over the window padded
+        by the radius."""
+        pad = int(np.ceil(radius / self.resolution))
+        a, b = np.maximum(lo - pad, 0), np.minimum(hi + pad, np.array(self.shape))
+        occ = self._occupied[tuple(slice(i, j) for i, j in zip(a, b))]
+        if not occ.any():
+            return np.zeros(tuple(hi - lo), dtype=bool)
+        counts = ball_counts(occ, ball_offsets(radius / self.resolution))
+        return counts[tuple(slice(i, j) for i, j in zip(lo - a, hi - a))] > 0
 
     @property
     def nbytes(self) -> int:

@@ -38,6 +38,15 @@ def auto_bounds(points: np.ndarray, margin: float,
     return lo, hi
 
 
+
+def ball_offsets(r: float) -> np.ndarray:
+    """Cell offsets (M, 3) whose centre lies within `r` cells of a cell centre (with a 1e-9
+    tolerance, the one of ``OccupancyGrid.inflate``)."""
+    n = int(np.floor(r + 1e-9))
+    a = np.arange(-n, n + 1)
+    offs = np.stack(np.meshgrid(a, a, a, indexing='ij'), axis=-1).reshape(-1, 3)
+    return offs[(offs * offs).sum(axis=1) <= r * r + 1e-9]
+
 class ObstacleMap(GridBox):
     """Occupancy over fixed bounds at a fixed resolution; inflated by d_safe on demand (cached)."""
 
@@ -93,11 +102,7 @@ class ObstacleMap(GridBox):
     def _ball(self) -> np.ndarray:
         """Cell offsets (M, 3) within d_safe of a cell centre: the inflation's ball, with the
         tolerance of ``OccupancyGrid.inflate`` (so stamping it equals inflating)."""
-        r = self.d_safe / self.resolution
-        n = int(np.floor(r + 1e-9))
-        a = np.arange(-n, n + 1)
-        offs = np.stack(np.meshgrid(a, a, a, indexing='ij'), axis=-1).reshape(-1, 3)
-        return offs[(offs * offs).sum(axis=1) <= r * r + 1e-9]
+        return ball_offsets(self.d_safe / self.resolution)
 
     def _grow_inflated(self, new: np.ndarray) -> None:
         """New occupied cells (flat indices) only add blocked cells to the inflated grid: the

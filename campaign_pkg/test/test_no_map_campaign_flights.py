@@ -1,0 +1,30 @@
+"""The two LiDAR flights without a map that known_radius stopped in the paper_density campaign
+(report.md's worst flights), flown again from their specs in results.jsonl by the headless
+runner: 353 (random_3, calm) found no path avoiding its blind zone at step 0 and hovered, 181
+(random_8, breezy) replanned 21 times near a column and ended 9.5 m short. Both reach their
+goal now, without a collision and with the clearance the no-map flights keep."""
+import json
+from pathlib import Path
+
+import pytest
+
+from campaign_pkg.campaign import fly_spec
+
+RESULTS = Path(__file__).parents[1] / 'results' / 'paper_density' / 'results.jsonl'
+
+
+def spec_of(flight: int) -> dict:
+    for line in RESULTS.read_text().splitlines():
+        record = json.loads(line)
+        if record['id'] == flight:
+            return record['spec']
+    raise KeyError(flight)
+
+
+@pytest.mark.parametrize('flight', [353, 181])
+def test_lidar_flights_without_a_map_reach_their_goal(flight):
+    spec = spec_of(flight)
+    assert spec['sim']['sensor_model'] == 'lidar' and spec['planner']['map_update'] == 'rays'
+    scores = fly_spec(spec)
+    assert scores['success'], scores
+    assert scores['collisions'] == 0 and scores['min_clearance'] >= 1.0 - 0.15
