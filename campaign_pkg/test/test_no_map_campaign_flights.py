@@ -1,8 +1,9 @@
 """The two LiDAR flights without a map that known_radius stopped in the paper_density campaign
-(report.md's worst flights), flown again from their specs in results.jsonl by the headless
-runner: 353 (random_3, calm) found no path avoiding its blind zone at step 0 and hovered, 181
-(random_8, breezy) replanned 21 times near a column and ended 9.5 m short. Both reach their
-goal now, without a collision and with the clearance the no-map flights keep."""
+(flown 2026-12-24 on bb1331b; their records are kept in data/blind_zone_flights.jsonl), flown
+again from their specs by the headless runner: 353 (random_3, calm) found no path avoiding its
+blind zone at step 0 and hovered, 181 (random_8, breezy) replanned 21 times near a column and
+ended 9.5 m short. Both reach their goal now, without a collision and with the clearance the
+no-map flights keep."""
 import json
 from pathlib import Path
 
@@ -10,7 +11,7 @@ import pytest
 
 from campaign_pkg.campaign import fly_spec
 
-RESULTS = Path(__file__).parents[1] / 'results' / 'paper_density' / 'results.jsonl'
+RESULTS = Path(__file__).parent / 'data' / 'blind_zone_flights.jsonl'
 
 
 def spec_of(flight: int) -> dict:
