@@ -8,12 +8,15 @@ the demo's own summary (its "wall / sim" includes the start-up and the paused st
   NO_REFERENCE / STALE_INPUT) to the first GOAL_REACHED; simulated time from the stamps, wall
   time from the DDS source timestamps the bag keeps as publish times (one machine, one clock);
   ``speed = simulated / wall`` (10 = ten times faster than real time);
-- **critical path per step** (median over the window, ms): a lockstep step is a chain of three
+- **critical path per step** (median over the window, ms): a lockstep step is a chain of two
   hops, each one DDS hop + the receiving node's callbacks + its work + its publications:
   ``sim``: rotor_thrusts k (NMPC) -> sim_status k+1 (simulator: command callback, Eq. (5)
-  step, packing, /clock, obstacles, odom, sim_status); ``planner``: sim_status k -> planner
-  step_ack k; ``nmpc``: step_ack k -> rotor_thrusts k, of which the solve is MpcStatus's
-  ``solve_time_ms`` (the rest is its inputs, conversions, the hop and publishing);
+  step, packing, /clock, obstacles, odom, sim_status); ``control``: sim_status k ->
+  rotor_thrusts k (the NMPC, which flies by the planner's ack of step k-1, docs/lockstep.md),
+  of which the solve is MpcStatus's ``solve_time_ms`` (the rest is its inputs, conversions,
+  the hop and publishing). Beside it, off the critical path: ``planner``: sim_status k ->
+  step_ack k, and ``after ack``: step_ack k -> rotor_thrusts k (the NMPC hop when it waited
+  for ack k, before issue 19; negative when the command goes out before the ack);
 - **CPU per step** (``--profile``): CPU seconds of each process over the flight (from
   /proc/<pid>/stat) and, with py-spy installed (``pip install py-spy``), where each process
   spends it (sampled stacks, grouped into categories), in ms per step.
@@ -30,6 +33,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -105,6 +109,8 @@ def analyse(bag: Path) -> dict:
             seg['planner'].append(ack[k][0] - status[k][0])
         if k in ack and k in cmd:
             seg['nmpc'].append(cmd[k][0] - ack[k][0])
+        if k in status and k in cmd:
+            seg['control'].append(cmd[k][0] - status[k][0])
         if k in status and nxt in status:
             seg['step'].append(status[nxt][0] - status[k][0])
         seg['solve'].append(mpc[k][1].solve_time_ms * 1e6)
@@ -175,7 +181,8 @@ class Profiler:
         self.cpu = dict(self.cpu0)
         self.t0 = self.t1 = time.monotonic()
         self.spies = {}
-        pyspy = Path(sys.executable).parent / 'py-spy'
+        pyspy = Path(sys.executable).parent / 'py-spy'   # the venv's, else one on PATH
+        pyspy = pyspy if pyspy.exists() else Path(shutil.which('py-spy') or pyspy)
         if pyspy.exists():
             for name, pid in self.pids.items():
                 out = folder / f'{name}.txt'
@@ -248,18 +255,19 @@ def report(results: dict) -> str:
                                'sim / wall (median)', 'per run')))
     lines.append('')
     seg_rows = []
-    names = ('step', 'sim', 'planner', 'nmpc', 'solve')
+    names = ('step', 'sim', 'control', 'solve', 'planner', 'nmpc')
     for world, runs in results.items():
         for stat in ('mean_ms', 'median_ms'):
             seg_rows.append((world, stat.split('_')[0], *(
                 f"{statistics.median(r[stat].get(n, float('nan')) for r in runs):.2f}"
                 for n in names)))
     lines.append('critical path per step, ms (median over the runs of the mean / median over '
-                 'the steps; the means add up to the step): sim = rotor_thrusts k -> sim_status '
-                 'k+1, planner = sim_status k -> step_ack k, nmpc = step_ack k -> '
-                 'rotor_thrusts k, of which NMPC solve')
-    lines.append(_table(seg_rows, ('world', 'over steps', 'step', 'sim', 'planner', 'nmpc',
-                                   'NMPC solve')))
+                 'the steps; the means of sim and control add up to the step): sim = '
+                 'rotor_thrusts k -> sim_status k+1, control = sim_status k -> rotor_thrusts k, '
+                 'of which NMPC solve; beside it: planner = sim_status k -> step_ack k, after '
+                 'ack = step_ack k -> rotor_thrusts k')
+    lines.append(_table(seg_rows, ('world', 'over steps', 'step', 'sim', 'control',
+                                   'NMPC solve', 'planner', 'after ack')))
     for world, runs in results.items():
         profs = [r['profile'] for r in runs if 'profile' in r]
         if not profs:

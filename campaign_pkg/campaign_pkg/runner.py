@@ -14,7 +14,8 @@ Per simulated step k (stamp t_k = k dt), as docs/lockstep.md has it:
    origin, then the named odometry's position; the goal at step 0 as the ``goal`` parameter is;
    ``Replanner.step``): a path of step k goes to that vehicle's NMPC;
 3. per vehicle the NMPC's step k: the cloud into its ``ObstacleMemory`` (map_update rays: along
-   the rays from the sensor origin), a path of step k smoothed from the named odometry
+   the rays from the sensor origin), the path of step k-1 (it flies by the planner's ack of step
+   k-1; at step 0 the path of step 0) smoothed from the named odometry
    (``ControlLoop.path_preparer``) and taken up (``take_up``), then ``ControlLoop.step_odometry``
    (the odometry-loss failsafe on the IMU when the named odometry is older than odom_timeout);
    the command as the simulator validates it (``validate``);
@@ -163,6 +164,7 @@ class VehicleRun:
     reports: list = field(default_factory=list)
     rejoin: Optional[tuple] = None          # (waypoints, position, velocity) to take up next
     odom: Optional[OdometryState] = None    # the newest odometry published (sim_status names)
+    planned: Optional[np.ndarray] = None    # the path of the last step, flown from this one
     reached: bool = False                   # GOAL_REACHED at the last step
 
 
@@ -227,6 +229,7 @@ class FlightRunner:
                 scan = (received, received if sensed is static else as_received(sensed), origin)
             odom, imu = self._measure(v, k, stamp)
             path = self._plan(v, k, odom.position, scan)
+            path, v.planned = (path, None) if k == 0 else (v.planned, path)
             commands.append(self._control(v, k, odom, imu, scan, path))
             self.round.answer(i)
             c = v.sim

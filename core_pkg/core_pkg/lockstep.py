@@ -1,15 +1,16 @@
 """The lockstep protocol (docs/lockstep.md) as data and pure functions, without ROS.
 
-Step k is announced by the simulator's ``sim_status`` k (stamp t_k = k dt, published last),
-which names the step's inputs (``Announcement``). The consumers wait for what it names, in
+Step k is announced by the simulator's ``sim_status`` k (stamp t_k = k dt, published after
+the step's inputs), which names them (``Announcement``). The consumers wait for what it names, in
 simulated-time order, whatever the order the messages arrive in:
 
 - the planner (``PlannerSync``): the named odometry, every cloud up to the named one, the named
   map handled, and the goals stamped <= t_k; it plans, publishes at most one path (stamped t_k)
   and acknowledges the step, naming its newest path (``Ack``);
 - the NMPC (``ControllerGate``): the named odometry, cloud, map and imu, and (path mode) the
-  planner's ack of step k and the path it names, smoothed; it answers with the command
-  stamped t_k;
+  planner's ack of step k-1 and the path it names, smoothed from step k's odometry (a path
+  planned at step k is flown from step k+1: the planner works on step k while the NMPC and
+  the simulator do, off the critical path); it answers with the command stamped t_k;
 - the simulator (``StepRound``): every vehicle's command of step k, then every vehicle steps;
   a late command re-announces the step, after give-up the held command steps it.
 Stamps are integer nanoseconds of simulated time; "now" is a wall-clock reading [s] the caller
@@ -182,11 +183,15 @@ class Verdict(Enum):
 
 class ControllerGate:
     """The NMPC's lockstep wait: which inputs of the announced step are still missing, and when
-    it is solved (``poll``). The odometry values are the caller's (opaque here).
+    it is solved (``poll``), and which received path it flies from (``take_path``). The
+    odometry and path values are the caller's (opaque here).
 
     A path-mode NMPC expects the planner's acks from the start (``expect_acks``), so step 0
     waits for the ack whatever arrives first; after a timeout that lacked the planner it stops
-    waiting for it until it acknowledges a step again. The imu sim_status names is waited for
+    waiting for it until it acknowledges a step again. Step k flies by the ack of the step
+    answered before it (k-1: ``governing_ack``), so a path planned at step k is flown from step
+    k+1 whatever the order its path, its ack and step k's inputs arrive in; the first step a
+    (re)started NMPC answers flies by its own ack. The imu sim_status names is waited for
     by an NMPC that reads it (``uses_imu``). A restarted NMPC joins at the next
     announced step: the path the ack names is the latched planned_path (by stamp, not by count)
     and the named cloud is latched too."""
@@ -201,9 +206,12 @@ class ControllerGate:
         self.cloud = -1                               # newest obstacles stamp received
         self.map = -1                                 # newest map_cloud stamp handled
         self.imu = -1                                 # newest imu stamp received
-        self.ack: Optional[Ack] = None
+        self.ack: Optional[Ack] = None                # the newest ack
+        self._acks: dict[int, Ack] = {}               # step stamp -> its ack
         self.path = -1                                # newest planned_path stamp received
         self.paths = 0                                # planned_paths received
+        self._path_data: dict[int, Any] = {}          # path stamp -> the caller's path
+        self.taken = -1                               # stamp of the newest path taken
         self.wait_since: Optional[float] = None       # wall time the current step first waited
         self.timeouts = 0
 
@@ -231,12 +239,48 @@ class ControllerGate:
 
     def acknowledged(self, ack: Ack) -> None:
         self.expect_acks = True
+        self._acks[ack.stamp] = ack
+        _trim(self._acks, self._history)
         if self.ack is None or ack.stamp >= self.ack.stamp:
             self.ack = ack
 
-    def path_received(self, stamp: int) -> None:
+    def path_received(self, stamp: int, data: Any = None) -> None:
+        """A planned_path stamped `stamp`; `data` (the caller's) is handed out by take_path."""
         self.path = max(self.path, stamp)
         self.paths += 1
+        if data is not None:
+            self._path_data[stamp] = data
+            _trim(self._path_data, 4)
+
+    def governing_ack(self) -> Optional[Ack]:
+        """The ack the pending step flies by: that of the step answered last (k-1), or of the
+        step itself when none was answered yet (step 0, a restart); an ack of a later step up
+        to the pending one stands in for one the planner never sent (a step it skipped).
+        None: not in yet."""
+        s = self.pending
+        if s is None:
+            return None
+        need = s.stamp if self.answered is None else self.answered
+        stamps = [t for t in self._acks if need <= t <= s.stamp]
+        return self._acks[min(stamps)] if stamps else None
+
+    def take_path(self) -> Any:
+        """The received path the pending step flies from when it is new (then smoothed from this
+        step's odometry), else None: the newest one stamped up to the governing ack's step (the
+        one it names; without acks, up to the pending step). Each path is handed out once."""
+        s = self.pending
+        if s is None:
+            return None
+        a = self.governing_ack() if self.expect_acks else None
+        if self.expect_acks and (a is None or not a.path_count):
+            return None
+        last = s.stamp if a is None else a.stamp
+        stamps = [t for t in self._path_data if t <= last]
+        if not stamps or max(stamps) <= self.taken or (
+                a is not None and a.path_stamp is not None and max(stamps) < a.path_stamp):
+            return None
+        self.taken = max(stamps)
+        return self._path_data[self.taken]
 
     # the step
     @property
@@ -281,8 +325,8 @@ class ControllerGate:
         if self.uses_imu and s.imu is not None and self.imu < s.imu:
             out.append('imu')
         if self.expect_acks:
-            a = self.ack
-            if a is None or a.stamp < s.stamp:
+            a = self.governing_ack()
+            if a is None:
                 out.append('planner step_ack')
             elif a.path_count and (a.path_stamp > self.path if a.path_stamp is not None
                                    else not self.paths):

@@ -180,6 +180,72 @@ def test_nmpc_solves_a_step_once_all_six_inputs_are_in_in_any_order(order):
     assert gate.solved().stamp == 0
 
 
+def _flown_step_0(path_data='P0'):
+    """A gate that flew step 0 on the planner's path of step 0 (taken, smoothed, solved)."""
+    gate = ControllerGate(expect_acks=True)
+    for e in gate_events(0, path=0):
+        feed(gate, e)
+    gate.path_received(0, path_data)
+    assert gate.take_path() == path_data
+    assert gate.poll(0.0, 3.0)[0] == Verdict.SOLVE
+    gate.solved()
+    return gate
+
+
+@pytest.mark.parametrize('order', list(permutations(range(4))))
+def test_nmpc_step_k_flies_by_the_ack_of_step_k_minus_1_in_any_order(order):
+    """Step 1's odometry, sim_status, the planner's ack of step 1 and the new path it names in
+    all 24 orders: solved as soon as its odometry and sim_status are in (on the ack of step 0),
+    always without the new path, which step 2 takes up (once)."""
+    gate = _flown_step_0()
+    events = [('odom', DT, 'odom1'), ('announce', step(1)),
+              ('acknowledged', Ack(DT, 2, DT)), ('path_received', DT, 'P1')]
+    verdicts, taken = [], []
+    for i in order:
+        feed(gate, events[i])
+        verdicts.append(gate.poll(0.0, 3.0)[0])
+        taken.append(gate.take_path())
+    ready = max(order.index(0), order.index(1))          # odometry and sim_status both in
+    assert verdicts[ready:] == [Verdict.SOLVE] * (4 - ready)
+    assert Verdict.SOLVE not in verdicts[:ready]
+    assert taken == [None] * 4 and gate.step_odom() == 'odom1'
+    gate.solved()
+    gate.odom(2 * DT, 'odom2')
+    gate.announce(step(2))
+    assert gate.governing_ack().stamp == DT
+    assert gate.take_path() == 'P1' and gate.take_path() is None
+    assert gate.poll(0.0, 3.0)[0] == Verdict.SOLVE
+
+
+def test_nmpc_step_waits_for_the_ack_of_the_step_before():
+    gate = _flown_step_0()
+    for e in gate_events(1, acks=False):
+        feed(gate, e)
+    assert gate.poll(0.0, 3.0)[0] == Verdict.SOLVE       # on the ack of step 0
+    gate.solved()
+    for e in gate_events(2, acks=False):
+        feed(gate, e)
+    assert gate.poll(0.0, 3.0) == (Verdict.WAIT, ['planner step_ack'])   # no ack of step 1
+    gate.acknowledged(Ack(DT, 1, 0))
+    assert gate.poll(0.0, 3.0)[0] == Verdict.SOLVE
+
+
+def test_nmpc_waits_for_the_path_the_ack_of_the_step_before_names():
+    gate = _flown_step_0()
+    gate.acknowledged(Ack(DT, 2, DT))                   # step 1 planned a new path
+    for e in gate_events(1, acks=False) + gate_events(2, acks=False):
+        feed(gate, e)
+        if e[0] == 'announce' and e[1].stamp == DT:
+            assert gate.poll(0.0, 3.0)[0] == Verdict.SOLVE
+            gate.solved()
+    assert gate.poll(0.0, 3.0) == (Verdict.WAIT, ['planned_path'])
+    assert gate.take_path() is None
+    gate.path_received(DT, 'P1')
+    assert gate.take_path() == 'P1'
+    assert gate.poll(0.0, 3.0, smoothing=True) == (Verdict.WAIT, ['path smoothing'])
+    assert gate.poll(0.0, 3.0)[0] == Verdict.SOLVE
+
+
 def test_nmpc_waits_for_the_imu_only_when_it_is_published_and_read():
     gate = ControllerGate(expect_acks=False)
     run_gate(gate, gate_events(0, acks=False, imu=0)[:2])

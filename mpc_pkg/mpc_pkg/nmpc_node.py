@@ -6,7 +6,7 @@ obstacle memory of ``tracking``, the NMPC, the safety layer); this node converts
 (REP-103 map/ENU, base_link/FLU; ``core_pkg.ros_io``), holds the parameters
 (``nmpc_params.NmpcParameters``) and decides when a step runs (mpc_pkg/README.md, "When a step
 runs"): in real time a timer every dt; with use_sim_time and lockstep_sync once step k has what
-its sim_status names and (path mode) the planner's ack of it (``core_pkg.lockstep.ControllerGate``;
+its sim_status names and (path mode) the planner's ack of step k-1 (``ControllerGate``;
 docs/lockstep.md), the command stamped t_k; with use_sim_time alone one solve per new odometry
 stamp. A step asked again gets the same answer again. Its parts: the publishers
 ``nmpc_outputs``, the path smoothing worker ``path_jobs``, odometry and IMU between steps and the
@@ -174,9 +174,11 @@ class NmpcNode(ManagedNode):
     def _on_path(self, data: bytes) -> None:
         """planned_path, serialized (raw: the worker reads it, ``path_jobs``)."""
         self.out.heard('planned_path', None)
-        if self.params.values.mode == 'path':
-            self.gate.path_received(self.jobs.path(data))
+        if self.params.values.mode == 'path':   # lockstep: the gate keeps it for its step
+            self.gate.path_received(self.jobs.path(data, wait=not self.lockstep),
+                                    data if self.lockstep else None)
             self._start_job()
+            self._try_lockstep()
 
     def _rejoin(self, waypoints: np.ndarray, position, velocity) -> None:
         """ControlLoop after an odometry jump: re-join the path from the new estimate."""
@@ -281,6 +283,7 @@ class NmpcNode(ManagedNode):
         if not self.lockstep or not self.commanding:
             return
         self._finish_job()
+        self.jobs.offer(self.gate.take_path())  # the path this step flies from, when new
         self._start_job()                    # a path waiting for the step's map or cloud
         timeout = self.params.values.sync_timeout
         verdict, missing = self.gate.poll(time.monotonic(), timeout, self.jobs.busy)

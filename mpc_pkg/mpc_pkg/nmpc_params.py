@@ -94,7 +94,7 @@ class NmpcParameters(MapUpdateParameters, ModelParameters):
                                          'estimate of the external force and torque (off = '
                                          'Eq. (5) alone)', live=True)
     lockstep_sync: bool = param(True, 'with use_sim_time: solve step k only with odom, '
-                                'sim_status, cloud and planner ack of step k (README: lockstep)')
+                                'sim_status, cloud and planner ack of step k-1 (README: lockstep)')
     sync_timeout: float = param(3.0, 'lockstep: wall time to wait for the inputs of a step '
                                 'before solving with what is there', 's', low=0.0,
                                 low_open=True)

@@ -56,10 +56,22 @@ class PathJobs:
         return self.job is not None or self.waiting_path is not None \
             or self.waiting_rejoin is not None
 
-    def path(self, data: bytes) -> int:
-        """A serialized planned_path waits (superseding an older one); its stamp [ns] (0 when
-        unreadable: the worker reports it, a step naming it times out)."""
-        self.waiting_path = data
+    def path(self, data: bytes, wait: bool = True) -> int:
+        """A serialized planned_path waits (superseding an older one; `wait` False: not yet, the
+        lockstep gate hands it to ``offer``); its stamp (``stamp``)."""
+        if wait:
+            self.waiting_path = data
+        return self.stamp(data)
+
+    def offer(self, data: Optional[bytes]) -> None:
+        """The path the lockstep gate hands out for the pending step (None: none new) waits."""
+        if data is not None:
+            self.waiting_path = data
+
+    @staticmethod
+    def stamp(data: bytes) -> int:
+        """The stamp [ns] of a serialized planned_path (0 when unreadable: the worker reports
+        it, a step naming it times out)."""
         try:
             return path_stamp(data)
         except PathFormatError:

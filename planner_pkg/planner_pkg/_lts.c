@@ -282,6 +282,31 @@ static int parse_moves(PyObject *moves, Search *q) {
     return 0;
 }
 
+/* The Python result (status, nodes, cost, expansions, los_checks) of a search that ended with
+ * `status`: when FOUND, the nodes of the parent chain from `from` back to `stop` (`stop` itself
+ * when `with_stop`), in path order, and `cost`; NULL (an exception set) on error. */
+static PyObject *result(int status, const Table *t, long long from, long long stop, int with_stop,
+                        double cost, long long expansions, long long los_checks) {
+    if (status == NOMEM) return PyErr_NoMemory();
+    if (status != FOUND) {
+        const char *name = status == CAPPED ? "capped" : status == TIMEOUT ? "timeout" : "no_path";
+        return Py_BuildValue("(sOdLL)", name, Py_None, INFINITY, expansions, los_checks);
+    }
+    PyObject *nodes = PyList_New(0), *res = NULL;
+    int fail = !nodes;
+    for (long long n = from; !fail; n = table_find(t, n)->parent) {
+        if (n == stop && !with_stop) break;
+        PyObject *v = PyLong_FromLongLong(n);
+        fail = !v || PyList_Append(nodes, v);
+        Py_XDECREF(v);
+        if (n == stop) break;
+    }
+    if (!fail && !PyList_Reverse(nodes))
+        res = Py_BuildValue("(sOdLL)", "found", nodes, cost, expansions, los_checks);
+    Py_XDECREF(nodes);
+    return res;
+}
+
 static PyObject *lts_search(PyObject *self, PyObject *args) {
     (void)self;
     PyObject *blk_obj, *moves;
@@ -310,28 +335,9 @@ static PyObject *lts_search(PyObject *self, PyObject *args) {
     status = run(&q, &t, &h);
     Py_END_ALLOW_THREADS
     free(h.a);
-    PyObject *res = NULL;
-    if (status == NOMEM) {
-        PyErr_NoMemory();
-    } else if (status == FOUND) {
-        PyObject *path = PyList_New(0);
-        long long n = q.goal;
-        int fail = !path;
-        while (!fail) {
-            PyObject *v = PyLong_FromLongLong(n);
-            fail = !v || PyList_Append(path, v);
-            Py_XDECREF(v);
-            if (n == q.start) break;
-            n = table_find(&t, n)->parent;
-        }
-        if (!fail && !PyList_Reverse(path))
-            res = Py_BuildValue("(sOdLL)", "found", path, table_find(&t, q.goal)->g,
-                                q.expansions, q.los_checks);
-        Py_XDECREF(path);
-    } else {
-        const char *name = status == CAPPED ? "capped" : status == TIMEOUT ? "timeout" : "no_path";
-        res = Py_BuildValue("(sOdLL)", name, Py_None, INFINITY, q.expansions, q.los_checks);
-    }
+    PyObject *res = result(status, &t, q.goal, q.start, 1,
+                           status == FOUND ? table_find(&t, q.goal)->g : INFINITY, q.expansions,
+                           q.los_checks);
     free(t.e);
     return res;
 }
@@ -548,26 +554,9 @@ static PyObject *lts_lattice_search(PyObject *self, PyObject *args) {
     Py_END_ALLOW_THREADS
     PyBuffer_Release(&buf);
     free(h.a);
-    PyObject *res = NULL;
-    if (status == NOMEM) {
-        PyErr_NoMemory();
-    } else if (status == FOUND) {
-        PyObject *nodes = PyList_New(0);
-        int fail = !nodes;
-        for (long long n = table_find(&t, GOAL)->parent; !fail && n != START;
-             n = table_find(&t, n)->parent) {
-            PyObject *v = PyLong_FromLongLong(n);
-            fail = !v || PyList_Append(nodes, v);
-            Py_XDECREF(v);
-        }
-        if (!fail && !PyList_Reverse(nodes))
-            res = Py_BuildValue("(sOdLL)", "found", nodes, table_find(&t, GOAL)->g,
-                                q.expansions, q.los_checks);
-        Py_XDECREF(nodes);
-    } else {
-        const char *name = status == CAPPED ? "capped" : status == TIMEOUT ? "timeout" : "no_path";
-        res = Py_BuildValue("(sOdLL)", name, Py_None, INFINITY, q.expansions, q.los_checks);
-    }
+    const Entry *goal = status == FOUND ? table_find(&t, GOAL) : NULL;
+    PyObject *res = result(status, &t, goal ? goal->parent : START, START, 0,
+                           goal ? goal->g : INFINITY, q.expansions, q.los_checks);
     free(t.e);
     return res;
 }

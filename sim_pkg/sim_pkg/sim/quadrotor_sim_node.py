@@ -293,8 +293,7 @@ class QuadrotorSimNode(Node):
         return self.get_clock().now().to_msg()
 
     def _publish_state(self) -> None:
-        """One step's publications in the order of the end-of-step contract: /clock, then per
-        vehicle obstacles (when due), odom (when due), imu, the ground truth, sim_status last."""
+        """A step: /clock, per vehicle its inputs then sim_status; the truth last (lockstep.md)."""
         self.waiting_since = time.monotonic()
         stamp = self.stamp
         if self.clock_pub is not None:
@@ -311,6 +310,8 @@ class QuadrotorSimNode(Node):
                 self.map_stamp, self.map_count, min(u.vehicle_distance for u in self.vehicles),
                 late))
             self.monitor.outputs(v, stamp, odom)
+        for v in self.vehicles:
+            v.outputs.publish_truth(v.sim, stamp)
 
     def _publish_cloud(self, v: Vehicle, stamp: Time) -> None:
         """The vehicle's obstacles cloud: the world's surface points within r_det and, in a

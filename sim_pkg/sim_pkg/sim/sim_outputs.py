@@ -55,9 +55,9 @@ class VehicleOutputs:
         self.imu_stamp, self.imu_count = None, 0
 
     def publish(self, sim, stamp) -> bool:
-        """This step's odom (when one is due), imu and ground truth; True when odom went out."""
+        """This step's odom (when one is due) and imu, the inputs sim_status names; True when
+        odom went out."""
         k, x = sim.counters.steps, sim.state
-        header = Header(stamp=stamp, frame_id=self.frame_id)
         measured = self.odometry.measure(k, x, stamp)
         if measured is not None:
             z, z_stamp = measured
@@ -72,11 +72,16 @@ class VehicleOutputs:
         if not self.imu_count or stamp_ns(stamp) != stamp_ns(self.imu_stamp):
             self.imu_count += 1
         self.imu_stamp = stamp
-        self.pubs['true_odom'].publish(odometry_msg(x, stamp, self.frame_id,
+        return measured is not None
+
+    def publish_truth(self, sim, stamp) -> None:
+        """This step's ground truth: no one's input in the loop, so it goes out after sim_status
+        (off the step's critical path)."""
+        header = Header(stamp=stamp, frame_id=self.frame_id)
+        self.pubs['true_odom'].publish(odometry_msg(sim.state, stamp, self.frame_id,
                                                     self.child_frame_id))
         self.pubs['wind'].publish(Vector3Stamped(header=header, vector=_vector(sim.wind_enu)))
         force, torque = sim.true_disturbance()
         wrench = WrenchStamped(header=header)
         wrench.wrench.force, wrench.wrench.torque = _vector(force), _vector(torque)
         self.pubs['true_disturbance'].publish(wrench)
-        return measured is not None
