@@ -189,9 +189,10 @@ class ControllerGate:
     A path-mode NMPC expects the planner's acks from the start (``expect_acks``), so step 0
     waits for the ack whatever arrives first; after a timeout that lacked the planner it stops
     waiting for it until it acknowledges a step again. Step k flies by the ack of the step
-    answered before it (k-1: ``governing_ack``), so a path planned at step k is flown from step
-    k+1 whatever the order its path, its ack and step k's inputs arrive in; the first step a
-    (re)started NMPC answers flies by its own ack. The imu sim_status names is waited for
+    answered before it (k-1: ``governing_ack``; of a step acknowledged twice, the one naming the
+    newer path), so a path planned at step k is flown from step k+1 whatever the order its
+    path, its ack and step k's inputs arrive in; the first step a (re)started NMPC answers
+    flies by its own ack. The imu sim_status names is waited for
     by an NMPC that reads it (``uses_imu``). A restarted NMPC joins at the next
     announced step: the path the ack names is the latched planned_path (by stamp, not by count)
     and the named cloud is latched too."""
@@ -238,11 +239,15 @@ class ControllerGate:
         self.imu = max(self.imu, stamp)
 
     def acknowledged(self, ack: Ack) -> None:
+        """A step acknowledged again (the planner planned as part of it) counts by the ack
+        naming the newer path, whatever order its acks arrive in."""
         self.expect_acks = True
-        self._acks[ack.stamp] = ack
+        held = self._acks.get(ack.stamp)
+        best = ack if held is None or _newer_path(ack, held) else held
+        self._acks[ack.stamp] = best
         _trim(self._acks, self._history)
         if self.ack is None or ack.stamp >= self.ack.stamp:
-            self.ack = ack
+            self.ack = best
 
     def path_received(self, stamp: int, data: Any = None) -> None:
         """A planned_path stamped `stamp`; `data` (the caller's) is handed out by take_path."""
@@ -423,6 +428,13 @@ class StepRound:
     def next_step(self) -> None:
         n = len(self.names)
         self.answered, self.late = [False] * n, [False] * n
+
+
+def _newer_path(a: Ack, b: Ack) -> bool:
+    """`a` names a newer path than `b` (the planner's paths are counted and stamped in order)."""
+    def key(x: Ack) -> tuple:
+        return (-1 if x.path_stamp is None else x.path_stamp, x.path_count)
+    return key(a) > key(b)
 
 
 def _trim(buffer: dict, history: int) -> None:

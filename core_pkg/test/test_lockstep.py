@@ -217,6 +217,26 @@ def test_nmpc_step_k_flies_by_the_ack_of_step_k_minus_1_in_any_order(order):
     assert gate.poll(0.0, 3.0)[0] == Verdict.SOLVE
 
 
+@pytest.mark.parametrize('order', list(permutations(range(5))))
+def test_nmpc_a_step_acknowledged_twice_counts_by_the_ack_naming_the_newer_path(order):
+    """A planner re-acknowledges the step it processed last when it plans as part of it (at
+    activation: 'step processed' without a goal, then the path). Both acks of step 0 and its
+    other inputs in all 120 orders (the reverse one a replay sorted by bytes produced: ack with
+    the path first): step 0 flies the path of step 0, from the odometry of step 0, once."""
+    gate = ControllerGate(expect_acks=True)
+    events = [('odom', 0, 'odom0'), ('announce', step(0)), ('acknowledged', Ack(0, 0)),
+              ('acknowledged', Ack(0, 1, 0)), ('path_received', 0, 'P0')]
+    for i in order:
+        feed(gate, events[i])
+    assert gate.governing_ack() == Ack(0, 1, 0)
+    assert gate.take_path() == 'P0' and gate.path_odom() == 'odom0'
+    assert gate.poll(0.0, 3.0)[0] == Verdict.SOLVE
+    gate.solved()
+    for e in gate_events(1, acks=False):
+        feed(gate, e)
+    assert gate.governing_ack() == Ack(0, 1, 0) and gate.take_path() is None
+
+
 def test_nmpc_step_waits_for_the_ack_of_the_step_before():
     gate = _flown_step_0()
     for e in gate_events(1, acks=False):
