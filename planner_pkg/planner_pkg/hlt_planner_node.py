@@ -11,8 +11,9 @@ every step on ``planner_status``, naming its newest path.
 
 Managed (lifecycle) node: the parameters are declared and checked at construction (a bad one:
 one [FATAL] line, exit 1); configure makes the Replanner, the topics, the ``fly_to`` action and
-the ``compute_path_to_pose`` service; activate accepts goals; deactivate refuses new goals (steps
-are still processed and acknowledged, a running FlyTo goes on); cleanup and shutdown drop them.
+the ``compute_path_to_pose`` service (lockstep steps are processed from now on, acknowledged from
+the first activation on); activate accepts goals; deactivate refuses new goals (steps are still
+processed and acknowledged, a running FlyTo goes on); cleanup and shutdown drop them.
 ``autostart`` (default) configures and activates at start, so a plain ``ros2 run`` works.
 """
 from __future__ import annotations
@@ -114,13 +115,17 @@ class HltPlannerNode(ManagedNode):
 
     def on_activate(self, state) -> TransitionCallbackReturn:
         self.active = True
+        unacknowledged = self.steps.activate()   # processed before the first activation
         goal = self.intake.parameter_goal(self.params.values)
         if goal is not None and self.lockstep and self.sync.done >= 0:
             # steps were processed while inactive: planned as part of the last one
             self._apply_goal(goal, self.sync.done)
             self._redo_step()
-        elif goal is not None:
-            self._take_goal(0, goal)
+        else:
+            if goal is not None:
+                self._take_goal(0, goal)
+            if unacknowledged:
+                self.steps.ack(self.sync.done)
         self._adopt_active_goal()
         self.get_logger().info('active: accepting goals')
         return TransitionCallbackReturn.SUCCESS
@@ -257,7 +262,7 @@ class HltPlannerNode(ManagedNode):
             self._apply_goal(goal, step.stamp)
         self.fly_to.at_step(step.stamp)
         self._run(step.stamp)
-        self.out.ack(step.stamp)
+        self.steps.ack(step.stamp)
         self.fly_to.feedback()
 
     def _redo_step(self) -> None:
@@ -265,7 +270,7 @@ class HltPlannerNode(ManagedNode):
         repeats that step and never steps on (the goal parameter at activation, a goal that
         waited for the map)."""
         self._run(self.sync.done)
-        self.out.ack(self.sync.done)
+        self.steps.ack(self.sync.done)
 
     def _on_sim_status(self, msg: SimStatus) -> None:
         self._heard('sim_status', msg.header.stamp)

@@ -3,7 +3,10 @@ into ``core_pkg.lockstep.PlannerSync`` and every step whose inputs are all there
 (``process(step)``: the node applies it, plans and acknowledges it), in simulated-time order,
 but none while a map_cloud that arrived before it is still being ingested (``busy()``). A
 re-announced step is acknowledged again (``ack(stamp)``); what would hold the steps is said.
-Stamps in ns of simulated time."""
+No step is acknowledged before the planner's first activation (``activate``): a configured
+planner has no goal yet, so it would acknowledge a step without a path and, planning as part of
+it at activation, again with one; whether a controller or a bag saw the first would depend on
+timing (docs/lockstep.md). Stamps in ns of simulated time."""
 from __future__ import annotations
 
 from typing import Callable
@@ -24,6 +27,18 @@ class PlannerSteps:
         self.sync = PlannerSync()
         self._process, self._ack, self._busy = process, ack, busy
         self._warn, self._warn_throttled = warn, warn_throttled
+        self.acknowledging = False            # from the first activation on
+
+    def activate(self) -> bool:
+        """The planner is active: steps are acknowledged from now on. True at the first
+        activation after steps were processed (the last one is to be acknowledged now)."""
+        first, self.acknowledging = not self.acknowledging, True
+        return first and self.sync.done >= 0
+
+    def ack(self, stamp: int) -> None:
+        """Acknowledge the step `stamp` (once the planner has been active)."""
+        if self.acknowledging:
+            self._ack(stamp)
 
     @property
     def done(self) -> int:
@@ -34,7 +49,7 @@ class PlannerSteps:
         """A sim_status: its step is processed once complete, a re-announced one acked again."""
         if not self.sync.status(step):
             if step.stamp == self.sync.done:
-                self._ack(self.sync.done)      # (recorders and a restarted controller)
+                self.ack(self.sync.done)       # (recorders and a restarted controller)
             return
         self.advance()
         if self.sync.waits_for_map(step):

@@ -1,6 +1,6 @@
 """The planner's lockstep side (planner_steps.PlannerSteps) in milliseconds: steps wait for a
 map_cloud being ingested, a re-announced step is acknowledged again, a goal far ahead is warned
-of and applied at its step, a step given up is said."""
+of and applied at its step, a step given up is said, no ack before the first activation."""
 import numpy as np
 
 from core_pkg.lockstep import Announcement
@@ -10,16 +10,19 @@ MS = 1_000_000
 
 
 class Node:
-    """What the steps call back: records processed steps, acks and warnings."""
+    """What the steps call back: records processed steps, acks and warnings (an active planner,
+    unless `active` is False: configured, not yet activated)."""
 
-    def __init__(self) -> None:
+    def __init__(self, active: bool = True) -> None:
         self.busy, self.processed, self.acks, self.warnings = False, [], [], []
         self.steps = PlannerSteps(self.process, self.acks.append, lambda: self.busy,
                                   self.warnings.append, self.warnings.append)
+        if active:
+            self.steps.activate()
 
     def process(self, step) -> None:
         self.processed.append(step)
-        self.acks.append(step.stamp)
+        self.steps.ack(step.stamp)
 
 
 def test_steps_wait_while_a_map_cloud_is_ingested_then_go_in_order():
@@ -64,3 +67,27 @@ def test_a_step_that_waits_for_the_map_is_said_and_an_incomplete_one_given_up():
     n.steps.announced(Announcement.of(20 * MS))
     assert [s.stamp for s in n.processed] == [20 * MS]
     assert 'step at 10000000 ns' in n.warnings[-1]
+
+
+def test_no_step_is_acknowledged_before_the_first_activation():
+    """A configured planner processes the paused simulator's step 0 (and its re-announcements)
+    but acknowledges nothing before its first activation, which acknowledges the step once (the
+    node plans as part of it first): every ack of step 0 is the same, whatever the timing."""
+    n = Node(active=False)
+    n.steps.sync.odom(0, np.zeros(3))
+    for _ in range(3):
+        n.steps.announced(Announcement.of(0))
+    assert len(n.processed) == 1 and n.acks == []
+    assert n.steps.activate() is True and n.acks == []       # the node acks it (planned or not)
+    n.steps.ack(0)
+    n.steps.announced(Announcement.of(0))
+    assert n.acks == [0, 0]
+    assert n.steps.activate() is False                       # re-activation: nothing held
+
+
+def test_a_first_activation_before_any_step_acknowledges_each_step_once_processed():
+    n = Node(active=False)
+    assert n.steps.activate() is False
+    n.steps.sync.odom(0, np.zeros(3))
+    n.steps.announced(Announcement.of(0))
+    assert n.acks == [0]
