@@ -121,8 +121,8 @@ class NmpcNode(ManagedNode):
         # map_update rays, lockstep: a cloud waits for the sim_status that names its origin
         self.origins = CloudOrigins(self.loop.obstacles, self.lockstep)
         self.inactive_path: Optional[PreparedPath] = None   # taken up while inactive
-
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+        # latched; depth 4: in lockstep the path of step k-1 can be unread when step k's comes
+        latched = QoSProfile(depth=4, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.out.configure(self.frame_id, self.loop.hover)
         # lockstep: reliable and latched (the simulator's are), so a (re)started controller has
