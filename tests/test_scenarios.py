@@ -172,8 +172,8 @@ def test_replay_into_a_fresh_controller_reproduces_the_thrusts(paper_flight, ros
     worst, compared = 0.0, 0
     for k in sorted(by_step):
         clock_pub.publish(Clock(clock=Time(sec=k // 1_000_000_000, nanosec=k % 1_000_000_000)))
-        step = []
-        for _order, topic, raw in sorted(by_step[k]):
+        step = []      # by topic, a topic's messages in recorded order (a re-acknowledged step!)
+        for _order, topic, raw in sorted(by_step[k], key=lambda m: m[0]):
             if (topic, raw) not in step:    # re-announced while paused: once is enough
                 step.append((topic, raw))
         # the step's inputs again until answered: a first message can be lost while the
