@@ -45,7 +45,8 @@ ROS_SIDE = ('_node.py', 'ros_io/parameters.py', 'ros_io/point_cloud.py', 'ros_io
             'planner_outputs.py',      # the planner node's publishers and messages
             'nmpc_outputs.py',         # the NMPC node's publishers
             'sim/vehicle.py',          # a simulated vehicle's topics and sim_status
-            'sim/sim_monitor.py')      # the simulator's /diagnostics and markers
+            'sim/sim_monitor.py',      # the simulator's /diagnostics and markers
+            'bag/raw_takes.py')        # the recorder's subscriptions, outside the executor
 NODE_MAX_LINES = 350                   # a node converts messages, holds parameters and timers
 
 

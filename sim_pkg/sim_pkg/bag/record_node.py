@@ -20,7 +20,8 @@ receive stamp (sim time 0 is a valid log time: recording starts at once, whateve
 Each topic is subscribed (raw CDR, keep last `queue_depth`) with the QoS rosbag2 requests:
 reliable unless a publisher is best effort, transient local when every publisher is (so latched
 topics like map_cloud are recorded). Log time = receive time, publish time = source time of the
-MessageInfo.
+MessageInfo. The recorded topics are taken by `sim_pkg.bag.raw_takes` (one wait set, every
+message there taken at once), the node's timers and services by an executor spun between.
 
 Readiness: every subscription is logged (``subscribed to topic '/odom' ...``), and so is the
 first message of each topic (``receiving '/odom'``); the latched status ``~/recording``
@@ -46,7 +47,6 @@ from typing import Optional
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -56,6 +56,7 @@ from rclpy.utilities import remove_ros_args
 from sim_pkg.bag import record_report
 from sim_pkg.bag.params import RecordParameters
 from sim_pkg.bag.qos import adapt_request_to_offers
+from sim_pkg.bag.raw_takes import RawTakes
 from core_pkg.ros_io.stop import install_stop_handlers
 from sim_pkg.bag.ros import import_message_type, is_hidden_topic, qos_from_rclpy, qos_to_rclpy
 from sim_pkg.bag.steps import STAMPED_FIRST_FIELDS, TopicSteps, report
@@ -69,11 +70,7 @@ WARN_QOS_PERIOD = 1.0     # s (wall) between checks of new publishers on subscri
 STATUS_PERIOD = 0.5       # s (wall): ~/recording is republished at most this often
 STOP_QUIET_PERIOD = 0.3   # s (wall) without a message that ends the drain at stop
 STOP_DRAIN_MAX = 3.0      # s (wall): the drain at stop never takes longer
-# No QoS event handlers on the recorded topics: rclpy adds two per subscription by default
-# (incompatible QoS / type warnings), and the executor rebuilds its wait set from every one of
-# them at each wake-up, several times per lockstep step; _warn_about_new_publishers reports the
-# publishers whose QoS the subscription cannot receive.
-NO_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
+SPIN_TIMEOUT = 0.01       # s (wall): longest wait for a recorded message
 
 
 def default_bag_name() -> str:
@@ -108,7 +105,7 @@ class BagRecorder(Node):
         self.writer = BagWriter(output, chunk_size=p.chunk_size, compression=p.compression)
         self.writer.open()
         self.output = output
-        self._bag_subs: dict[str, object] = {}
+        self.takes = RawTakes(self)        # the recorded topics' subscriptions
         self._used_qos: dict[str, object] = {}
         self._steps: dict[str, TopicSteps] = {}
         self._warned: set[str] = set()
@@ -149,12 +146,12 @@ class BagRecorder(Node):
         return self.include_hidden or not is_hidden_topic(name)
 
     def _discover(self) -> None:
-        if self.requested is not None and self.requested <= set(self._bag_subs):
+        if self.requested is not None and self.requested <= set(self.takes):
             self.get_logger().info('all requested topics are subscribed; stopping discovery')
             self._discovery_timer.cancel()
             return
         for name, types in self.get_topic_names_and_types():
-            if name in self._bag_subs or not self._wanted(name):
+            if name in self.takes or not self._wanted(name):
                 continue
             if len(types) != 1:
                 self._warn_once(f'types:{name}', f"topic '{name}' has several types {types}; "
@@ -187,9 +184,9 @@ class BagRecorder(Node):
         request = replace(request, history='keep_last', depth=self.params.values.queue_depth)
         self.writer.create_topic(name, type_name, offers, type_hash)
         self._steps[name] = TopicSteps(stamped=_is_stamped(msg_class))
-        self._bag_subs[name] = self.create_subscription(
-            msg_class, name, self._make_callback(name), qos_to_rclpy(request), raw=True,
-            event_callbacks=NO_EVENTS)
+        # no QoS event handlers: _warn_about_new_publishers reports the publishers whose QoS
+        # the subscription cannot receive
+        self.takes.subscribe(name, msg_class, qos_to_rclpy(request), self._make_callback(name))
         self._used_qos[name] = request
         self._status_due = True
         self.get_logger().info(f"subscribed to topic '{name}' [{type_name}] "
@@ -272,15 +269,13 @@ class BagRecorder(Node):
             last, after_stop = self._taken.get(name, (0.0, False))
             return after_stop or now - max(last, t0) >= STOP_QUIET_PERIOD
         while time.monotonic() - t0 < STOP_DRAIN_MAX:
-            executor.spin_once(timeout_sec=0.02)
+            self.takes.spin_once(timeout_sec=0.02, executor=executor)
             now = time.monotonic()
-            if all(drained(name, now) for name in self._bag_subs):
+            if all(drained(name, now) for name in self.takes):
                 break
 
     def close(self) -> None:
-        for sub in list(self._bag_subs.values()):
-            self.destroy_subscription(sub)
-        self._bag_subs.clear()
+        self.takes.destroy()
         period = self.params.values.step_period
         reports = [report(name, steps, period) for name, steps in sorted(self._steps.items())]
         self.writer.metadata.custom_data.update(record_report.custom_data(reports))
@@ -295,6 +290,10 @@ class BagRecorder(Node):
             log.warning(text)
         level = DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
         self.status_pub.publish(self._status('stopped', level))
+
+    def destroy_node(self) -> None:
+        self.takes.destroy()        # rcl subscriptions of the node: before the node goes
+        super().destroy_node()
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -321,12 +320,11 @@ def main(args=None) -> int:
         except (BagWriterError, *CONFIGURATION_ERRORS) as exc:   # bad parameters or output
             print(f'[FATAL] cannot start: {exc}', file=sys.stderr)
             return 1
-        # not the EventsExecutor of run_node: in rclpy 7.1 it cannot hand a callback its
-        # MessageInfo (SystemError), and the bag's publish times come from it
+        # the node's own timers and services (the recorded topics: BagRecorder.takes)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+            node.takes.spin_once(SPIN_TIMEOUT, executor)
         if rclpy.ok():
             node.drain(executor)
     except (BagWriterError, ValueError, OSError) as exc:
