@@ -54,6 +54,8 @@ from core_pkg.ros_io.step_msg import announcement
 class HltPlannerNode(ManagedNode):
     """Parameters: planner_params.PlannerParameters (planner_pkg/README.md)."""
 
+    qos_event_handlers = False      # the SingleThreadedExecutor's (main): none, a cost per wake-up
+
     def __init__(self) -> None:
         super().__init__('hlt_planner')
         self.params = NodeParameters(self, PlannerParameters, on_change=self._on_params)

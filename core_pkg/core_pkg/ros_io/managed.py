@@ -1,10 +1,13 @@
 """What our managed (lifecycle) nodes share: a configure that reports why it failed, the
 ``autostart`` bring-up of a plain ``ros2 run``, cleanup / shutdown undoing configure, and the
-entities configure makes (``owned_*``), each destroyed the way it was made (``release_owned``)."""
+entities configure makes (``owned_*``), each destroyed the way it was made (``release_owned``),
+and, for a node spun by the SingleThreadedExecutor, publishers and subscriptions without QoS event
+handlers (``qos_event_handlers``)."""
 from __future__ import annotations
 
 from typing import Callable
 
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
 
@@ -14,6 +17,22 @@ class ManagedNode(LifecycleNode):
 
     configure_error = ''
     _owned: list = []          # (entity, destroy) made by configure, newest last
+    # rclpy gives every publisher and subscription two QoS event handlers (the incompatible QoS
+    # and type warnings) unless told otherwise; the SingleThreadedExecutor adds each to its wait
+    # set in Python at every wake-up (a node of 9 subscriptions and 7 publishers: 34 of them,
+    # 220 instead of 74 us of CPU per wake-up, measured). False: none, for a node that runs on
+    # that executor at step rate (the planner); the EventsExecutor keeps them in C++ for free.
+    qos_event_handlers = True
+
+    def create_publisher(self, *args, event_callbacks=None, **kwargs):
+        if event_callbacks is None and not self.qos_event_handlers:
+            event_callbacks = PublisherEventCallbacks(use_default_callbacks=False)
+        return super().create_publisher(*args, event_callbacks=event_callbacks, **kwargs)
+
+    def create_subscription(self, *args, event_callbacks=None, **kwargs):
+        if event_callbacks is None and not self.qos_event_handlers:
+            event_callbacks = SubscriptionEventCallbacks(use_default_callbacks=False)
+        return super().create_subscription(*args, event_callbacks=event_callbacks, **kwargs)
 
     def own(self, entity, destroy: Callable[[], None]):
         """Keep `entity` until ``release_owned`` calls `destroy` (e.g. an action server)."""
