@@ -141,7 +141,8 @@ def _children(pid: int) -> dict[str, int]:
     return found
 
 
-def _cpu_s(pid: int) -> float:
+def cpu_s(pid: int) -> float:
+    """CPU seconds (user + system) process `pid` has used; NaN once it is gone."""
     try:
         fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     except OSError:
@@ -177,7 +178,7 @@ class Profiler:
     def __init__(self, demo_pid: int, folder: Path, rate: int = 200) -> None:
         self.rate, self.folder = rate, folder
         self.pids = _children(demo_pid)
-        self.cpu0 = {n: _cpu_s(p) for n, p in self.pids.items()}
+        self.cpu0 = {n: cpu_s(p) for n, p in self.pids.items()}
         self.cpu = dict(self.cpu0)
         self.t0 = self.t1 = time.monotonic()
         self.spies = {}
@@ -196,7 +197,7 @@ class Profiler:
     def _sample(self) -> None:
         sim = self.pids.get('quadrotor_sim')
         while sim is not None:
-            now = {n: _cpu_s(p) for n, p in self.pids.items()}
+            now = {n: cpu_s(p) for n, p in self.pids.items()}
             if now['quadrotor_sim'] != now['quadrotor_sim']:     # NaN: the simulator exited
                 return
             self.cpu, self.t1 = now, time.monotonic()

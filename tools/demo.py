@@ -18,9 +18,11 @@ from __future__ import annotations
 
 import argparse
 import os
+import struct
 import subprocess
 import sys
 import time
+from collections.abc import Mapping
 from datetime import datetime
 from pathlib import Path
 
@@ -30,12 +32,14 @@ import yaml
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry, Path as PathMsg
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from mpc_pkg.nmpc_params import NmpcParameters
 from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
 from ros_processes import RosProcess, bring_up, executable, launch, set_parameters, spin_until
 from sim_pkg.bag.ros import recorder_ready
+from core_pkg.ros_io.node_main import make_executor
 from core_pkg.model.quadrotor_model import QuadrotorParams
 from sim_pkg.sim.disturbance_params import profile_names
 from sim_pkg.sim.fleet import read_fleet_file
@@ -63,8 +67,32 @@ LIMITS = {'du': MODEL.du_max, 'v': NMPC.v_max, 'omega': NMPC.omega_max,
           'err': NMPC.tracking_error_max}
 
 
-def _t(header) -> float:
-    return header.stamp.sec + header.stamp.nanosec * 1e-9
+HEADER_STAMP = struct.Struct('<iI')       # CDR: 4-byte encapsulation, then header.stamp
+
+
+class Steps(Mapping):
+    """Messages of one topic keyed by simulated step, kept serialized and deserialized when
+    read: a fleet's monitor takes about 40 messages per step, and reads few of them during the
+    flight (the summary reads the rest once). The first message of a step is kept."""
+
+    def __init__(self, kind) -> None:
+        self.kind, self.raw, self.read = kind, {}, {}
+        self.last = -1                         # the newest step held (-1: none)
+
+    def add(self, step: int, data: bytes) -> None:
+        self.raw.setdefault(step, data)
+        self.last = max(self.last, step)
+
+    def __getitem__(self, step: int):
+        if step not in self.read:
+            self.read[step] = deserialize_message(self.raw[step], self.kind)
+        return self.read[step]
+
+    def __iter__(self):
+        return iter(self.raw)
+
+    def __len__(self) -> int:
+        return len(self.raw)
 
 
 class Flight:
@@ -73,40 +101,49 @@ class Flight:
     def __init__(self, node, prefix: str, dt: float, sim_time: bool) -> None:
         self.dt = dt
         # steps count from simulated time 0 (lockstep) or from the first odometry (real time:
-        # wall-clock stamps)
-        self.t0: float | None = 0.0 if sim_time else None
-        self.odom: dict[int, Odometry] = {}
-        self.truth: dict[int, Odometry] = {}         # the simulator's true state (true_odom)
-        self.wind: dict[int, Vector3Stamped] = {}
-        self.sim: dict[int, SimStatus] = {}
-        self.mpc: dict[int, MpcStatus] = {}
-        self.planner: list[PlannerStatus] = []
+        # wall-clock stamps) [ns]
+        self.t0: int | None = 0 if sim_time else None
+        self.odom, self.truth = Steps(Odometry), Steps(Odometry)   # truth: true_odom
+        self.wind, self.sim, self.mpc = Steps(Vector3Stamped), Steps(SimStatus), Steps(MpcStatus)
+        self._planner: list[bytes] = []           # planner_status, serialized
+        self._planner_read: list[PlannerStatus] = []
         self.paths: list[PathMsg] = []
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        node.create_subscription(Odometry, prefix + 'odom', self._keyed(self.odom), HISTORY)
-        node.create_subscription(Odometry, prefix + 'true_odom', self._keyed(self.truth), HISTORY)
-        node.create_subscription(Vector3Stamped, prefix + 'wind', self._keyed(self.wind), HISTORY)
-        node.create_subscription(SimStatus, prefix + 'sim_status', self._keyed(self.sim), HISTORY)
-        node.create_subscription(MpcStatus, prefix + 'mpc_status', self._keyed(self.mpc), HISTORY)
-        node.create_subscription(PlannerStatus, prefix + 'planner_status', self.planner.append,
+        for topic, store in (('odom', self.odom), ('true_odom', self.truth),
+                             ('wind', self.wind), ('sim_status', self.sim),
+                             ('mpc_status', self.mpc)):
+            node.create_subscription(store.kind, prefix + topic, self._keyed(store), HISTORY,
+                                     raw=True)
+        node.create_subscription(PlannerStatus, prefix + 'planner_status', self._planner.append,
                                  QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL),
+                                 raw=True)
         node.create_subscription(PathMsg, prefix + 'planned_path', self.paths.append, latched)
         self.recorder: list[DiagnosticStatus] = []
         node.create_subscription(DiagnosticStatus, prefix + 'bag_record/recording',
                                  self.recorder.append, latched)
 
-    def _keyed(self, store):
-        def keep(m):
+    def _keyed(self, store: Steps):
+        dt_ns = int(round(self.dt * 1e9))
+
+        def keep(data: bytes) -> None:
+            sec, nanosec = HEADER_STAMP.unpack_from(data, 4)
+            t = sec * 1_000_000_000 + nanosec
             if self.t0 is None:
-                self.t0 = _t(m.header)
-            store.setdefault(int(round((_t(m.header) - self.t0) / self.dt)), m)
+                self.t0 = t
+            store.add((t - self.t0 + dt_ns // 2) // dt_ns, data)
         return keep
 
     @property
     def last_step(self) -> int:
-        return max(self.odom) if self.odom else -1
+        return self.odom.last
+
+    @property
+    def planner(self) -> list[PlannerStatus]:
+        self._planner_read += [deserialize_message(m, PlannerStatus)
+                               for m in self._planner[len(self._planner_read):]]
+        return self._planner_read
 
     def results(self) -> list[PlannerStatus]:
         """The planner's results: its reports and step acknowledgements (which repeat the last
@@ -114,7 +151,7 @@ class Flight:
         return [m for m in self.planner if m.result in RESULTS]
 
     def goal_reached(self) -> bool:
-        return bool(self.mpc) and self.mpc[max(self.mpc)].status == MpcStatus.GOAL_REACHED
+        return bool(self.mpc) and self.mpc[self.mpc.last].status == MpcStatus.GOAL_REACHED
 
 
 # --drones N: the vehicles on a circle about a crossing point, each flying to the opposite
@@ -496,10 +533,14 @@ def fly_fleet(args) -> int:
         steps_max = int(round(args.duration / DT))
         next_print = 0.0
         deadline = time.monotonic() + 60.0 + 10.0 * len(names) * args.duration
+        # the flight: the EventsExecutor (rclpy.spin_once rebuilds a wait set of every
+        # subscription, 6 per drone, at each of the ~40 messages of a step)
+        flying = make_executor()
+        flying.add_node(node)
         while (not all(f.goal_reached() for f in flights.values())
                and min(f.last_step for f in flights.values()) < steps_max
                and time.monotonic() < deadline):
-            rclpy.spin_once(node, timeout_sec=0.05)
+            flying.spin_once(timeout_sec=0.05)
             k = min(f.last_step for f in flights.values())
             if k * DT >= next_print and all(f.sim for f in flights.values()):
                 parts = []
@@ -512,6 +553,7 @@ def fly_fleet(args) -> int:
                 fleet_d = f'  min distance {s.fleet_min_distance:5.2f} m' if s else ''
                 print(f'  t={k * DT:5.1f} s  ' + ', '.join(parts) + fleet_d, flush=True)
                 next_print = k * DT + 2.0
+        flying.remove_node(node)
     except (RuntimeError, TimeoutError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         for _label, p in procs:
