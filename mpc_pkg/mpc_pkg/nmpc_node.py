@@ -145,7 +145,7 @@ class NmpcNode(ManagedNode):
                                     markers)
         elif not self.get_parameter('use_sim_time').value:
             self.owned_timer(v.dt, self._on_control_timer)
-        self.owned_timer(0.01, self._poll, clock=steady)
+        self.jobs.poll = self.owned_timer(0.01, self._poll, clock=steady)   # while smoothing
         self.owned_timer(0.1, self._watchdog, clock=steady)
 
     # --- parameters ----------------------------------------------------------------------------
@@ -296,14 +296,13 @@ class NmpcNode(ManagedNode):
             self._control(self.gate.step_odom(newest=True), self.gate.pending.stamp)
 
     def _poll(self) -> None:
-        """Worker results and lockstep timeouts (steady clock, never blocks)."""
+        """Worker results, lockstep timeouts: every 10 ms while smoothing, else by the watchdog."""
         self._finish_job()
         self._try_lockstep()
 
     # --- control -----------------------------------------------------------------------------
     def _control(self, odom: OdometryState, step_ns: Optional[int]) -> None:
-        """Solve from `odom`; the command answers the step stamped `step_ns` (None: real time,
-        stamped now)."""
+        """Solve from `odom`; the command answers the step stamped `step_ns` (None: now)."""
         self._finish_job()
         now_ns = step_ns if step_ns is not None else self.get_clock().now().nanoseconds
         clock_ns = self.get_clock().now().nanoseconds
@@ -323,6 +322,7 @@ class NmpcNode(ManagedNode):
     def _watchdog(self) -> None:
         """Statuses between steps (``odometry_watch``): waiting, inactive, the hover command on
         odometry loss with use_sim_time and no lockstep_sync."""
+        self._poll()
         now = self.get_clock().now()
         idle = self.watch.watchdog(now.nanoseconds, self.commanding, not self.lockstep and bool(
             self.get_parameter('use_sim_time').value), self.params.values.odom_timeout)

@@ -49,6 +49,10 @@ class PathJobs:
         self.waiting_path: Optional[bytes] = None          # serialized planned_path
         self.waiting_rejoin: Optional[np.ndarray] = None   # waypoints to re-join after a jump
         self.job: Optional[Future] = None
+        # the node's timer that polls ``finished`` (rclpy Timer: cancel(), reset(),
+        # is_canceled()): it runs only while a job is in the worker, so an NMPC with nothing to
+        # smooth does not wake at the poll rate (100 Hz of wall time, 17 processes on 2 cores)
+        self.poll = None
 
     @property
     def busy(self) -> bool:
@@ -97,18 +101,30 @@ class PathJobs:
             waypoints, error = read_path(data, frame_id)
             return (None, error) if waypoints is None else (prepare(waypoints), '')
         self.job = self._worker.submit(job)
+        self._pace()
 
     def finished(self) -> Optional[tuple[Optional[PreparedPath], str]]:
         """None while no job has finished; else (the smoothed path, None when it failed or a
         newer one waits: that one is handled next; the error text, '' if none)."""
         if self.job is None or not self.job.done():
+            self._pace()
             return None
         job, self.job = self.job, None
+        self._pace()
         try:
             prepared, error = job.result()
         except Exception as exc:  # noqa: BLE001 - a bad path must not stop the controller
             prepared, error = None, f'smoothing the planned path failed: {exc}; ignored'
         return (prepared if self.waiting_path is None else None), error
+
+    def _pace(self) -> None:
+        """The poll timer on while a job runs, off when none does."""
+        if self.poll is None:
+            return
+        if self.job is None:
+            self.poll.cancel()
+        elif self.poll.is_canceled():
+            self.poll.reset()
 
     def shutdown(self) -> None:
         self._worker.shutdown(wait=False, cancel_futures=True)
