@@ -116,14 +116,17 @@ class NmpcOutputs:
         self._disturbance(self._header(stamp), loop.estimator,
                           loop.values.disturbance_estimation)
         self.status_pub.publish(self.last_status)
-        if out.predicted is not None:
+        # predicted_path and the marker only while subscribed: nobody's input in the loop, and
+        # built pose by pose they cost more than the rest of the step's messages
+        if out.predicted is not None and self.predicted_pub.get_subscription_count():
             self.predicted_pub.publish(path_from_points(out.predicted, self._header(stamp)))
         self.heard('mpc_status', stamp)
         result = out.result
         self.nmpc_health.step(out.status, result.solve_time_ms if result is not None else 0.0,
                               result is not None)
         now = time.monotonic()
-        if out.predicted is not None and now - self.horizon_marker_sent >= HORIZON_MARKER_PERIOD:
+        if (out.predicted is not None and now - self.horizon_marker_sent >= HORIZON_MARKER_PERIOD
+                and self.horizon_markers_pub.get_subscription_count()):
             self.horizon_marker_sent = now
             self.horizon_markers_pub.publish(markers.marker_array([markers.line_strip(
                 self._header(stamp), 'horizon', out.predicted, 0.05, marker_geometry.HORIZON)]))

@@ -16,6 +16,7 @@ from sim_pkg.sim.disturbance_params import imu_noise, imu_sensor, odometry_senso
 from sim_pkg.sim.imu import ImuReading
 
 TOPICS = ('odom', 'imu', 'true_odom', 'wind', 'true_disturbance')
+TRUTH = TOPICS[2:]          # the ground truth: published only while subscribed
 
 
 def _vector(v) -> Vector3:
@@ -76,12 +77,19 @@ class VehicleOutputs:
 
     def publish_truth(self, sim, stamp) -> None:
         """This step's ground truth: no one's input in the loop, so it goes out after sim_status
-        (off the step's critical path)."""
+        (off the step's critical path), each topic only while someone subscribes to it (a
+        recorder, an analysis): a message no reader is matched to is dropped by DDS anyway, and
+        building it costs the simulator more than publishing it (a fleet's loop)."""
         header = Header(stamp=stamp, frame_id=self.frame_id)
-        self.pubs['true_odom'].publish(odometry_msg(sim.state, stamp, self.frame_id,
-                                                    self.child_frame_id))
-        self.pubs['wind'].publish(Vector3Stamped(header=header, vector=_vector(sim.wind_enu)))
-        force, torque = sim.true_disturbance()
-        wrench = WrenchStamped(header=header)
-        wrench.wrench.force, wrench.wrench.torque = _vector(force), _vector(torque)
-        self.pubs['true_disturbance'].publish(wrench)
+        wanted = {t: self.pubs[t].get_subscription_count() > 0 for t in TRUTH}
+        if wanted['true_odom']:
+            self.pubs['true_odom'].publish(odometry_msg(sim.state, stamp, self.frame_id,
+                                                        self.child_frame_id))
+        if wanted['wind']:
+            self.pubs['wind'].publish(Vector3Stamped(header=header,
+                                                     vector=_vector(sim.wind_enu)))
+        if wanted['true_disturbance']:
+            force, torque = sim.true_disturbance()
+            wrench = WrenchStamped(header=header)
+            wrench.wrench.force, wrench.wrench.torque = _vector(force), _vector(torque)
+            self.pubs['true_disturbance'].publish(wrench)
