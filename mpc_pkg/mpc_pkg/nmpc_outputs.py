@@ -139,8 +139,9 @@ class NmpcOutputs:
         force = frames.ned_to_enu(d[:3])
         torque = (frames.ned_to_enu(body_torque_to_world(d[3:], x[EULER])) if x is not None
                   else np.zeros(3))
-        self.disturbance_pub.publish(WrenchStamped(header=header, wrench=Wrench(
-            force=_vector(force), torque=_vector(torque))))
+        if self.disturbance_pub.get_subscription_count():     # nobody's input in the loop
+            self.disturbance_pub.publish(WrenchStamped(header=header, wrench=Wrench(
+                force=_vector(force), torque=_vector(torque))))
         self.nmpc_health.disturbance(estimation, force, torque, est.at_bound, est.resets)
 
     def taken_up(self, prepared: PreparedPath, hold: bool, yaw: float, dt: float,

@@ -2,7 +2,7 @@
 DiagnosticStatus per vehicle (named '<node>' for the default one, '<node>: <vehicle>' in a
 fleet; the policy is ``sim_health``), and the markers: ~/markers/obstacles (the newest cloud of
 each vehicle, ns 'obstacles' or '<vehicle>/obstacles', thinned, at most every MARKER_PERIOD of
-wall time) and ~/markers/map (latched). Frame: map (ENU).
+wall time, while subscribed) and ~/markers/map (latched). Frame: map (ENU).
 """
 from __future__ import annotations
 
@@ -78,6 +78,9 @@ class SimMonitor:
         return reports
 
     def _publish_obstacle_markers(self) -> None:
+        if not self.obstacle_markers_pub.get_subscription_count():
+            self.marker_clouds = [None] * len(self.vehicles)   # drawn for no one: not thinned
+            return
         drawn = []
         for v in self.vehicles:
             if self.marker_clouds[v.index] is None:
