@@ -364,7 +364,7 @@ def test_clear_errors_without_traceback(bag_procs, tmp_path):
     procs = [(bag_procs(exe, args, params=params), level, text)
              for exe, args, params, level, text in cases]
     for p, level, text in procs:
-        code = p.wait(30.0)
+        code = p.wait(90.0)        # nine processes start at once: a loaded 2-core machine
         out = p.output()
         assert code == 1, out
         assert text in out and level in out, out

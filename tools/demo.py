@@ -178,6 +178,7 @@ class FlyToClient:
         self.node, self.codes = node, {getattr(FlyTo.Result, n): n for n in dir(FlyTo.Result)
                                        if n.isupper() and isinstance(getattr(FlyTo.Result, n),
                                                                      int)}
+        self.REACHED = FlyTo.Result.REACHED
         self.client = ActionClient(node, FlyTo, f'{prefix}/fly_to')
         if not self.client.wait_for_server(timeout_sec=30.0):
             raise RuntimeError('no fly_to action server:\n' + planner.output())
@@ -202,6 +203,9 @@ class FlyToClient:
 
     def done(self) -> bool:
         return self.result.done()
+
+    def reached(self) -> bool:
+        return self.result.done() and self.result.result().result.code == self.REACHED
 
     def report(self) -> None:
         if not self.result.done():
@@ -419,6 +423,10 @@ def main() -> int:
                 next_print = k * DT + 2.0
         if action is not None:
             action.report()
+            # REACHED follows the NMPC's GOAL_REACHED, which may still be queued for us: the
+            # verdict below judges the last mpc_status we took
+            if action.reached():
+                spin_until(node, flight.goal_reached, 30.0)
     except (RuntimeError, TimeoutError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         for p in procs:

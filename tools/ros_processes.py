@@ -128,11 +128,19 @@ def spin_until(node, condition, timeout: float) -> bool:
     return condition()
 
 
+# [s] (wall) a lifecycle request unanswered this long is looked after: rmw_fastrtps drops the
+# answer to a client whose reply reader the server has not discovered yet (it waits 100 ms,
+# "failed to send response (timeout)"), which a new client on a loaded machine can be
+RESEND = 2.0
+
+
 def change_state(node, target: str, transition: str, timeout: float = 60.0) -> bool:
     """Trigger the lifecycle transition `transition` ('configure', 'activate', 'deactivate',
     'cleanup', 'shutdown') of the node `target` (fully qualified name) through its
     lifecycle_msgs/ChangeState service, as `ros2 lifecycle set TARGET TRANSITION` does;
-    returns the service's `success`."""
+    returns the service's `success`. A transition is not idempotent, so an unanswered request
+    (RESEND) is not sent again: the node's state says whether it was made."""
+    from core_pkg.lifecycle import TRANSITIONS
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState
     ids = {'configure': Transition.TRANSITION_CONFIGURE,
@@ -144,13 +152,19 @@ def change_state(node, target: str, transition: str, timeout: float = 60.0) -> b
         request = ChangeState.Request(transition=Transition(label='shutdown'))
     else:
         request = ChangeState.Request(transition=Transition(id=ids[transition]))
+    goal = TRANSITIONS[transition][1]
     client = node.create_client(ChangeState, f'{target}/change_state')
     try:
         if not spin_until(node, client.service_is_ready, timeout):
             raise TimeoutError(f'{target}/change_state is not available')
+        before = get_state(node, target, timeout)
+        deadline = time.monotonic() + timeout
         future = client.call_async(request)
-        if not spin_until(node, future.done, timeout):
-            raise TimeoutError(f'{target}/change_state did not answer ({transition})')
+        while not spin_until(node, future.done, min(RESEND, deadline - time.monotonic())):
+            if before != goal and get_state(node, target, timeout) == goal:
+                return True                   # made, its answer lost
+            if time.monotonic() >= deadline:
+                raise TimeoutError(f'{target}/change_state did not answer ({transition})')
         return bool(future.result().success)
     finally:
         node.destroy_client(client)
@@ -158,16 +172,21 @@ def change_state(node, target: str, transition: str, timeout: float = 60.0) -> b
 
 def get_state(node, target: str, timeout: float = 10.0) -> str:
     """The lifecycle state label of `target` ('unconfigured', 'inactive', 'active',
-    'finalized'), from its lifecycle_msgs/GetState service (`ros2 lifecycle get`)."""
+    'finalized'), from its lifecycle_msgs/GetState service (`ros2 lifecycle get`); the request
+    is sent again every RESEND s until one is answered."""
     from lifecycle_msgs.srv import GetState
     client = node.create_client(GetState, f'{target}/get_state')
     try:
         if not spin_until(node, client.service_is_ready, timeout):
             raise TimeoutError(f'{target}/get_state is not available')
-        future = client.call_async(GetState.Request())
-        if not spin_until(node, future.done, timeout):
-            raise TimeoutError(f'{target}/get_state did not answer')
-        return future.result().current_state.label
+        deadline = time.monotonic() + timeout
+        futures = []
+        while time.monotonic() < deadline:
+            futures.append(client.call_async(GetState.Request()))
+            if spin_until(node, lambda: any(f.done() for f in futures),
+                          min(RESEND, deadline - time.monotonic())):
+                return next(f for f in futures if f.done()).result().current_state.label
+        raise TimeoutError(f'{target}/get_state did not answer')
     finally:
         node.destroy_client(client)
 

@@ -43,7 +43,7 @@ from sim_pkg.bag.qos import adapt_offer_to_recorded_offers
 from sim_pkg.bag.reader import BagError, BagReader
 from core_pkg.ros_io.stop import StopFlag, install_stop_handlers
 from sim_pkg.bag.ros import import_message_type, qos_to_rclpy
-from core_pkg.ros_io.node_main import CONFIGURATION_ERRORS
+from core_pkg.ros_io.node_main import CONFIGURATION_ERRORS, SPIN_TIMEOUT
 from core_pkg.ros_io.parameters import NodeParameters
 from core_pkg.schema import build
 
@@ -73,11 +73,10 @@ class BagPlayer(Node):
         self._bag_pubs: dict[str, object] = {}
         self._clock_pub = None
 
-    def play(self, stop: StopFlag) -> int:
-        log = self.get_logger()
-        reader = BagReader(self.bag)
+    def play(self, reader: BagReader, stop: StopFlag) -> int:
+        """Play the opened `reader` (closed at the end) until its end or `stop`."""
         try:
-            return self._play(reader, stop, log)
+            return self._play(reader, stop, self.get_logger())
         finally:
             reader.close()
 
@@ -184,6 +183,7 @@ def main(args=None) -> int:
     node: Optional[BagPlayer] = None
     executor = None
     spinner = None
+    spinning = threading.Event()
     code = 0
     try:
         try:
@@ -191,25 +191,37 @@ def main(args=None) -> int:
         except CONFIGURATION_ERRORS as exc:       # bad parameters or options
             print(f'[FATAL] cannot start: {exc}', file=sys.stderr)
             return 1
+        reader = BagReader(node.bag)      # a bag that cannot be opened: before any thread runs
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        spinner = threading.Thread(target=executor.spin, daemon=True)
+        spinning.set()
+        spinner = threading.Thread(target=spin, args=(executor, spinning), daemon=True)
         spinner.start()
-        code = node.play(stop)
+        code = node.play(reader, stop)
     except BagError as exc:
         logger.error(str(exc))
         code = 1
     except KeyboardInterrupt:
         pass
     finally:
+        # the spinner ends (within one bounded wait) before the executor, the node and the
+        # context go: rclpy's Executor.shutdown() from another thread races its wait-set build
+        # (a traceback, or a wait that nothing wakes; ros2/rclpy#968)
+        spinning.clear()
+        if spinner is not None:
+            spinner.join(timeout=10.0)
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        if spinner is not None:
-            spinner.join(timeout=1.0)
     return code
+
+
+def spin(executor: SingleThreadedExecutor, spinning: threading.Event) -> None:
+    """The node's services (parameters) while the main thread plays, until `spinning` clears."""
+    while spinning.is_set():
+        executor.spin_once(timeout_sec=SPIN_TIMEOUT)
 
 
 if __name__ == '__main__':
