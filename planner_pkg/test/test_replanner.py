@@ -170,7 +170,9 @@ def test_paper_obstacles_plan_exists_with_the_ground_clearance():
 
 
 def test_d_safe_change_reinflates_and_replans_the_active_goal():
-    r = Replanner()
+    # a wall-time limit a loaded machine cannot hit (A* on paper_obstacles at d_safe 1.5 took
+    # over the default 3 s beside a hog): the change of algorithm is what is checked
+    r = Replanner(replace(PlannerParameters(), time_limit=60.0))
     r.add_map_points(paper_points())
     r.set_position(START)
     r.set_goal(GOAL)
