@@ -89,3 +89,34 @@ def pytest_runtest_makereport(item, call):
     setattr(item, 'rep_' + rep.when, rep)
     return rep
 
+
+
+# --- demo flights several modules check (each costs a demo run: fly it once per session) ------
+@pytest.fixture(scope='session')
+def paper_demo(tmp_path_factory):
+    """tools/demo.py --world paper_obstacles (lockstep, recorded): (run, bag). Checked by
+    test_scenarios (bounds, replay, loaded machine) and test_runner_equivalence (the runner)."""
+    from test_scenarios import fly
+    run, bag = fly(tmp_path_factory.mktemp('paper'), '--world', 'paper_obstacles')
+    assert run.returncode == 0, run.stdout + run.stderr
+    return run, bag
+
+
+@pytest.fixture(scope='session')
+def fleet_demo(tmp_path_factory):
+    """tools/demo.py --drones 3 (the crossing): (run, bag). Checked by test_fleet and
+    test_runner_equivalence."""
+    from test_fleet import fly_fleet
+    run, bag = fly_fleet(tmp_path_factory.mktemp('fleet'))
+    assert run.returncode == 0, run.stdout + run.stderr
+    return run, bag
+
+
+@pytest.fixture(scope='session')
+def field_demo(tmp_path_factory):
+    """tools/demo.py in the field disturbance profile for 15 s (the goal is not reached by
+    then): (run, bag). Checked by test_disturbance_scenarios (the same flight beside a hog) and
+    test_runner_equivalence (the runner)."""
+    from test_disturbance_scenarios import FIELD_ARGS
+    from test_scenarios import fly
+    return fly(tmp_path_factory.mktemp('field'), *FIELD_ARGS)

@@ -11,6 +11,7 @@ from test_scenarios import fly, recorded_steps
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
+FIELD_ARGS = ('--world', 'paper_obstacles', '--disturbance', 'field', '--duration', '15')
 TOPICS = ('/rotor_thrusts', '/odom', '/imu', '/true_odom', '/wind', '/true_disturbance')
 
 
@@ -42,12 +43,11 @@ def per_step(bag) -> dict:
     return out
 
 
-def test_the_field_profile_is_the_same_flight_twice_loaded_or_not(tmp_path):
-    args = ('--world', 'paper_obstacles', '--disturbance', 'field', '--duration', '15')
-    idle_run, idle_bag = fly(tmp_path / 'idle', *args)
+def test_the_field_profile_is_the_same_flight_twice_loaded_or_not(field_demo, tmp_path):
+    idle_run, idle_bag = field_demo
     hog = subprocess.Popen([sys.executable, '-c', 'while 1: pass'])
     try:
-        loaded_run, loaded_bag = fly(tmp_path / 'loaded', *args)
+        loaded_run, loaded_bag = fly(tmp_path / 'loaded', *FIELD_ARGS)
     finally:
         hog.kill()
         hog.wait()

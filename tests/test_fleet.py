@@ -143,10 +143,8 @@ def fly_fleet(tmp_path, hog=False):
 
 
 @pytest.fixture(scope='module')
-def crossing(tmp_path_factory):
-    run, bag = fly_fleet(tmp_path_factory.mktemp('fleet'))
-    assert run.returncode == 0, run.stdout + run.stderr
-    return run, bag
+def crossing(fleet_demo):
+    return fleet_demo
 
 
 def _stamp(msg) -> int:

@@ -151,7 +151,11 @@ def test_odometry_at_ten_times_the_control_rate_tracks_as_at_the_control_rate(ro
     nmpc = procs('mpc_pkg', 'nmpc_controller', params={
         'mode': 'spiral', 'compiled': False, 'spiral_radius': R, 'spiral_angular_speed': W,
         'spiral_climb_rate': CLIMB, 'spiral_duration': 120.0})
-    assert spin_until(ros_node, lambda: len(odom) > 200 * 25, timeout=90.0), nmpc.output()
+    # 10 s of control from the NMPC's first status (it starts on the helix, phase 0); the last
+    # 5 s are checked
+    assert spin_until(ros_node, lambda: mpc, timeout=90.0), nmpc.output()
+    n0 = len(odom)
+    assert spin_until(ros_node, lambda: len(odom) > n0 + 200 * 10, timeout=90.0), nmpc.output()
     pos = np.array([[m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z]
                     for m in odom[-200 * 5:]])
     # on the helix about (-R, 0): radius R and climbing at CLIMB, whatever its phase

@@ -8,6 +8,7 @@ pytestmark = pytest.mark.ros
 
 HOVER = 0.8 * 9.81 / 4
 R, W, CLIMB, DT = 3.0, 0.4, 0.1, 0.05
+SECONDS = 30.0      # [s] simulated, of the spiral flight
 # every step of the flight fits the readers' history: a lockstep simulator runs ahead of a test
 # process that a loaded machine descheduled (depth 50 lost 52 steps once under a CPU hog)
 DEPTH = 5000
@@ -46,10 +47,12 @@ def fly_spiral(ros_node, procs, seconds, extra_nmpc=None, namespace=None):
     return odom, status, mpc, sim, nmpc
 
 
-def test_spiral_60_s_every_bound_at_every_step(ros_node, procs):
-    """The paper's Section 4.1 for 60 s of simulated time (covers the 30 s of the NMPC issue)."""
-    odom, status, mpc, sim, nmpc = fly_spiral(ros_node, procs, 60.0)
-    steps = range(1, 1201)
+def test_spiral_30_s_every_bound_at_every_step(ros_node, procs):
+    """The paper's Section 4.1 for the 30 s of simulated time of the NMPC issue (almost two
+    turns of the helix: 2 pi / W = 15.7 s)."""
+    odom, status, mpc, sim, nmpc = fly_spiral(ros_node, procs, SECONDS)
+    last = int(round(SECONDS / DT))
+    steps = range(1, last + 1)
     missing = [k for k in steps if k not in odom or k not in status]
     assert not missing, f'steps not received: {missing[:20]} ({len(missing)})'
     centre = np.array([-R, 0.0, 2.0])
@@ -74,7 +77,7 @@ def test_spiral_60_s_every_bound_at_every_step(ros_node, procs):
                              odom[k].pose.pose.position.z]) - (centre + [R * math.cos(W * k * DT),
                                                                          R * math.sin(W * k * DT),
                                                                          CLIMB * k * DT])).max()
-            for k in range(400, 1201)]
+            for k in range(400, last + 1)]
     assert max(late) < 1.0
-    assert all(mpc[k].status == 0 for k in range(1, 1200) if k in mpc)
-    assert status[1200].collision_count == 0 and status[1200].lockstep_timeouts == 0
+    assert all(mpc[k].status == 0 for k in range(1, last) if k in mpc)
+    assert status[last].collision_count == 0 and status[last].lockstep_timeouts == 0

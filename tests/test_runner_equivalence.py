@@ -4,7 +4,9 @@ same world, start, goal and seed, the bag's planned paths (stamp and every waypo
 thrusts at every recorded step equal the runner's to 1e-9 N: paper_obstacles, forest (with its
 replan), a fleet of three, the field disturbance profile, and a LiDAR flight without a map (rays
 maps, a world event) in a generated world, replayed from a campaign spec with the command the
-campaign's report gives (demo --world FILE --goal --set). One DDS flight per case."""
+campaign's report gives (demo --world FILE --goal --set). One DDS flight per case; the paper,
+fleet and field flights are the session's (conftest.py), which test_scenarios, test_fleet and
+test_disturbance_scenarios check too."""
 import os
 import subprocess
 import sys
@@ -23,8 +25,12 @@ STEP_NS = 50_000_000
 def demo(cmd: list, reach: bool = True, timeout: float = 600.0) -> None:
     """Fly the demo; `reach`: it must report the goal reached (exit 0), else only a clean run
     (a flight cut short by --duration exits 1 with every node's exit code 0)."""
-    run = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
-                         env=os.environ.copy())
+    check_run(subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
+                             env=os.environ.copy()), reach)
+
+
+def check_run(run, reach: bool) -> None:
+    """A finished demo run (see `demo`)."""
     text = run.stdout[-3000:] + run.stderr[-3000:]
     if reach:
         assert run.returncode == 0, text
@@ -83,10 +89,11 @@ def demo_cmd(out: Path, *args) -> list:
             *args]
 
 
-def test_paper_obstacles(tmp_path):
+def test_paper_obstacles(paper_demo):
     from campaign_pkg.runner import FlightSpec, VehicleSpec
-    demo(demo_cmd(tmp_path / 'bag', '--world', 'paper_obstacles'))
-    runner = check_same_flight(tmp_path / 'bag', FlightSpec(
+    run, bag = paper_demo                       # demo --world paper_obstacles (conftest)
+    check_run(run, reach=True)
+    runner = check_same_flight(bag, FlightSpec(
         'paper_obstacles', (VehicleSpec('', (0.0, 0.0, 2.0), (20.0, 15.0, 6.0)),)))
     assert len(runner.vehicles[0].steps) > 250
 
@@ -100,12 +107,13 @@ def test_forest_with_its_replan(tmp_path):
     assert len(paths) >= 2, 'the forest flight replans around a sensed column'
 
 
-def test_a_fleet_of_three(tmp_path):
+def test_a_fleet_of_three(fleet_demo):
     from campaign_pkg.runner import FlightSpec, VehicleSpec
     from demo import FLEET_CLOUD_RATE, FLEET_LOOKAHEAD, fleet_layout
-    demo(demo_cmd(tmp_path / 'bag', '--drones', '3'))
+    run, bag = fleet_demo                       # demo --drones 3 (conftest)
+    check_run(run, reach=True)
     fleet = fleet_layout('crossing', 3, 'paper_obstacles')
-    check_same_flight(tmp_path / 'bag', FlightSpec(
+    check_same_flight(bag, FlightSpec(
         'paper_obstacles', tuple(VehicleSpec(v['name'], tuple(v['start']), tuple(v['goal']))
                                  for v in fleet),
         sim={'vehicle_lookahead': FLEET_LOOKAHEAD, 'obstacles_rate': FLEET_CLOUD_RATE}))
@@ -134,12 +142,12 @@ def test_a_lidar_flight_without_a_map_replayed_from_a_campaign(tmp_path):
     assert not runner.events.pending                      # the world event of t = 2 s moved it
 
 
-def test_paper_obstacles_in_the_field_disturbance_profile(tmp_path):
+def test_paper_obstacles_in_the_field_disturbance_profile(field_demo):
     """The richest profile of sim_pkg/config/disturbance_profiles.yaml: Dryden turbulence on a
     cross wind, drag, motor lag, payload, odometry noise and bias drift (seeded)."""
     from campaign_pkg.runner import FlightSpec, VehicleSpec
-    demo(demo_cmd(tmp_path / 'bag', '--world', 'paper_obstacles', '--disturbance', 'field',
-                  '--duration', '10'), reach=False)
-    check_same_flight(tmp_path / 'bag', FlightSpec(
+    run, bag = field_demo                       # 15 s of it (conftest FIELD_ARGS)
+    check_run(run, reach=False)
+    check_same_flight(bag, FlightSpec(
         'paper_obstacles', (VehicleSpec('', (0.0, 0.0, 2.0), (20.0, 15.0, 6.0)),),
         sim={'disturbance': 'field'}))

@@ -60,9 +60,8 @@ def check_flight(run, goal, clearance_min, check_bounds=True):
 
 
 @pytest.fixture(scope='module')
-def paper_flight(tmp_path_factory):
-    run, bag = fly(tmp_path_factory.mktemp('paper'), '--world', 'paper_obstacles')
-    assert run.returncode == 0, run.stdout + run.stderr
+def paper_flight(paper_demo):
+    run, bag = paper_demo
     return run, recorded(bag), bag
 
 
@@ -72,18 +71,28 @@ def test_section_4_2_paper_obstacles(paper_flight):
     check_flight(data, np.array([20.0, 15.0, 6.0]), clearance_min=1.0 - 0.05)
 
 
-def test_the_demo_flies_a_fly_to_action_goal(tmp_path):
+NAMESPACE = '/drone1'
+
+
+@pytest.fixture(scope='module')
+def fly_to_in_a_namespace(tmp_path_factory):
+    """./demo.sh --fly-to --namespace /drone1: one flight for the two tests below."""
+    run, bag = fly(tmp_path_factory.mktemp('fly_to'), '--world', 'paper_obstacles', '--fly-to',
+                   '--namespace', NAMESPACE)
+    assert run.returncode == 0, run.stdout + run.stderr
+    return run, recorded(bag, NAMESPACE)
+
+
+def test_the_demo_flies_a_fly_to_action_goal(fly_to_in_a_namespace):
     """./demo.sh --fly-to: the goal goes through the planner's fly_to action (an rclpy
     ActionClient in the demo) instead of its goal parameter; the action reports feedback and
     REACHED with the vehicle at the goal, and the flight holds the paper's bounds."""
-    run, bag = fly(tmp_path, '--world', 'paper_obstacles', '--fly-to')
-    assert run.returncode == 0, run.stdout + run.stderr
+    run, data = fly_to_in_a_namespace
     assert 'FlyTo goal [20.0, 15.0, 6.0] accepted' in run.stdout
     assert 'FlyTo feedback: status' in run.stdout
     result = next(line for line in run.stdout.splitlines() if 'FlyTo result' in line)
     assert 'REACHED' in result, run.stdout
     error = float(result.split('position error ')[1].split(' m')[0])
-    data = recorded(bag)
     p = data['odom'][-1].pose.pose.position
     assert error <= 0.5 and abs(error - np.linalg.norm(
         np.array([p.x, p.y, p.z]) - [20.0, 15.0, 6.0])) < 0.5
@@ -99,10 +108,10 @@ def test_forest_and_city_reach_the_goal_without_collision(tmp_path, world):
                  check_bounds=False)
 
 
-def test_the_stack_works_the_same_under_a_namespace(tmp_path):
-    run, bag = fly(tmp_path, '--world', 'paper_obstacles', '--namespace', '/drone1')
-    assert run.returncode == 0, run.stdout + run.stderr
-    data = recorded(bag, '/drone1')
+def test_the_stack_works_the_same_under_a_namespace(fly_to_in_a_namespace):
+    """Every node, topic and service of the stack under /drone1 (the fly_to action too): the
+    bag holds the flight under /drone1, to the goal within the bounds."""
+    run, data = fly_to_in_a_namespace
     check_flight(data, np.array([20.0, 15.0, 6.0]), clearance_min=1.0 - 0.05)
     # (the planner replans asynchronously when sensed obstacles block its path, so two runs
     # are not compared step for step; the replay test below checks determinism of the NMPC)

@@ -179,7 +179,7 @@ class FlyToClient:
                                        if n.isupper() and isinstance(getattr(FlyTo.Result, n),
                                                                      int)}
         self.REACHED = FlyTo.Result.REACHED
-        self.client = ActionClient(node, FlyTo, f'{prefix}/fly_to')
+        self.client = ActionClient(node, FlyTo, f'{prefix}fly_to')
         if not self.client.wait_for_server(timeout_sec=30.0):
             raise RuntimeError('no fly_to action server:\n' + planner.output())
         pose = PoseStamped()
