@@ -175,9 +175,10 @@ def test_odometry_at_ten_times_the_control_rate_tracks_as_at_the_control_rate(ro
 def test_lockstep_waits_for_the_planners_ack_and_path_and_times_out_on_a_dead_planner(
         ros_node, procs):
     """Lockstep sync with the test as the planner: it acknowledges every step; at step
-    20 the ack counts a path that is published 0.3 s (wall) later: step 20 is solved with it
-    (deterministic, whatever the delay). It stops acknowledging after step 40: the NMPC waits
-    sync_timeout once, counts it and goes on without the planner."""
+    20 the ack counts a path that is published 0.3 s (wall) later. The NMPC flies step k by the
+    ack of step k-1 (docs/lockstep.md), so step 21 waits for that path and is solved with it
+    (deterministic, whatever the delay), step 20 still hovers. It stops acknowledging after
+    step 40: the NMPC waits sync_timeout once, counts it and goes on without the planner."""
     from geometry_msgs.msg import PoseStamped
     from msgs_pkg.msg import MpcStatus, PlannerStatus, SimStatus
     from nav_msgs.msg import Path
@@ -221,8 +222,8 @@ def test_lockstep_waits_for_the_planners_ack_and_path_and_times_out_on_a_dead_pl
     nmpc = procs('mpc_pkg', 'nmpc_controller', params={
         'use_sim_time': True, 'compiled': False, 'sync_timeout': 1.0})
     assert spin_until(ros_node, lambda: max(mpc, default=0) >= 80, timeout=90.0), nmpc.output()
-    assert all(mpc[k].status == MpcStatus.NO_REFERENCE for k in range(1, 20) if k in mpc)
-    assert mpc[20].status == MpcStatus.OK, mpc[20]           # the acked path, at its step
+    assert all(mpc[k].status == MpcStatus.NO_REFERENCE for k in range(1, 21) if k in mpc)
+    assert mpc[21].status == MpcStatus.OK, mpc[21]           # the path acked at 20, from 21
     assert all(mpc[k].sync_timeouts == 0 for k in range(1, 41) if k in mpc)
     assert mpc[80].sync_timeouts == 1                        # the dead planner, once
     assert 'planner step_ack' in nmpc.output()
